@@ -1,0 +1,80 @@
+//! `dvrlab bench`: frame times of the CPU ray caster on fixed workloads, reported as medians
+//! (issue "Performance"; book appendix "Performance").
+
+use crate::camera::{Camera, DEFAULT_VIEW, Projection};
+use crate::classification::{DEFAULT_PRESET, preset};
+use crate::render::{RenderSettings, RenderStats, render};
+use crate::synthetic;
+use std::time::Instant;
+
+/// One benchmark row.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BenchRow {
+    /// What was rendered.
+    pub workload: String,
+    /// Median milliseconds per frame.
+    pub median_ms: f64,
+    /// Samples taken per second at the median frame time.
+    pub samples_per_s: f64,
+    /// Counts of one frame.
+    pub stats: RenderStats,
+    /// Worker threads.
+    pub threads: usize,
+}
+
+/// The median of `values` (sorted in place); 0 for none.
+pub fn median(values: &mut [f64]) -> f64 {
+    if values.is_empty() {
+        return 0.0;
+    }
+    values.sort_by(f64::total_cmp);
+    let m = values.len() / 2;
+    if values.len() % 2 == 1 {
+        values[m]
+    } else {
+        0.5 * (values[m - 1] + values[m])
+    }
+}
+
+/// Renders Marschner–Lobb n³ at `size`², step 0.5, composite, default TF and view: one
+/// warm-up frame, then `frames` timed frames.
+pub fn marschner_lobb(n: usize, size: u32, frames: usize) -> BenchRow {
+    let field = synthetic::marschner_lobb_volume(n)
+        .normalized(None)
+        .expect("own range");
+    let tf = preset(DEFAULT_PRESET).expect("default preset").lut(1024);
+    let g = field.grid();
+    let cam = Camera::fit(
+        DEFAULT_VIEW,
+        Projection::Perspective,
+        g.box_max(),
+        g.spacing(),
+        size,
+        size,
+    );
+    let settings = RenderSettings::default();
+    let mut stats = render(&field, &tf, &cam, &settings, &|_| {}).1;
+    let mut times = Vec::with_capacity(frames);
+    for _ in 0..frames.max(1) {
+        let t = Instant::now();
+        stats = render(&field, &tf, &cam, &settings, &|_| {}).1;
+        times.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    let median_ms = median(&mut times);
+    BenchRow {
+        workload: format!("marschner-lobb:{n} {size}x{size} step 0.5 composite trilinear"),
+        median_ms,
+        samples_per_s: stats.samples as f64 / (median_ms / 1e3),
+        stats,
+        threads: rayon::current_num_threads(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn median_of_odd_and_even() {
+        assert_eq!(super::median(&mut [3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(super::median(&mut [4.0, 1.0, 2.0, 3.0]), 2.5);
+    }
+}

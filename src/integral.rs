@@ -1,0 +1,442 @@
+//! The emission–absorption volume rendering integral along one ray, its closed-form
+//! reference solutions and its Riemann sums (lesson 1; book chapter "The volume rendering
+//! integral"; viewer panel "Integral").
+//!
+//! Along a ray parametrised by distance s ∈ [s₀, D], with absorption k(s) and emission q(s):
+//! I(D) = I₀·T(s₀,D) + ∫ q(s)·T(s,D) ds, τ(a,b) = ∫ₐᵇ k(t) dt, T = e^(−τ).
+
+/// A medium along one ray on [0, length]: absorption k and emission q with their exact
+/// optical depth.
+pub trait Medium {
+    /// The ray's length D − s₀ (the ray starts at s₀ = 0).
+    fn length(&self) -> f64;
+    /// Absorption coefficient k(s) ≥ 0 (per unit length).
+    fn k(&self, s: f64) -> f64;
+    /// Emission q(s) ≥ 0 (radiance per unit length).
+    fn q(&self, s: f64) -> f64;
+    /// The optical depth τ(a, b) = ∫ₐᵇ k(t) dt, exactly.
+    fn tau(&self, a: f64, b: f64) -> f64;
+    /// The exact radiance I(D) leaving the medium for background radiance `i0`.
+    fn exact(&self, i0: f64) -> f64;
+}
+
+/// The transparency T(a, b) = e^(−τ(a,b)) of a medium between a and b.
+pub fn transparency(m: &dyn Medium, a: f64, b: f64) -> f64 {
+    (-m.tau(a, b)).exp()
+}
+
+/// A medium with constant k and q on each piece: pieces `[breaks[j], breaks[j+1]]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PiecewiseConstant {
+    breaks: Vec<f64>,
+    k: Vec<f64>,
+    q: Vec<f64>,
+}
+
+impl PiecewiseConstant {
+    /// `breaks` strictly increasing from 0 (at least two), one k ≥ 0 and one q ≥ 0 per piece;
+    /// `None` otherwise.
+    pub fn new(breaks: Vec<f64>, k: Vec<f64>, q: Vec<f64>) -> Option<PiecewiseConstant> {
+        let ok = breaks.len() >= 2
+            && breaks[0] == 0.0
+            && breaks.windows(2).all(|w| w[1] > w[0])
+            && k.len() == breaks.len() - 1
+            && q.len() == k.len()
+            && k.iter().chain(&q).all(|v| v.is_finite() && *v >= 0.0);
+        ok.then_some(PiecewiseConstant { breaks, k, q })
+    }
+
+    /// The largest k and q over all pieces, and the number of breaks inside the ray.
+    pub fn bounds(&self) -> (f64, f64, usize) {
+        let k = self.k.iter().cloned().fold(0.0, f64::max);
+        let q = self.q.iter().cloned().fold(0.0, f64::max);
+        (k, q, self.breaks.len() - 2)
+    }
+
+    fn piece(&self, s: f64) -> usize {
+        let j = self.breaks.partition_point(|&b| b <= s);
+        j.clamp(1, self.k.len()) - 1
+    }
+}
+
+impl Medium for PiecewiseConstant {
+    fn length(&self) -> f64 {
+        *self.breaks.last().expect("at least two breaks")
+    }
+    fn k(&self, s: f64) -> f64 {
+        self.k[self.piece(s)]
+    }
+    fn q(&self, s: f64) -> f64 {
+        self.q[self.piece(s)]
+    }
+    fn tau(&self, a: f64, b: f64) -> f64 {
+        let mut tau = 0.0;
+        for (j, k) in self.k.iter().enumerate() {
+            let lo = self.breaks[j].max(a);
+            let hi = self.breaks[j + 1].min(b);
+            if hi > lo {
+                tau += k * (hi - lo);
+            }
+        }
+        tau
+    }
+    fn exact(&self, i0: f64) -> f64 {
+        // Each piece: I ← I·e^(−kℓ) + q·(1 − e^(−kℓ))/k, the segment form, exact here.
+        let mut i = i0;
+        for (j, (&k, &q)) in self.k.iter().zip(&self.q).enumerate() {
+            i = segment(i, k, q, self.breaks[j + 1] - self.breaks[j]);
+        }
+        i
+    }
+}
+
+/// Constant k and linearly varying q from `q0` at s = 0 to `q1` at s = `length`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LinearEmission {
+    /// Absorption, constant, > 0.
+    pub k: f64,
+    /// Emission at the ray's start.
+    pub q0: f64,
+    /// Emission at the ray's end.
+    pub q1: f64,
+    /// Length of the ray.
+    pub length: f64,
+}
+
+impl Medium for LinearEmission {
+    fn length(&self) -> f64 {
+        self.length
+    }
+    fn k(&self, _s: f64) -> f64 {
+        self.k
+    }
+    fn q(&self, s: f64) -> f64 {
+        self.q0 + (self.q1 - self.q0) * s / self.length
+    }
+    fn tau(&self, a: f64, b: f64) -> f64 {
+        self.k * (b - a)
+    }
+    fn exact(&self, i0: f64) -> f64 {
+        // ∫₀ᴸ (q₀ + g·s) e^(−k(L−s)) ds with u = L − s:
+        // q₁(1 − E)/k − g(1 − E(1 + kL))/k², E = e^(−kL), g = (q₁ − q₀)/L.
+        let (k, l) = (self.k, self.length);
+        let e = (-k * l).exp();
+        let g = (self.q1 - self.q0) / l;
+        i0 * e + self.q1 * (1.0 - e) / k - g * (1.0 - e * (1.0 + k * l)) / (k * k)
+    }
+}
+
+/// Linearly decreasing k from `k0` at s = 0 to `k1` ≤ `k0` at s = `length` with constant q:
+/// τ is quadratic in s and the exact solution needs the error function.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LinearAbsorption {
+    /// Absorption at the ray's start.
+    pub k0: f64,
+    /// Absorption at the ray's end, 0 ≤ k1 < k0.
+    pub k1: f64,
+    /// Emission, constant.
+    pub q: f64,
+    /// Length of the ray.
+    pub length: f64,
+}
+
+/// e^(x²)·erfc(x) for x ≥ 0, without overflow (asymptotic series beyond x = 25).
+fn erfcx(x: f64) -> f64 {
+    if x < 25.0 {
+        (x * x).exp() * libm::erfc(x)
+    } else {
+        let x2 = x * x;
+        (1.0 - 0.5 / x2 + 0.75 / (x2 * x2)) / (x * std::f64::consts::PI.sqrt())
+    }
+}
+
+impl Medium for LinearAbsorption {
+    fn length(&self) -> f64 {
+        self.length
+    }
+    fn k(&self, s: f64) -> f64 {
+        self.k0 + (self.k1 - self.k0) * s / self.length
+    }
+    fn q(&self, _s: f64) -> f64 {
+        self.q
+    }
+    fn tau(&self, a: f64, b: f64) -> f64 {
+        // K(s) = k₀s − βs²/2 is the antiderivative of k, β = (k₀ − k₁)/L.
+        let beta = (self.k0 - self.k1) / self.length;
+        let big_k = |s: f64| self.k0 * s - 0.5 * beta * s * s;
+        big_k(b) - big_k(a)
+    }
+    fn exact(&self, i0: f64) -> f64 {
+        // τ(s,L) = (β/2)[(m − s)² − (m − L)²] with m = k₀/β ≥ L, so
+        // ∫₀ᴸ q e^(−τ(s,L)) ds = q √(π/2β) [erfcx(a) − e^(a² − b²) erfcx(b)],
+        // a = √(β/2)(m − L), b = √(β/2)·m.
+        let (l, beta) = (self.length, (self.k0 - self.k1) / self.length);
+        let m = self.k0 / beta;
+        let r = (beta / 2.0).sqrt();
+        let (a, b) = (r * (m - l), r * m);
+        let emission = self.q
+            * (std::f64::consts::PI / (2.0 * beta)).sqrt()
+            * (erfcx(a) - (a * a - b * b).exp() * erfcx(b));
+        i0 * (-self.tau(0.0, l)).exp() + emission
+    }
+}
+
+/// An independent oracle: I(D) by composite 5-point Gauss–Legendre quadrature of
+/// ∫ q(s)·T(s,D) ds over `panels` panels, using the medium's exact τ. For media with
+/// discontinuities, pass breaks as panel edges or expect first-order error at them.
+pub fn quadrature(m: &dyn Medium, i0: f64, panels: usize) -> f64 {
+    const X: [f64; 5] = [
+        0.0,
+        -0.538_469_310_105_683,
+        0.538_469_310_105_683,
+        -0.906_179_845_938_664,
+        0.906_179_845_938_664,
+    ];
+    const W: [f64; 5] = [
+        0.568_888_888_888_889,
+        0.478_628_670_499_366,
+        0.478_628_670_499_366,
+        0.236_926_885_056_189,
+        0.236_926_885_056_189,
+    ];
+    let l = m.length();
+    let h = l / panels as f64;
+    let mut sum = 0.0;
+    for p in 0..panels {
+        let mid = (p as f64 + 0.5) * h;
+        for (x, w) in X.iter().zip(W) {
+            let s = mid + 0.5 * h * x;
+            sum += w * 0.5 * h * m.q(s) * transparency(m, s, l);
+        }
+    }
+    i0 * transparency(m, 0.0, l) + sum
+}
+
+/// Where a rule samples the medium inside each segment, and how it forms cᵢ.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Rule {
+    /// The lecture's Riemann sum at each segment's start: Tᵢ ≈ e^(−k(sᵢ₋₁)Δ), cᵢ ≈ q(sᵢ₋₁)Δ.
+    /// First order.
+    Left,
+    /// The Riemann sum at each segment's end: Tᵢ ≈ e^(−k(sᵢ)Δ), cᵢ ≈ q(sᵢ)Δ. First order.
+    Right,
+    /// The segment form at the midpoint m: Tᵢ = e^(−k(m)Δ), cᵢ = q(m)(1 − Tᵢ)/k(m), which keeps
+    /// the attenuation inside the segment. Second order.
+    Midpoint,
+}
+
+impl Rule {
+    /// Every rule.
+    pub const ALL: [Rule; 3] = [Rule::Left, Rule::Right, Rule::Midpoint];
+
+    /// The name used by `--rule` and in tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            Rule::Left => "left",
+            Rule::Right => "right",
+            Rule::Midpoint => "midpoint",
+        }
+    }
+
+    /// Parses a `--rule` name.
+    pub fn from_name(name: &str) -> Option<Rule> {
+        Rule::ALL.into_iter().find(|r| r.name() == name)
+    }
+
+    /// The expected order p of the global error, O(Δᵖ) on smooth media.
+    pub fn order(self) -> u32 {
+        match self {
+            Rule::Left | Rule::Right => 1,
+            Rule::Midpoint => 2,
+        }
+    }
+
+    /// Where in a segment of unit length the rule samples: 0, 1 or ½.
+    pub fn offset(self) -> f32 {
+        match self {
+            Rule::Left => 0.0,
+            Rule::Right => 1.0,
+            Rule::Midpoint => 0.5,
+        }
+    }
+
+    /// The transparency Tᵢ and colour contribution cᵢ of a segment of length `dx` whose
+    /// sample has absorption `k` and emission `q`.
+    pub fn segment_terms(self, k: f64, q: f64, dx: f64) -> (f64, f64) {
+        let t = (-k * dx).exp();
+        match self {
+            Rule::Left | Rule::Right => (t, q * dx),
+            // (1 − e^(−kΔ))/k, written with expm1 so that k → 0 gives Δ without cancellation.
+            Rule::Midpoint if k * dx > 1e-12 => (t, q * -(-k * dx).exp_m1() / k),
+            Rule::Midpoint => (t, q * dx),
+        }
+    }
+}
+
+/// The exact segment update for constant k and q: I·e^(−kℓ) + q(1 − e^(−kℓ))/k.
+fn segment(i: f64, k: f64, q: f64, len: f64) -> f64 {
+    let (t, c) = Rule::Midpoint.segment_terms(k, q, len);
+    riemann_step(i, t, c)
+}
+
+// ANCHOR: riemann_step
+/// One step of the lecture's subinterval recursion: I(sᵢ) = I(sᵢ₋₁)·Tᵢ + cᵢ.
+#[inline]
+pub fn riemann_step(i_prev: f64, t_i: f64, c_i: f64) -> f64 {
+    i_prev * t_i + c_i
+}
+// ANCHOR_END: riemann_step
+
+/// The segment terms (Tᵢ, cᵢ) for i = 1..n of n equal segments of the medium under `rule`.
+pub fn segments(m: &dyn Medium, n: usize, rule: Rule) -> Vec<(f64, f64)> {
+    let dx = m.length() / n as f64;
+    (0..n)
+        .map(|i| {
+            let s = (i as f64 + rule.offset() as f64) * dx;
+            rule.segment_terms(m.k(s), m.q(s), dx)
+        })
+        .collect()
+}
+
+/// I(D) by the recursion I(sᵢ) = I(sᵢ₋₁)Tᵢ + cᵢ over n equal segments, from I(s₀) = `i0`.
+pub fn integrate(m: &dyn Medium, i0: f64, n: usize, rule: Rule) -> f64 {
+    segments(m, n, rule)
+        .into_iter()
+        .fold(i0, |i, (t, c)| riemann_step(i, t, c))
+}
+
+/// The lecture's closed sum I(D) = Σᵢ₌₀ⁿ cᵢ Πⱼ₌ᵢ₊₁ⁿ Tⱼ with c₀ = I(s₀) = `i0`; `terms[i−1]` is
+/// (Tᵢ, cᵢ).
+pub fn closed_sum(i0: f64, terms: &[(f64, f64)]) -> f64 {
+    let n = terms.len();
+    let c = |i: usize| if i == 0 { i0 } else { terms[i - 1].1 };
+    (0..=n)
+        .map(|i| c(i) * terms[i..].iter().map(|(t, _)| t).product::<f64>())
+        .sum()
+}
+
+/// One row of a convergence study: n segments and each rule's absolute error.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ConvergenceRow {
+    /// Number of segments.
+    pub n: usize,
+    /// |I_n − I_exact| for each rule of the study, in its order.
+    pub errors: Vec<f64>,
+}
+
+/// The error of each rule against the exact answer as n doubles, with the measured orders.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ConvergenceStudy {
+    /// The rules compared.
+    pub rules: Vec<Rule>,
+    /// One row per n, n doubling.
+    pub rows: Vec<ConvergenceRow>,
+}
+
+impl ConvergenceStudy {
+    /// Runs each rule at n = `n0`·2^j for j < `levels` against `m.exact(i0)`.
+    pub fn run(m: &dyn Medium, i0: f64, n0: usize, levels: usize) -> ConvergenceStudy {
+        let exact = m.exact(i0);
+        let rules = Rule::ALL.to_vec();
+        let rows = (0..levels)
+            .map(|j| {
+                let n = n0 << j;
+                let errors = rules
+                    .iter()
+                    .map(|&r| (integrate(m, i0, n, r) - exact).abs())
+                    .collect();
+                ConvergenceRow { n, errors }
+            })
+            .collect();
+        ConvergenceStudy { rules, rows }
+    }
+
+    /// The measured order of each rule: the least-squares slope of −log₂(error) against
+    /// log₂(n) over the last three rows (the asymptotic regime).
+    pub fn measured_orders(&self) -> Vec<f64> {
+        let rows = &self.rows[self.rows.len().saturating_sub(3)..];
+        (0..self.rules.len())
+            .map(|r| {
+                let pts: Vec<(f64, f64)> = rows
+                    .iter()
+                    .map(|row| ((row.n as f64).log2(), -row.errors[r].log2()))
+                    .collect();
+                let mx = pts.iter().map(|p| p.0).sum::<f64>() / pts.len() as f64;
+                let my = pts.iter().map(|p| p.1).sum::<f64>() / pts.len() as f64;
+                let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+                let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+                sxy / sxx
+            })
+            .collect()
+    }
+
+    /// The study as a text table: n, each rule's error, and the measured orders.
+    pub fn table(&self) -> String {
+        let mut out = format!("{:>8}", "n");
+        for r in &self.rules {
+            out += &format!("  {:>12}", r.name());
+        }
+        out.push('\n');
+        for row in &self.rows {
+            out += &format!("{:>8}", row.n);
+            for e in &row.errors {
+                out += &format!("  {e:>12.3e}");
+            }
+            out.push('\n');
+        }
+        out += &format!("{:>8}", "order");
+        for (r, p) in self.rules.iter().zip(self.measured_orders()) {
+            out += &format!("  {:>12}", format!("{p:.2} (exp {})", r.order()));
+        }
+        out.push('\n');
+        out
+    }
+}
+
+/// The smooth medium lessons and figures use: k falls linearly from 2 to 0.5 over a ray of
+/// length 2 while q = 0.8 (τ quadratic, solved with erf).
+pub fn lesson_medium() -> LinearAbsorption {
+    LinearAbsorption {
+        k0: 2.0,
+        k1: 0.5,
+        q: 0.8,
+        length: 2.0,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn closed_forms_agree_with_quadrature() {
+        let le = LinearEmission {
+            k: 1.3,
+            q0: 0.2,
+            q1: 0.9,
+            length: 1.7,
+        };
+        assert!((le.exact(0.4) - quadrature(&le, 0.4, 200)).abs() < 1e-12);
+        let la = LinearAbsorption {
+            k0: 2.0,
+            k1: 0.3,
+            q: 0.6,
+            length: 1.5,
+        };
+        assert!((la.exact(0.4) - quadrature(&la, 0.4, 200)).abs() < 1e-12);
+        let pc = PiecewiseConstant::new(vec![0.0, 1.0, 2.5], vec![0.5, 2.0], vec![0.3, 0.1])
+            .unwrap();
+        assert!((pc.exact(0.4) - quadrature(&pc, 0.4, 2000)).abs() < 1e-3);
+    }
+
+    #[test]
+    fn lesson_medium_orders() {
+        let study = ConvergenceStudy::run(&lesson_medium(), 0.5, 16, 6);
+        let p = study.measured_orders();
+        assert!(
+            (p[0] - 1.0).abs() < 0.1 && (p[1] - 1.0).abs() < 0.1,
+            "{p:?}"
+        );
+        assert!((p[2] - 2.0).abs() < 0.1, "{p:?}");
+    }
+}

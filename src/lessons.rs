@@ -1,0 +1,285 @@
+//! The lessons registry: every lesson once, in the lecture's order, with its stage, program,
+//! figures and viewer toggles. The lesson programs, the figure writer, the tests (and later
+//! the viewer's panel and the book) all read this list.
+
+use crate::camera::{Camera, DEFAULT_VIEW, Projection};
+use crate::classification::{self, PRESETS, TransferFunction};
+use crate::integral::{self, ConvergenceStudy, PiecewiseConstant};
+use crate::plot::{self, PALETTE, Series};
+use crate::reconstruction::Filter;
+use crate::render::{RenderSettings, render};
+use crate::synthetic;
+use glam::Vec3;
+use std::path::{Path, PathBuf};
+
+/// The pipeline stage a lesson teaches.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Stage {
+    /// The volume rendering integral and its Riemann sum (`integral`, `compositing`).
+    Integral,
+    /// Transfer functions (`classification`).
+    Classification,
+    /// Filters between grid nodes (`reconstruction`).
+    Reconstruction,
+}
+
+/// A figure a lesson writes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Figure {
+    /// File name inside the output folder.
+    pub file: &'static str,
+    /// What it shows.
+    pub caption: &'static str,
+}
+
+/// A viewer control of a lesson and the CLI flag that does the same.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Toggle {
+    /// The label in the viewer's lesson panel.
+    pub label: &'static str,
+    /// The `dvrlab render` flag.
+    pub flag: &'static str,
+}
+
+/// One lesson.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Lesson {
+    /// Lesson number, in the lecture's order.
+    pub number: u32,
+    /// Title.
+    pub title: &'static str,
+    /// The stage it teaches.
+    pub stage: Stage,
+    /// The `src/` modules holding the stage.
+    pub modules: &'static [&'static str],
+    /// The example program (`cargo run --release --example NAME`), at `lessons/NAME.rs`.
+    pub program: &'static str,
+    /// Figures the program writes.
+    pub figures: &'static [Figure],
+    /// Viewer toggles.
+    pub toggles: &'static [Toggle],
+}
+
+/// Every lesson, in the lecture's order.
+pub const LESSONS: &[Lesson] = &[
+    Lesson {
+        number: 1,
+        title: "The volume rendering integral and its Riemann sum",
+        stage: Stage::Integral,
+        modules: &["integral", "compositing", "render"],
+        program: "lesson01_integral",
+        figures: &[
+            Figure {
+                file: "integral-convergence.png",
+                caption: "error against n for the left, right and midpoint rules on a smooth medium",
+            },
+            Figure {
+                file: "integral-piecewise.png",
+                caption: "error against n on a piecewise-constant medium: first order for every rule",
+            },
+        ],
+        toggles: &[
+            Toggle {
+                label: "Step size Δ/Δ₀",
+                flag: "--step",
+            },
+            Toggle {
+                label: "Sample rule",
+                flag: "--rule",
+            },
+        ],
+    },
+    Lesson {
+        number: 2,
+        title: "Classification",
+        stage: Stage::Classification,
+        modules: &["classification"],
+        program: "lesson02_classification",
+        figures: &[
+            Figure {
+                file: "tf-spectrum.png",
+                caption: "the default transfer function: colour bar and opacity",
+            },
+            Figure {
+                file: "classification-presets.png",
+                caption: "Marschner–Lobb under each preset",
+            },
+        ],
+        toggles: &[Toggle {
+            label: "Transfer function",
+            flag: "--tf",
+        }],
+    },
+    Lesson {
+        number: 3,
+        title: "Reconstruction",
+        stage: Stage::Reconstruction,
+        modules: &["reconstruction", "synthetic"],
+        program: "lesson03_reconstruction",
+        figures: &[
+            Figure {
+                file: "reconstruction-slices.png",
+                caption: "the mid-z slice of Marschner–Lobb 41³ upsampled 4× by each filter, beside the analytic function",
+            },
+            Figure {
+                file: "reconstruction-renders.png",
+                caption: "Marschner–Lobb 41³ rendered with each filter",
+            },
+        ],
+        toggles: &[Toggle {
+            label: "Filter",
+            flag: "--filter",
+        }],
+    },
+];
+
+/// The lesson with this number.
+pub fn lesson(number: u32) -> Option<&'static Lesson> {
+    LESSONS.iter().find(|l| l.number == number)
+}
+
+/// Renders Marschner–Lobb 41³ at `size`² from the default view.
+fn ml_render(tf: &TransferFunction, filter: Filter, size: u32) -> image::RgbImage {
+    let field = synthetic::marschner_lobb_volume(synthetic::ML_DEFAULT_N)
+        .normalized(None)
+        .expect("the data's own range is valid");
+    let g = field.grid();
+    let cam = Camera::fit(
+        DEFAULT_VIEW,
+        Projection::Perspective,
+        g.box_max(),
+        g.spacing(),
+        size,
+        size,
+    );
+    let settings = RenderSettings {
+        filter,
+        ..RenderSettings::default()
+    };
+    render(&field, &tf.lut(1024), &cam, &settings, &|_| {})
+        .0
+        .to_rgb8()
+}
+
+fn study_plot(title: &str, study: &ConvergenceStudy) -> image::RgbImage {
+    let series: Vec<Series> = study
+        .rules
+        .iter()
+        .enumerate()
+        .map(|(r, rule)| {
+            let (cr, cg, cb) = PALETTE[r];
+            Series {
+                name: format!("{} (order {})", rule.name(), rule.order()),
+                color: plot::rgb(cr, cg, cb),
+                points: study
+                    .rows
+                    .iter()
+                    .map(|row| (row.n as f64, row.errors[r]))
+                    .collect(),
+            }
+        })
+        .collect();
+    plot::loglog(title, "segments n", "|I_n - I(D)|", &series)
+}
+
+/// The piecewise-constant medium lesson 1 uses: three pieces with breaks off the grid.
+pub fn lesson_piecewise_medium() -> PiecewiseConstant {
+    PiecewiseConstant::new(
+        vec![0.0, 0.7 / 3.0, 1.3, 2.0],
+        vec![0.5, 3.0, 1.0],
+        vec![0.2, 1.0, 0.4],
+    )
+    .expect("valid pieces")
+}
+
+/// The figures of `lesson`, in the order of its registry entry.
+pub fn figures(lesson: &Lesson) -> Vec<image::RgbImage> {
+    match lesson.stage {
+        Stage::Integral => vec![
+            study_plot(
+                "Smooth medium: k falls 2 -> 0.5, q = 0.8, I0 = 0.5",
+                &ConvergenceStudy::run(&integral::lesson_medium(), 0.5, 4, 11),
+            ),
+            study_plot(
+                "Piecewise-constant medium (3 pieces), I0 = 0.5",
+                &ConvergenceStudy::run(&lesson_piecewise_medium(), 0.5, 4, 11),
+            ),
+        ],
+        Stage::Classification => {
+            let default =
+                classification::preset(classification::DEFAULT_PRESET).expect("exists");
+            let renders = PRESETS
+                .iter()
+                .map(|p| {
+                    let tf = classification::preset(p.name).expect("exists");
+                    (p.name.to_string(), ml_render(&tf, Filter::Trilinear, 160))
+                })
+                .collect::<Vec<_>>();
+            vec![
+                plot::tf_picture(&default, "spectrum (default preset)"),
+                plot::panels(&renders),
+            ]
+        }
+        Stage::Reconstruction => {
+            let n = synthetic::ML_DEFAULT_N;
+            let field = synthetic::marschner_lobb_volume(n)
+                .normalized(Some((0.0, 1.0)))
+                .expect("valid");
+            let up = 4u32;
+            let side = (n as u32 - 1) * up + 1;
+            let z = (n / 2) as f32;
+            let slice = |f: &dyn Fn(Vec3) -> f32| {
+                image::RgbImage::from_fn(side, side, |x, y| {
+                    let p =
+                        Vec3::new(x as f32 / up as f32, (side - 1 - y) as f32 / up as f32, z);
+                    let v = (f(p).clamp(0.0, 1.0) * 255.0).round() as u8;
+                    image::Rgb([v, v, v])
+                })
+            };
+            let mut slices = vec![(
+                "analytic".to_string(),
+                slice(&|p| {
+                    synthetic::marschner_lobb(synthetic::unit_cube_from_voxel(n, p)) as f32
+                }),
+            )];
+            let mut renders = Vec::new();
+            let tf = classification::preset(classification::DEFAULT_PRESET).expect("exists");
+            for filter in Filter::ALL {
+                slices.push((
+                    filter.name().to_string(),
+                    slice(&|p| filter.sample(&field, p)),
+                ));
+                renders.push((filter.name().to_string(), ml_render(&tf, filter, 160)));
+            }
+            vec![plot::panels(&slices), plot::panels(&renders)]
+        }
+    }
+}
+
+/// Writes the figures of `lesson` into `dir` (created if missing); returns their paths.
+pub fn write_figures(lesson: &Lesson, dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
+    std::fs::create_dir_all(dir)?;
+    let images = figures(lesson);
+    anyhow::ensure!(
+        images.len() == lesson.figures.len(),
+        "lesson {} makes {} figures but lists {}",
+        lesson.number,
+        images.len(),
+        lesson.figures.len()
+    );
+    let mut paths = Vec::new();
+    for (fig, img) in lesson.figures.iter().zip(images) {
+        let path = dir.join(fig.file);
+        img.save_with_format(&path, image::ImageFormat::Png)?;
+        paths.push(path);
+    }
+    Ok(paths)
+}
+
+/// The output folder of a lesson program: its first argument, else `dvrlab-out/<program>`.
+pub fn output_dir(lesson: &Lesson) -> PathBuf {
+    std::env::args_os()
+        .nth(1)
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new("dvrlab-out").join(lesson.program))
+}

@@ -1,0 +1,22 @@
+//! dvrlab: a teaching direct volume renderer that follows J. Clyne's lecture *Scalar Data
+//! Visualization for Volumetric (3D) Fields* (NCAR, 2008), one stage per module.
+//!
+//! The pipeline, in the lecture's order: [`integral`] (the emission–absorption integral and
+//! its Riemann sum), [`classification`] (transfer functions), [`reconstruction`] (filters),
+//! [`compositing`], and the CPU ray caster in [`render`] that composes them. [`volume`],
+//! [`io`], [`synthetic`] and [`camera`] supply the data and the view; [`lessons`] lists the
+//! lessons every program, figure and test reads.
+
+pub mod bench;
+pub mod camera;
+pub mod classification;
+pub mod compositing;
+pub mod info;
+pub mod integral;
+pub mod io;
+pub mod lessons;
+pub mod plot;
+pub mod reconstruction;
+pub mod render;
+pub mod synthetic;
+pub mod volume;

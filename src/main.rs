@@ -1,0 +1,356 @@
+//! The `dvrlab` command line: `render`, `info` and `bench`. With no subcommand it renders the
+//! built-in Marschner–Lobb volume (the main job until the viewer exists).
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Parser, Subcommand};
+use dvrlab::camera::{AxisView, Camera, Projection, View};
+use dvrlab::classification::{DEFAULT_PRESET, PRESETS, TransferFunction};
+use dvrlab::integral::Rule;
+use dvrlab::io::{self, DEFAULT_MAX_VOXELS, Endian, LoadOptions, RawLayout, VolumeSpec};
+use dvrlab::reconstruction::Filter;
+use dvrlab::render::{RenderSettings, render};
+use dvrlab::volume::{Volume, VoxelType};
+use glam::Vec3;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "dvrlab",
+    version,
+    about = "A teaching direct volume renderer (Clyne, NCAR 2008)."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render a volume to a PNG with the CPU ray caster.
+    Render(RenderArgs),
+    /// Print a volume's dims, type, spacing, value range, NaN count and histogram.
+    Info {
+        /// A .nrrd/.nhdr, .nii/.nii.gz or raw file, or a built-in spec (sphere:N, marschner-lobb:N).
+        file: String,
+        #[command(flatten)]
+        load: LoadArgs,
+    },
+    /// Time the CPU ray caster on Marschner–Lobb N³ at 512×512, step 0.5, composite.
+    Bench {
+        /// Marschner–Lobb resolution.
+        #[arg(long, default_value_t = 256)]
+        n: usize,
+        /// Image side in pixels.
+        #[arg(long, default_value_t = 512)]
+        size: u32,
+        /// Timed frames after one warm-up frame.
+        #[arg(long, default_value_t = 5)]
+        frames: usize,
+    },
+}
+
+/// How to read the volume.
+#[derive(Args, Clone)]
+struct LoadArgs {
+    /// Raw files: dims X,Y,Z (x fastest). Giving it reads the file as headerless raw.
+    #[arg(long, value_parser = parse_dims)]
+    dims: Option<[usize; 3]>,
+    /// Raw files: element type (int8, uint8, int16, uint16, int32, uint32, float32, float64).
+    #[arg(long = "type", value_parser = parse_type)]
+    voxel_type: Option<VoxelType>,
+    /// Raw files: byte order.
+    #[arg(long, value_parser = ["little", "big"], default_value = "little")]
+    endian: String,
+    /// Raw files: voxel spacing SX,SY,SZ.
+    #[arg(long, value_parser = parse_vec3, default_value = "1,1,1")]
+    spacing: Vec3,
+    /// Raw files: bytes to skip before the data.
+    #[arg(long, default_value_t = 0)]
+    header_bytes: u64,
+    /// Refuse volumes with more voxels than this (checked before allocating).
+    #[arg(long, default_value_t = DEFAULT_MAX_VOXELS)]
+    max_voxels: u64,
+}
+
+#[derive(Args)]
+struct RenderArgs {
+    /// sphere:N (distance from the centre of [−1,1]³ on N³ nodes), marschner-lobb:N
+    /// (f_M = 6, α = 0.25 on [−1,1]³; N = 41 if omitted), a .nrrd/.nhdr or .nii/.nii.gz file,
+    /// or a headerless raw file with --dims and --type.
+    #[arg(long, default_value = "marschner-lobb:41")]
+    volume: String,
+    /// Output PNG (RGB, round(255·clamp(C)), no gamma).
+    #[arg(long, default_value = "marschner-lobb.png")]
+    out: PathBuf,
+    /// A preset name or a TF .json file. Presets: see the long help (--help).
+    #[arg(long, default_value = DEFAULT_PRESET, long_help = tf_help())]
+    tf: String,
+    /// An axis view (+x, -x, +y, -y, +z, -z; never mirrored). Overrides --azimuth/--elevation.
+    #[arg(long, value_parser = ["+x", "-x", "+y", "-y", "+z", "-z"], allow_hyphen_values = true)]
+    view: Option<String>,
+    /// Orbit view: degrees from +x toward +y.
+    #[arg(long, default_value_t = 30.0, allow_hyphen_values = true)]
+    azimuth: f32,
+    /// Orbit view: degrees toward +z (world up), in [−90, 90].
+    #[arg(long, default_value_t = 20.0, allow_hyphen_values = true)]
+    elevation: f32,
+    /// Image size WxH, or `voxels` (axis views only: one pixel per voxel column).
+    #[arg(long, default_value = "512x512")]
+    size: String,
+    /// Segment length Δ in units of Δ₀ = the smallest voxel spacing.
+    #[arg(long, default_value_t = 0.5)]
+    step: f32,
+    /// Reconstruction filter: nearest, trilinear, catmull-rom (interpolating cubic) or
+    /// b-spline (smoothing cubic).
+    #[arg(long, default_value = "trilinear", value_parser = ["nearest", "trilinear", "catmull-rom", "b-spline"])]
+    filter: String,
+    /// Where each segment is sampled: left (its start, the lecture's Riemann sum), midpoint or right.
+    #[arg(long, default_value = "left", value_parser = ["left", "midpoint", "right"])]
+    rule: String,
+    /// Data range LO,HI (data units) mapped to s ∈ [0,1]; default: the data's finite min and max.
+    #[arg(long, value_parser = parse_range, allow_hyphen_values = true)]
+    range: Option<(f64, f64)>,
+    /// Projection; default: perspective for orbit views, orthographic for axis views.
+    #[arg(long, value_parser = ["ortho", "perspective"])]
+    projection: Option<String>,
+    /// Transfer-function lookup-table entries.
+    #[arg(long, default_value_t = 1024)]
+    lut: usize,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+    #[command(flatten)]
+    load: LoadArgs,
+}
+
+fn tf_help() -> String {
+    let mut s = String::from(
+        "A preset name or a TF .json file (format version 1: \
+        {\"points\": [{\"s\": 0, \"rgba\": [r,g,b,a]}, …]}, s non-decreasing in [0,1]). Presets:",
+    );
+    for p in PRESETS {
+        s += &format!("\n  {:<9} {}", p.name, p.description);
+    }
+    s
+}
+
+fn parse_triple<T: std::str::FromStr>(text: &str, what: &str) -> Result<[T; 3], String> {
+    let parts: Vec<&str> = text.split(',').collect();
+    if parts.len() != 3 {
+        return Err(format!("expected {what} as three comma-separated numbers"));
+    }
+    let mut out = Vec::with_capacity(3);
+    for p in parts {
+        out.push(
+            p.trim()
+                .parse::<T>()
+                .map_err(|_| format!("{p:?} is not a valid {what} component"))?,
+        );
+    }
+    out.try_into().map_err(|_| "three parts".to_string())
+}
+
+fn parse_dims(text: &str) -> Result<[usize; 3], String> {
+    let dims = parse_triple::<usize>(text, "dims")?;
+    if dims.contains(&0) {
+        return Err("dims must be ≥ 1".into());
+    }
+    Ok(dims)
+}
+
+fn parse_vec3(text: &str) -> Result<Vec3, String> {
+    let v = parse_triple::<f32>(text, "spacing")?;
+    let v = Vec3::from_array(v);
+    if !(v.is_finite() && v.min_element() > 0.0) {
+        return Err("spacing must be finite and > 0".into());
+    }
+    Ok(v)
+}
+
+fn parse_type(text: &str) -> Result<VoxelType, String> {
+    VoxelType::from_name(text).ok_or_else(|| {
+        let names: Vec<_> = VoxelType::ALL.iter().map(|t| t.name()).collect();
+        format!("unknown type {text:?} (types: {})", names.join(", "))
+    })
+}
+
+fn parse_range(text: &str) -> Result<(f64, f64), String> {
+    let parts: Vec<&str> = text.split(',').collect();
+    let [lo, hi] = parts[..] else {
+        return Err("expected LO,HI".into());
+    };
+    let lo: f64 = lo
+        .trim()
+        .parse()
+        .map_err(|_| format!("{lo:?} is not a number"))?;
+    let hi: f64 = hi
+        .trim()
+        .parse()
+        .map_err(|_| format!("{hi:?} is not a number"))?;
+    if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+        return Err("the range must be finite with LO < HI".into());
+    }
+    Ok((lo, hi))
+}
+
+impl LoadArgs {
+    fn options(&self) -> Result<LoadOptions> {
+        let raw = match (self.dims, self.voxel_type) {
+            (Some(dims), Some(voxel_type)) => Some(RawLayout {
+                dims,
+                voxel_type,
+                endian: Endian::from_name(&self.endian).expect("clap checked the name"),
+                spacing: self.spacing,
+                header_bytes: self.header_bytes,
+            }),
+            (None, None) => None,
+            _ => bail!("a raw file needs both --dims X,Y,Z and --type T"),
+        };
+        Ok(LoadOptions {
+            max_voxels: self.max_voxels,
+            raw,
+        })
+    }
+
+    fn load(&self, spec: &str) -> Result<(Volume, io::SourceInfo)> {
+        let spec = VolumeSpec::parse(spec)?;
+        Ok(io::load(&spec, &self.options()?)?)
+    }
+}
+
+fn run_render(args: &RenderArgs) -> Result<()> {
+    // Check every flag before loading anything.
+    if !(args.step.is_finite() && args.step > 0.0) {
+        bail!(
+            "--step must be a finite number > 0 (units of Δ₀), got {}",
+            args.step
+        );
+    }
+    if !(2..=1 << 20).contains(&args.lut) {
+        bail!(
+            "--lut must be between 2 and 1048576 entries, got {}",
+            args.lut
+        );
+    }
+    if !(-90.0..=90.0).contains(&args.elevation) || !args.azimuth.is_finite() {
+        bail!("--elevation must lie in [-90, 90] and --azimuth must be finite");
+    }
+    let view = match &args.view {
+        Some(v) => View::Axis(AxisView::from_name(v).expect("clap checked the name")),
+        None => View::Orbit {
+            azimuth: args.azimuth,
+            elevation: args.elevation,
+        },
+    };
+    let tf = TransferFunction::preset_or_file(&args.tf)?;
+    let filter = Filter::from_name(&args.filter).expect("clap checked the name");
+    let rule = Rule::from_name(&args.rule).expect("clap checked the name");
+    let projection = match (args.projection.as_deref(), view) {
+        (Some("ortho"), _) | (None, View::Axis(_)) => Projection::Orthographic,
+        _ => Projection::Perspective,
+    };
+
+    let (volume, _) = args.load.load(&args.volume)?;
+    let field = volume.normalized(args.range)?;
+    if field.non_finite() > 0 {
+        eprintln!(
+            "warning: {} NaN or infinite voxels are rendered as empty",
+            field.non_finite()
+        );
+    }
+    let g = *field.grid();
+    let (width, height) = match (args.size.as_str(), view) {
+        ("voxels", View::Axis(axis)) => {
+            let (right, up, _) = axis.basis();
+            let dims = g.dims();
+            let along = |d: Vec3| dims[d.abs().max_position()] as u32;
+            (along(right), along(up))
+        }
+        ("voxels", View::Orbit { .. }) => bail!("--size voxels needs an axis view (--view)"),
+        (s, _) => parse_size(s)?,
+    };
+    let camera = Camera::fit(view, projection, g.box_max(), g.spacing(), width, height);
+    let settings = RenderSettings {
+        step: args.step,
+        filter,
+        rule,
+        ..RenderSettings::default()
+    };
+
+    let bar = if args.quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(width as u64 * height as u64)
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} rendering {bar:40} {percent}% {elapsed}")
+            .expect("valid template"),
+    );
+    let (image, stats) = render(&field, &tf.lut(args.lut), &camera, &settings, &|done| {
+        bar.set_position(done)
+    });
+    bar.finish_and_clear();
+    image
+        .save_png(&args.out)
+        .with_context(|| format!("cannot write {}", args.out.display()))?;
+    eprintln!(
+        "wrote {} ({width}×{height}, {} samples)",
+        args.out.display(),
+        stats.samples
+    );
+    Ok(())
+}
+
+fn parse_size(text: &str) -> Result<(u32, u32)> {
+    let bad = || anyhow::anyhow!("--size must be WxH (each 1…16384) or `voxels`, got {text:?}");
+    let (w, h) = text.split_once('x').ok_or_else(bad)?;
+    let (w, h): (u32, u32) = (w.parse().map_err(|_| bad())?, h.parse().map_err(|_| bad())?);
+    if !(1..=16384).contains(&w) || !(1..=16384).contains(&h) {
+        return Err(bad());
+    }
+    Ok((w, h))
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Some(Command::Render(args)) => run_render(&args),
+        None => {
+            // The main job until the viewer exists: the built-in Marschner–Lobb volume.
+            match Cli::parse_from(["dvrlab", "render"]).command {
+                Some(Command::Render(args)) => run_render(&args),
+                _ => unreachable!("\"render\" parses as the render subcommand"),
+            }
+        }
+        Some(Command::Info { file, load }) => {
+            let (volume, source) = load.load(&file)?;
+            print!("{}", dvrlab::info::report(&file, &volume, &source));
+            Ok(())
+        }
+        Some(Command::Bench { n, size, frames }) => {
+            if !(2..=1024).contains(&n) || !(1..=16384).contains(&size) || frames == 0 {
+                bail!("bench needs 2 ≤ n ≤ 1024, 1 ≤ size ≤ 16384 and frames ≥ 1");
+            }
+            let row = dvrlab::bench::marschner_lobb(n, size, frames);
+            println!("workload        {}", row.workload);
+            println!("median          {:.1} ms", row.median_ms);
+            println!("samples/s       {:.3e}", row.samples_per_s);
+            println!("rays, samples   {}, {}", row.stats.rays, row.stats.samples);
+            println!("threads         {}", row.threads);
+            println!("frames          {frames} (after 1 warm-up)");
+            Ok(())
+        }
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
