@@ -164,9 +164,9 @@ pub struct Camera {
 impl Camera {
     /// A camera that fits the box [0, `box_max`] into a `width`×`height` image from `view`.
     ///
-    /// Axis views frame the voxel footprint [−s/2, (n − ½)s] of both image axes, so with one
-    /// pixel per voxel column (`--size voxels`) every pixel centre lies on a node column.
-    /// Orbit views fit the box's bounding sphere. `spacing` is the voxel spacing.
+    /// Axis views frame the voxel footprint [−s/2, (n − ½)s] of both image axes with square
+    /// pixels (see [`Camera::voxel_columns`] for one pixel per voxel column). Orbit views fit
+    /// the box's bounding sphere. `spacing` is the voxel spacing.
     pub fn fit(
         view: View,
         projection: Projection,
@@ -238,6 +238,30 @@ impl Camera {
             projection,
             width,
             height,
+        }
+    }
+
+    /// An orthographic axis view with one pixel per voxel column (`--size voxels`): the image
+    /// is as many pixels wide and high as the grid has nodes along the view's right and up
+    /// axes, and each pixel centre lies on a node column. Pixels are not square where the two
+    /// spacings differ.
+    pub fn voxel_columns(axis: AxisView, dims: [usize; 3], spacing: Vec3) -> Camera {
+        let (right, up, forward) = axis.basis();
+        let (ra, ua) = (right.abs().max_position(), up.abs().max_position());
+        let n = Vec3::new(dims[0] as f32, dims[1] as f32, dims[2] as f32);
+        let box_max = (n - Vec3::ONE) * spacing;
+        let footprint = n * spacing;
+        let centre = 0.5 * box_max;
+        let radius = footprint.length() / 2.0;
+        Camera {
+            eye: centre - forward * (radius + 1.0),
+            right,
+            up,
+            forward,
+            half_extent: (footprint[ra] / 2.0, footprint[ua] / 2.0),
+            projection: Projection::Orthographic,
+            width: dims[ra] as u32,
+            height: dims[ua] as u32,
         }
     }
 

@@ -261,17 +261,17 @@ fn run_render(args: &RenderArgs) -> Result<()> {
         );
     }
     let g = *field.grid();
-    let (width, height) = match (args.size.as_str(), view) {
-        ("voxels", View::Axis(axis)) => {
-            let (right, up, _) = axis.basis();
-            let dims = g.dims();
-            let along = |d: Vec3| dims[d.abs().max_position()] as u32;
-            (along(right), along(up))
+    let camera = match (args.size.as_str(), view) {
+        ("voxels", View::Axis(axis)) if projection == Projection::Orthographic => {
+            Camera::voxel_columns(axis, g.dims(), g.spacing())
         }
-        ("voxels", View::Orbit { .. }) => bail!("--size voxels needs an axis view (--view)"),
-        (s, _) => parse_size(s)?,
+        ("voxels", _) => bail!("--size voxels needs an orthographic axis view (--view)"),
+        (s, _) => {
+            let (width, height) = parse_size(s)?;
+            Camera::fit(view, projection, g.box_max(), g.spacing(), width, height)
+        }
     };
-    let camera = Camera::fit(view, projection, g.box_max(), g.spacing(), width, height);
+    let (width, height) = (camera.width, camera.height);
     let settings = RenderSettings {
         step: args.step,
         filter,
