@@ -320,14 +320,9 @@ mod tests {
     fn voxel_size_pixels_sit_on_node_columns() {
         let spacing = Vec3::new(1.0, 2.0, 1.0);
         let box_max = Vec3::new(4.0, 6.0, 9.0);
-        let cam = Camera::fit(
-            View::Axis(AxisView::PosZ),
-            Projection::Orthographic,
-            box_max,
-            spacing,
-            5,
-            4,
-        );
+        assert_eq!(box_max, Vec3::new(4.0, 6.0, 9.0));
+        let cam = Camera::voxel_columns(AxisView::PosZ, [5, 4, 10], spacing);
+        assert_eq!((cam.width, cam.height), (5, 4));
         for px in 0..5 {
             let r = cam.ray(px, 0);
             assert!((r.origin.x - px as f32).abs() < 1e-5);

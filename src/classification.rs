@@ -13,7 +13,7 @@
 //! reference length Δ₀ (the smallest voxel spacing).
 
 use glam::Vec4;
-use serde::de::{self, SeqAccess, Visitor};
+use serde::de::{self, DeserializeSeed, MapAccess, SeqAccess, Visitor};
 use serde::{Deserialize, Deserializer, Serialize};
 use std::fmt;
 use std::path::Path;
@@ -89,25 +89,46 @@ fn check_order(prev: &ControlPoint, p: &ControlPoint) -> Result<(), String> {
     Ok(())
 }
 
-impl<'de> Deserialize<'de> for ControlPoint {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        #[derive(Deserialize)]
-        #[serde(deny_unknown_fields)]
-        struct Raw {
-            s: f32,
-            rgba: [f32; 4],
+/// Reads one control point and checks it against the format's rules and the point before
+/// it inside the point's own map, so that an error carries the position of that point.
+struct PointSeed(Option<ControlPoint>);
+
+impl<'de> DeserializeSeed<'de> for PointSeed {
+    type Value = ControlPoint;
+    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<ControlPoint, D::Error> {
+        d.deserialize_struct("ControlPoint", &["s", "rgba"], self)
+    }
+}
+
+impl<'de> Visitor<'de> for PointSeed {
+    type Value = ControlPoint;
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("a control point {\"s\": …, \"rgba\": [r, g, b, a]}")
+    }
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<ControlPoint, A::Error> {
+        let (mut s, mut rgba) = (None, None);
+        while let Some(key) = map.next_key::<String>()? {
+            match key.as_str() {
+                "s" if s.is_none() => s = Some(map.next_value::<f32>()?),
+                "rgba" if rgba.is_none() => rgba = Some(map.next_value::<[f32; 4]>()?),
+                "s" | "rgba" => {
+                    return Err(de::Error::custom(format!("duplicate field `{key}`")));
+                }
+                other => return Err(de::Error::unknown_field(other, &["s", "rgba"])),
+            }
         }
-        let raw = Raw::deserialize(d)?;
-        let p = ControlPoint {
-            s: raw.s,
-            rgba: raw.rgba,
-        };
+        let s = s.ok_or_else(|| de::Error::missing_field("s"))?;
+        let rgba = rgba.ok_or_else(|| de::Error::missing_field("rgba"))?;
+        let p = ControlPoint { s, rgba };
         check_point(&p).map_err(de::Error::custom)?;
+        if let Some(prev) = &self.0 {
+            check_order(prev, &p).map_err(de::Error::custom)?;
+        }
         Ok(p)
     }
 }
 
-/// The point list, validated while it is read so that an error carries its position.
+/// The point list, validated while it is read.
 struct Points(Vec<ControlPoint>);
 
 impl<'de> Deserialize<'de> for Points {
@@ -120,10 +141,7 @@ impl<'de> Deserialize<'de> for Points {
             }
             fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Points, A::Error> {
                 let mut points: Vec<ControlPoint> = Vec::new();
-                while let Some(p) = seq.next_element::<ControlPoint>()? {
-                    if let Some(prev) = points.last() {
-                        check_order(prev, &p).map_err(de::Error::custom)?;
-                    }
+                while let Some(p) = seq.next_element_seed(PointSeed(points.last().copied()))? {
                     points.push(p);
                 }
                 if points.is_empty() {

@@ -29,7 +29,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Render a volume to a PNG with the CPU ray caster.
-    Render(RenderArgs),
+    Render(Box<RenderArgs>),
     /// Print a volume's dims, type, spacing, value range, NaN count and histogram.
     Info {
         /// A .nrrd/.nhdr, .nii/.nii.gz or raw file, or a built-in spec (sphere:N, marschner-lobb:N).
@@ -75,6 +75,7 @@ struct LoadArgs {
 }
 
 #[derive(Args)]
+#[command(allow_negative_numbers = true)]
 struct RenderArgs {
     /// sphere:N (distance from the centre of [−1,1]³ on N³ nodes), marschner-lobb:N
     /// (f_M = 6, α = 0.25 on [−1,1]³; N = 41 if omitted), a .nrrd/.nhdr or .nii/.nii.gz file,

@@ -71,7 +71,7 @@ pub fn marschner_lobb_rms(n: usize, filter: Filter, count: usize) -> f64 {
                 let frac =
                     |a: usize, offset: f64| 1.0 + span * ((a as f64 + offset) / count as f64);
                 let p = Vec3::new(
-                    frac(i, 0.318) as f32,
+                    frac(i, 0.3137) as f32,
                     frac(j, 0.541) as f32,
                     frac(k, 0.779) as f32,
                 );

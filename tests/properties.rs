@@ -17,8 +17,14 @@ use proptest::prelude::*;
 /// Smooth media with k, q and lengths of order one, so that errors at n ≈ 10³ sit far above
 /// f64 rounding (≈1e-15) and far below the pre-asymptotic regime.
 fn linear_absorption() -> impl Strategy<Value = LinearAbsorption> {
-    (0.5f64..3.0, 0.0f64..0.8, 0.1f64..1.0, 0.5f64..3.0)
-        .prop_map(|(k0, f, q, length)| LinearAbsorption { k0, k1: k0 * f, q, length })
+    (0.5f64..3.0, 0.0f64..0.8, 0.1f64..1.0, 0.5f64..3.0).prop_map(|(k0, f, q, length)| {
+        LinearAbsorption {
+            k0,
+            k1: k0 * f,
+            q,
+            length,
+        }
+    })
 }
 
 fn linear_emission() -> impl Strategy<Value = LinearEmission> {
@@ -44,7 +50,10 @@ fn transfer_function() -> impl Strategy<Value = TransferFunction> {
         .prop_flat_map(|mut pts| {
             pts.sort_by(|a, b| a.0.total_cmp(&b.0));
             // Make about one point in four a step by repeating the previous s.
-            (Just(pts.clone()), prop::collection::vec(any::<bool>(), pts.len()))
+            (
+                Just(pts.clone()),
+                prop::collection::vec(any::<bool>(), pts.len()),
+            )
         })
         .prop_map(|(mut pts, dup)| {
             for i in 1..pts.len() {
@@ -52,7 +61,10 @@ fn transfer_function() -> impl Strategy<Value = TransferFunction> {
                     pts[i].0 = pts[i - 1].0;
                 }
             }
-            let points = pts.into_iter().map(|(s, rgba)| ControlPoint { s, rgba }).collect();
+            let points = pts
+                .into_iter()
+                .map(|(s, rgba)| ControlPoint { s, rgba })
+                .collect();
             TransferFunction::new(points).unwrap()
         })
 }
@@ -81,7 +93,11 @@ fn check_orders(m: &dyn Medium, i0: f64, scale: f64) -> Result<(), TestCaseError
             continue;
         }
         let measured = (e1 / e2).log2();
-        prop_assert!((measured - p as f64).abs() < 0.1, "{}: measured {measured}", rule.name());
+        prop_assert!(
+            (measured - p as f64).abs() < 0.1,
+            "{}: measured {measured}",
+            rule.name()
+        );
     }
     Ok(())
 }
@@ -226,13 +242,19 @@ proptest! {
 // ---- Lesson 3: reconstruction -------------------------------------------------------------
 
 fn small_field() -> impl Strategy<Value = ScalarField> {
-    (2usize..6, 2usize..6, 2usize..6, 0.2f32..3.0, 0.2f32..3.0, 0.2f32..3.0).prop_flat_map(
-        |(nx, ny, nz, sx, sy, sz)| {
+    (
+        2usize..6,
+        2usize..6,
+        2usize..6,
+        0.2f32..3.0,
+        0.2f32..3.0,
+        0.2f32..3.0,
+    )
+        .prop_flat_map(|(nx, ny, nz, sx, sy, sz)| {
             prop::collection::vec(0.0f32..=1.0, nx * ny * nz).prop_map(move |s| {
                 ScalarField::from_s([nx, ny, nz], Vec3::new(sx, sy, sz), s).unwrap()
             })
-        },
-    )
+        })
 }
 
 proptest! {
@@ -271,6 +293,10 @@ proptest! {
 fn marschner_lobb_errors_are_ordered() {
     use dvrlab::synthetic::marschner_lobb_rms;
     let e = |f| marschner_lobb_rms(41, f, 16);
-    let (nearest, tent, cubic) = (e(Filter::Nearest), e(Filter::Trilinear), e(Filter::CatmullRom));
+    let (nearest, tent, cubic) = (
+        e(Filter::Nearest),
+        e(Filter::Trilinear),
+        e(Filter::CatmullRom),
+    );
     assert!(nearest > tent && tent > cubic, "{nearest} {tent} {cubic}");
 }

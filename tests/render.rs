@@ -11,14 +11,23 @@ use glam::Vec3;
 use std::path::{Path, PathBuf};
 
 fn constant_tf(rgb: [f32; 3], alpha: f32) -> TransferFunction {
-    TransferFunction::new(vec![ControlPoint { s: 0.0, rgba: [rgb[0], rgb[1], rgb[2], alpha] }]).unwrap()
+    TransferFunction::new(vec![ControlPoint {
+        s: 0.0,
+        rgba: [rgb[0], rgb[1], rgb[2], alpha],
+    }])
+    .unwrap()
 }
 
 fn axis_camera(field: &ScalarField, axis: AxisView) -> Camera {
     Camera::voxel_columns(axis, field.grid().dims(), field.grid().spacing())
 }
 
-fn draw(field: &ScalarField, tf: &TransferFunction, cam: &Camera, settings: &RenderSettings) -> Image {
+fn draw(
+    field: &ScalarField,
+    tf: &TransferFunction,
+    cam: &Camera,
+    settings: &RenderSettings,
+) -> Image {
     render(field, tf, cam, settings, &|_| {}).0
 }
 
@@ -36,10 +45,18 @@ fn homogeneous_slab_matches_closed_form() {
     let expected = Vec3::from_array(rgb) * (1.0 - t) + t * i0;
     for step in [0.5, 0.7, 1.0, 3.0, 10.0] {
         for rule in dvrlab::integral::Rule::ALL {
-            let settings = RenderSettings { step, background: i0, rule, ..RenderSettings::default() };
+            let settings = RenderSettings {
+                step,
+                background: i0,
+                rule,
+                ..RenderSettings::default()
+            };
             let img = draw(&field, &tf, &axis_camera(&field, AxisView::PosZ), &settings);
             for p in &img.pixels {
-                assert!((*p - expected).abs().max_element() < 1e-5, "step {step}: {p} vs {expected}");
+                assert!(
+                    (*p - expected).abs().max_element() < 1e-5,
+                    "step {step}: {p} vs {expected}"
+                );
             }
         }
     }
@@ -49,14 +66,28 @@ fn homogeneous_slab_matches_closed_form() {
 /// inside, and nothing is NaN: every pixel of a constant volume is the same.
 #[test]
 fn grazing_rays_are_inside() {
-    let field = ScalarField::from_fn([6, 7, 8], Vec3::new(1.0, 2.0, 0.5), |_, _, _| 0.5).unwrap();
+    let field =
+        ScalarField::from_fn([6, 7, 8], Vec3::new(1.0, 2.0, 0.5), |_, _, _| 0.5).unwrap();
     let tf = constant_tf([1.0, 1.0, 1.0], 0.2);
     for axis in AxisView::ALL {
-        let img = draw(&field, &tf, &axis_camera(&field, axis), &RenderSettings::default());
+        let img = draw(
+            &field,
+            &tf,
+            &axis_camera(&field, axis),
+            &RenderSettings::default(),
+        );
         let first = img.pixels[0];
-        assert!(first.x > 0.1, "{}: the corner pixel missed the box", axis.name());
+        assert!(
+            first.x > 0.1,
+            "{}: the corner pixel missed the box",
+            axis.name()
+        );
         for p in &img.pixels {
-            assert!(p.is_finite() && (*p - first).abs().max_element() < 1e-5, "{}", axis.name());
+            assert!(
+                p.is_finite() && (*p - first).abs().max_element() < 1e-5,
+                "{}",
+                axis.name()
+            );
         }
     }
 }
@@ -70,14 +101,31 @@ fn axis_view_at_step_one_samples_nodes() {
     })
     .unwrap();
     let tf = preset("ramp").unwrap();
-    for axis in [AxisView::PosZ, AxisView::NegZ, AxisView::PosX, AxisView::NegX] {
+    for axis in [
+        AxisView::PosZ,
+        AxisView::NegZ,
+        AxisView::PosX,
+        AxisView::NegX,
+    ] {
         let cam = axis_camera(&field, axis);
-        let s = |filter| RenderSettings { step: 1.0, filter, ..RenderSettings::default() };
+        let s = |filter| RenderSettings {
+            step: 1.0,
+            filter,
+            ..RenderSettings::default()
+        };
         let a = draw(&field, &tf, &cam, &s(Filter::Nearest));
         let b = draw(&field, &tf, &cam, &s(Filter::Trilinear));
-        let max = a.pixels.iter().zip(&b.pixels).map(|(x, y)| (*x - *y).abs().max_element()).fold(0.0, f32::max);
+        let max = a
+            .pixels
+            .iter()
+            .zip(&b.pixels)
+            .map(|(x, y)| (*x - *y).abs().max_element())
+            .fold(0.0, f32::max);
         assert!(max < 1e-5, "{}: {max}", axis.name());
-        assert!(a.pixels.iter().any(|p| p.x > 0.05), "a blank image proves nothing");
+        assert!(
+            a.pixels.iter().any(|p| p.x > 0.05),
+            "a blank image proves nothing"
+        );
     }
 }
 
@@ -91,8 +139,14 @@ fn axis_views_put_the_corner_where_the_conventions_say() {
     })
     .unwrap();
     let tf = TransferFunction::new(vec![
-        ControlPoint { s: 0.5, rgba: [0.0; 4] },
-        ControlPoint { s: 0.5, rgba: [1.0, 1.0, 1.0, 1.0] },
+        ControlPoint {
+            s: 0.5,
+            rgba: [0.0; 4],
+        },
+        ControlPoint {
+            s: 0.5,
+            rgba: [1.0, 1.0, 1.0, 1.0],
+        },
     ])
     .unwrap();
     // (view, corner appears on the right?, corner appears at the top?)
@@ -105,12 +159,25 @@ fn axis_views_put_the_corner_where_the_conventions_say() {
         (AxisView::NegY, true, true),
     ];
     for (axis, right, top) in cases {
-        let img = draw(&field, &tf, &axis_camera(&field, axis), &RenderSettings::default());
+        let img = draw(
+            &field,
+            &tf,
+            &axis_camera(&field, axis),
+            &RenderSettings::default(),
+        );
         let (w, h) = (img.width, img.height);
         let x = if right { w - 1 } else { 0 };
         let y = if top { 0 } else { h - 1 };
-        assert!(img.get(x, y).x > 0.5, "{}: corner not at ({x},{y})", axis.name());
-        assert!(img.get(w - 1 - x, h - 1 - y).x < 0.01, "{}: opposite corner lit", axis.name());
+        assert!(
+            img.get(x, y).x > 0.5,
+            "{}: corner not at ({x},{y})",
+            axis.name()
+        );
+        assert!(
+            img.get(w - 1 - x, h - 1 - y).x < 0.01,
+            "{}: opposite corner lit",
+            axis.name()
+        );
     }
 }
 
@@ -118,28 +185,51 @@ fn axis_views_put_the_corner_where_the_conventions_say() {
 /// only (nearest filter) shows the background.
 #[test]
 fn nan_voxels_are_empty() {
-    let field = ScalarField::from_fn([4, 4, 4], Vec3::ONE, |i, j, _| if i == 0 && j == 0 { f32::NAN } else { 0.5 }).unwrap();
+    let field = ScalarField::from_fn([4, 4, 4], Vec3::ONE, |i, j, _| {
+        if i == 0 && j == 0 { f32::NAN } else { 0.5 }
+    })
+    .unwrap();
     let tf = constant_tf([1.0, 0.0, 0.0], 0.5);
     let i0 = Vec3::new(0.0, 0.0, 1.0);
-    let settings = RenderSettings { filter: Filter::Nearest, background: i0, ..RenderSettings::default() };
+    let settings = RenderSettings {
+        filter: Filter::Nearest,
+        background: i0,
+        ..RenderSettings::default()
+    };
     let img = draw(&field, &tf, &axis_camera(&field, AxisView::PosZ), &settings);
     assert!(img.pixels.iter().all(|p| p.is_finite()));
     // Pixel (0, bottom row) looks down the column i = 0, j = 0.
     assert_eq!(img.get(0, 3), i0);
     // Elsewhere three unit lengths of α = 0.5: 1 − 0.5³ = 0.875 of red (f32: 1e-5).
-    assert!((img.get(3, 0) - Vec3::new(0.875, 0.0, 0.125)).abs().max_element() < 1e-5);
+    assert!(
+        (img.get(3, 0) - Vec3::new(0.875, 0.0, 0.125))
+            .abs()
+            .max_element()
+            < 1e-5
+    );
 }
 
 /// Orbit views fit the box: a fully opaque volume leaves the image border at the background
 /// and covers the centre, for perspective and orthographic projections alike.
 #[test]
 fn orbit_views_fit_the_box() {
-    let field = ScalarField::from_fn([10, 20, 5], Vec3::new(1.0, 1.0, 2.0), |_, _, _| 0.5).unwrap();
+    let field =
+        ScalarField::from_fn([10, 20, 5], Vec3::new(1.0, 1.0, 2.0), |_, _, _| 0.5).unwrap();
     let tf = constant_tf([1.0, 1.0, 1.0], 1.0);
     let g = field.grid();
     for projection in [Projection::Perspective, Projection::Orthographic] {
         for (az, el) in [(30.0, 20.0), (0.0, 0.0), (135.0, -60.0), (10.0, 90.0)] {
-            let cam = Camera::fit(View::Orbit { azimuth: az, elevation: el }, projection, g.box_max(), g.spacing(), 48, 32);
+            let cam = Camera::fit(
+                View::Orbit {
+                    azimuth: az,
+                    elevation: el,
+                },
+                projection,
+                g.box_max(),
+                g.spacing(),
+                48,
+                32,
+            );
             let img = draw(&field, &tf, &cam, &RenderSettings::default());
             for x in 0..48 {
                 assert_eq!(img.get(x, 0), Vec3::ZERO, "{projection:?} {az} {el}");
@@ -161,8 +251,14 @@ fn assert_golden(name: &str, img: &Image) {
     let path = dir.join(format!("{name}.png"));
     let actual = img.to_rgb8();
     // An image that is nearly one flat black would pass against a broken golden.
-    let lit = actual.pixels().filter(|p| p.0.iter().any(|&c| c > 16)).count();
-    assert!(lit > (actual.width() * actual.height() / 20) as usize, "{name}: the image is nearly black");
+    let lit = actual
+        .pixels()
+        .filter(|p| p.0.iter().any(|&c| c > 16))
+        .count();
+    assert!(
+        lit > (actual.width() * actual.height() / 20) as usize,
+        "{name}: the image is nearly black"
+    );
     if std::env::var_os("UPDATE_GOLDENS").is_some() {
         std::fs::create_dir_all(&dir).unwrap();
         actual.save(&path).unwrap();
@@ -182,7 +278,9 @@ fn assert_golden(name: &str, img: &Image) {
     if worst > 1 {
         actual.save(dir.join(format!("{name}.new.png"))).unwrap();
         diff.save(dir.join(format!("{name}.diff.png"))).unwrap();
-        panic!("{name}: a channel differs by {worst}/255 from the golden (see {name}.diff.png)");
+        panic!(
+            "{name}: a channel differs by {worst}/255 from the golden (see {name}.diff.png)"
+        );
     }
 }
 
@@ -195,7 +293,14 @@ fn ml_field() -> ScalarField {
 fn golden_marschner_lobb_default_view() {
     let field = ml_field();
     let g = field.grid();
-    let cam = Camera::fit(DEFAULT_VIEW, Projection::Perspective, g.box_max(), g.spacing(), 128, 128);
+    let cam = Camera::fit(
+        DEFAULT_VIEW,
+        Projection::Perspective,
+        g.box_max(),
+        g.spacing(),
+        128,
+        128,
+    );
     let tf = preset(DEFAULT_PRESET).unwrap().lut(1024);
     let img = render(&field, &tf, &cam, &RenderSettings::default(), &|_| {}).0;
     assert_golden("marschner-lobb-default", &img);
@@ -205,9 +310,20 @@ fn golden_marschner_lobb_default_view() {
 fn golden_marschner_lobb_plus_z_catmull_rom_peak() {
     let field = ml_field();
     let tf = preset("peak").unwrap().lut(1024);
-    let settings = RenderSettings { filter: Filter::CatmullRom, step: 0.25, ..RenderSettings::default() };
+    let settings = RenderSettings {
+        filter: Filter::CatmullRom,
+        step: 0.25,
+        ..RenderSettings::default()
+    };
     let g = field.grid();
-    let cam = Camera::fit(View::Axis(AxisView::PosZ), Projection::Orthographic, g.box_max(), g.spacing(), 128, 128);
+    let cam = Camera::fit(
+        View::Axis(AxisView::PosZ),
+        Projection::Orthographic,
+        g.box_max(),
+        g.spacing(),
+        128,
+        128,
+    );
     let img = render(&field, &tf, &cam, &settings, &|_| {}).0;
     assert_golden("marschner-lobb-plus-z-catmull-rom-peak", &img);
 }
@@ -215,7 +331,9 @@ fn golden_marschner_lobb_plus_z_catmull_rom_peak() {
 // ---- Real data -------------------------------------------------------------------------
 
 fn data(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data").join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data")
+        .join(name)
 }
 
 /// Every file in ../shared/data loads with the dims, type and value range its README gives,
@@ -230,28 +348,99 @@ fn shared_data_loads_and_renders() {
         header_bytes: 0,
     };
     // (file, raw layout, dims, type, (min, max) from the README, TF)
-    let cases: [(&str, Option<RawLayout>, [usize; 3], VoxelType, (f64, f64), &str); 5] = [
-        ("engine.nrrd", None, [256, 256, 128], VoxelType::U8, (0.0, 255.0), "ct"),
-        ("vtk_headsq.nrrd", None, [64, 64, 93], VoxelType::U16, (0.0, 3926.0), "ct"),
-        ("itk_t1_head.nii.gz", None, [128, 128, 62], VoxelType::I16, (0.0, 255.0), "ct"),
-        ("mitgcm_global_ocean_theta.nrrd", None, [90, 40, 15], VoxelType::F32, (-2.64, 30.44), "spectrum"),
-        ("mitgcm_deep_convection_T_100x100x50_float32_be.bin", Some(raw), [100, 100, 50], VoxelType::F32, (19.934, 20.007), "spectrum"),
+    type Case = (
+        &'static str,
+        Option<RawLayout>,
+        [usize; 3],
+        VoxelType,
+        (f64, f64),
+        &'static str,
+    );
+    let cases: [Case; 5] = [
+        (
+            "engine.nrrd",
+            None,
+            [256, 256, 128],
+            VoxelType::U8,
+            (0.0, 255.0),
+            "ct",
+        ),
+        (
+            "vtk_headsq.nrrd",
+            None,
+            [64, 64, 93],
+            VoxelType::U16,
+            (0.0, 3926.0),
+            "ct",
+        ),
+        (
+            "itk_t1_head.nii.gz",
+            None,
+            [128, 128, 62],
+            VoxelType::I16,
+            (0.0, 255.0),
+            "ct",
+        ),
+        (
+            "mitgcm_global_ocean_theta.nrrd",
+            None,
+            [90, 40, 15],
+            VoxelType::F32,
+            (-2.64, 30.44),
+            "spectrum",
+        ),
+        (
+            "mitgcm_deep_convection_T_100x100x50_float32_be.bin",
+            Some(raw),
+            [100, 100, 50],
+            VoxelType::F32,
+            (19.934, 20.007),
+            "spectrum",
+        ),
     ];
     for (file, raw, dims, ty, (lo, hi), tf) in cases {
         let path = data(file);
-        let (v, _) = io::load(&VolumeSpec::File(path.clone()), &LoadOptions { raw, ..LoadOptions::default() })
-            .unwrap_or_else(|e| panic!("{file}: {e}"));
+        let (v, _) = io::load(
+            &VolumeSpec::File(path.clone()),
+            &LoadOptions {
+                raw,
+                ..LoadOptions::default()
+            },
+        )
+        .unwrap_or_else(|e| panic!("{file}: {e}"));
         assert_eq!(v.grid().dims(), dims, "{file}");
         assert_eq!(v.voxel_type(), ty, "{file}");
         let st = v.stats();
         // The README rounds to the shown digits: half a unit of the last digit.
         let tol = if hi - lo < 1.0 { 5e-4 } else { 5e-3 };
-        assert!(st.min >= lo - tol && st.min <= lo + tol.max(1.0) && (st.max - hi).abs() <= tol.max((hi - lo) * 1e-3), "{file}: {st:?}");
+        assert!(
+            st.min >= lo - tol
+                && st.min <= lo + tol.max(1.0)
+                && (st.max - hi).abs() <= tol.max((hi - lo) * 1e-3),
+            "{file}: {st:?}"
+        );
         let field = v.normalized(None).unwrap();
         let g = field.grid();
-        let cam = Camera::fit(DEFAULT_VIEW, Projection::Perspective, g.box_max(), g.spacing(), 64, 64);
-        let img = render(&field, &preset(tf).unwrap().lut(1024), &cam, &RenderSettings::default(), &|_| {}).0;
+        let cam = Camera::fit(
+            DEFAULT_VIEW,
+            Projection::Perspective,
+            g.box_max(),
+            g.spacing(),
+            64,
+            64,
+        );
+        let img = render(
+            &field,
+            &preset(tf).unwrap().lut(1024),
+            &cam,
+            &RenderSettings::default(),
+            &|_| {},
+        )
+        .0;
         let lit = img.pixels.iter().filter(|p| p.max_element() > 0.05).count();
-        assert!(lit > 64 * 64 / 20 && lit < 64 * 64, "{file}: {lit} lit pixels");
+        assert!(
+            lit > 64 * 64 / 20 && lit < 64 * 64,
+            "{file}: {lit} lit pixels"
+        );
     }
 }

@@ -1,0 +1,376 @@
+//! `dvrlab` end to end: bad input gets a one-line error and exit code 1 (input) or 2 (usage),
+//! never a panic; good input renders and reports.
+
+use flate2::Compression;
+use flate2::write::GzEncoder;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn dvrlab(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_dvrlab"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+/// Runs `args`, expects exit code `code` and a stderr line containing `needle`, and no panic.
+fn fails_with(args: &[&str], code: i32, needle: &str) {
+    let out = dvrlab(args);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(code), "{args:?}: {stderr}");
+    assert!(
+        stderr.contains(needle),
+        "{args:?}: expected {needle:?} in {stderr}"
+    );
+    assert!(!stderr.contains("panicked"), "{args:?} panicked: {stderr}");
+    if code == 1 {
+        assert_eq!(
+            stderr.trim_end().lines().count(),
+            1,
+            "{args:?}: not one line: {stderr}"
+        );
+    }
+}
+
+fn temp() -> tempfile::TempDir {
+    tempfile::tempdir().unwrap()
+}
+
+fn write(dir: &Path, name: &str, bytes: &[u8]) -> String {
+    let path = dir.join(name);
+    std::fs::write(&path, bytes).unwrap();
+    path.to_str().unwrap().to_string()
+}
+
+fn gzip(bytes: &[u8]) -> Vec<u8> {
+    let mut e = GzEncoder::new(Vec::new(), Compression::default());
+    e.write_all(bytes).unwrap();
+    e.finish().unwrap()
+}
+
+fn nrrd(header_fields: &str, data: &[u8]) -> Vec<u8> {
+    let mut v = format!("NRRD0004\n{header_fields}\n").into_bytes();
+    v.extend_from_slice(data);
+    v
+}
+
+fn render_to(dir: &Path, volume: &str, extra: &[&str]) -> Output {
+    let out = dir.join("out.png");
+    let mut args = vec![
+        "render",
+        "--volume",
+        volume,
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ];
+    args.extend_from_slice(extra);
+    dvrlab(&args)
+}
+
+#[test]
+fn missing_file() {
+    fails_with(
+        &[
+            "render",
+            "--volume",
+            "/no/such/file.nrrd",
+            "--out",
+            "/tmp/x.png",
+        ],
+        1,
+        "/no/such/file.nrrd",
+    );
+    fails_with(&["info", "/no/such/file.nii.gz"], 1, "No such file");
+}
+
+#[test]
+fn bad_nrrd_headers() {
+    let d = temp();
+    let cases: [(&str, Vec<u8>, &str); 8] = [
+        ("magic.nrrd", b"PNG\n".to_vec(), "not a NRRD file"),
+        (
+            "type.nrrd",
+            nrrd(
+                "type: complex\ndimension: 3\nsizes: 1 1 1\nencoding: raw\n",
+                b"x",
+            ),
+            "unsupported type",
+        ),
+        (
+            "enc.nrrd",
+            nrrd(
+                "type: uint8\ndimension: 3\nsizes: 1 1 1\nencoding: bzip2\n",
+                b"x",
+            ),
+            "unsupported encoding",
+        ),
+        (
+            "zero.nrrd",
+            nrrd(
+                "type: uint8\ndimension: 3\nsizes: 0 4 4\nencoding: raw\n",
+                b"",
+            ),
+            "include a zero",
+        ),
+        (
+            "absurd.nrrd",
+            nrrd(
+                "type: uint8\ndimension: 3\nsizes: 100000 100000 100000\nencoding: raw\n",
+                b"x",
+            ),
+            "voxel budget",
+        ),
+        (
+            "short.nrrd",
+            nrrd(
+                "type: uint16\ndimension: 3\nsizes: 4 4 4\nendian: little\nencoding: raw\n",
+                &[0u8; 100],
+            ),
+            "truncated",
+        ),
+        (
+            "long.nrrd",
+            nrrd(
+                "type: uint8\ndimension: 3\nsizes: 2 2 2\nencoding: raw\n",
+                &[0u8; 9],
+            ),
+            "need 8 bytes but the data has 9",
+        ),
+        (
+            "dim2.nrrd",
+            nrrd(
+                "type: uint8\ndimension: 2\nsizes: 2 2\nencoding: raw\n",
+                &[0u8; 4],
+            ),
+            "only 3-D",
+        ),
+    ];
+    for (name, bytes, needle) in cases {
+        let path = write(d.path(), name, &bytes);
+        fails_with(&["info", &path], 1, needle);
+    }
+}
+
+#[test]
+fn gzip_that_ends_early() {
+    let d = temp();
+    let data: Vec<u8> = (0..4096u32).map(|i| (i * 7 % 251) as u8).collect();
+    let gz = gzip(&data);
+    let cut = &gz[..gz.len() / 2];
+    let path = write(
+        d.path(),
+        "cut.nrrd",
+        &nrrd(
+            "type: uint8\ndimension: 3\nsizes: 16 16 16\nencoding: gzip\n",
+            cut,
+        ),
+    );
+    fails_with(&["info", &path], 1, "gzip stream ends early");
+    // A small file whose header claims far more than deflate can expand to is refused before
+    // anything is allocated.
+    let path = write(
+        d.path(),
+        "bomb.nrrd",
+        &nrrd(
+            "type: float\ndimension: 3\nsizes: 1000 1000 100\nendian: little\nencoding: gzip\n",
+            &gz,
+        ),
+    );
+    fails_with(&["info", &path], 1, "more than a gzip stream");
+}
+
+#[test]
+fn nrrd_round_trips_both_endians_and_encodings() {
+    let d = temp();
+    let values: Vec<f32> = (0..24).map(|i| i as f32 * 0.5 - 3.0).collect();
+    let le: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
+    let be: Vec<u8> = values.iter().flat_map(|v| v.to_be_bytes()).collect();
+    for (name, bytes) in [
+        (
+            "le.nrrd",
+            nrrd(
+                "type: float\ndimension: 3\nsizes: 2 3 4\nendian: little\nencoding: raw\n",
+                &le,
+            ),
+        ),
+        (
+            "be.nrrd",
+            nrrd(
+                "type: float\ndimension: 3\nsizes: 2 3 4\nendian: big\nencoding: raw\n",
+                &be,
+            ),
+        ),
+        (
+            "gz.nrrd",
+            nrrd(
+                "type: float\ndimension: 3\nsizes: 2 3 4\nendian: big\nencoding: gzip\n",
+                &gzip(&be),
+            ),
+        ),
+    ] {
+        let path = write(d.path(), name, &bytes);
+        let out = dvrlab(&["info", &path]);
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            out.status.success(),
+            "{name}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(
+            text.contains("2 × 3 × 4") && text.contains("-3 … 8.5"),
+            "{name}: {text}"
+        );
+    }
+    // A detached header (.nhdr) with its data file beside it.
+    write(d.path(), "data.raw", &le);
+    let path = write(d.path(), "det.nhdr", b"NRRD0004\ntype: float\ndimension: 3\nsizes: 2 3 4\nendian: little\nencoding: raw\ndata file: data.raw\n");
+    let out = dvrlab(&["info", &path]);
+    assert!(out.status.success() && String::from_utf8_lossy(&out.stdout).contains("-3 … 8.5"));
+}
+
+#[test]
+fn raw_files_need_the_right_size() {
+    let d = temp();
+    let path = write(d.path(), "v.bin", &[0u8; 100]);
+    fails_with(
+        &["info", &path, "--dims", "5,5,5", "--type", "uint8"],
+        1,
+        "truncated",
+    );
+    fails_with(
+        &["info", &path, "--dims", "3,3,3", "--type", "uint8"],
+        1,
+        "need 27 bytes but the data has 100",
+    );
+    fails_with(
+        &["info", &path, "--dims", "5,5,4", "--type", "cplx"],
+        2,
+        "unknown type",
+    );
+    fails_with(
+        &["info", &path, "--dims", "5,0,4", "--type", "uint8"],
+        2,
+        "dims must be ≥ 1",
+    );
+    fails_with(&["info", &path, "--dims", "5,5,4"], 1, "needs both --dims");
+    fails_with(&["info", &path], 1, "headerless raw");
+    let out = dvrlab(&["info", &path, "--dims", "5,5,4", "--type", "uint8"]);
+    assert!(out.status.success());
+}
+
+#[test]
+fn bad_nifti() {
+    let d = temp();
+    let path = write(d.path(), "short.nii", &[0u8; 100]);
+    fails_with(&["info", &path], 1, "NIfTI header");
+    // The real file, cut in half: a gzip stream that ends early.
+    let real = std::fs::read(data("itk_t1_head.nii.gz")).unwrap();
+    let path = write(d.path(), "cut.nii.gz", &real[..real.len() / 2]);
+    fails_with(&["info", &path], 1, "gzip stream ends early");
+}
+
+#[test]
+fn bad_transfer_functions_and_flags() {
+    let d = temp();
+    let tf = write(d.path(), "bad.json", b"{\"points\": [\n  {\"s\": 0.5, \"rgba\": [0, 0, 0, 0]},\n  {\"s\": 0.1, \"rgba\": [1, 1, 1, 1]}\n]}");
+    let out = render_to(d.path(), "sphere:8", &["--tf", &tf]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        stderr.contains("line 3") && stderr.contains("non-decreasing"),
+        "{stderr}"
+    );
+    let missing = d.path().join("nope.json");
+    let out = render_to(d.path(), "sphere:8", &["--tf", missing.to_str().unwrap()]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read transfer function"));
+    fails_with(
+        &["render", "--tf", "nonesuch"],
+        1,
+        "unknown transfer function preset",
+    );
+    fails_with(&["render", "--step", "0"], 1, "--step");
+    fails_with(&["render", "--step", "-1"], 1, "--step");
+    fails_with(&["render", "--size", "0x10"], 1, "--size");
+    fails_with(&["render", "--size", "voxels"], 1, "axis view");
+    fails_with(&["render", "--range", "5,1"], 2, "LO < HI");
+    fails_with(&["render", "--filter", "sinc"], 2, "invalid value");
+    fails_with(&["render", "--volume", "sphere:1"], 1, "N must be");
+    fails_with(&["render", "--volume", "sphere:100000"], 1, "voxel budget");
+    fails_with(&["render", "--elevation", "100"], 1, "--elevation");
+}
+
+fn data(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data")
+        .join(name)
+}
+
+#[test]
+fn info_reports_the_real_data() {
+    let out = dvrlab(&["info", data("vtk_headsq.nrrd").to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success());
+    for needle in [
+        "64 × 64 × 93",
+        "uint16",
+        "3.2 3.2 1.5",
+        "0 … 3926",
+        "NaN/inf:   0",
+        "histogram",
+    ] {
+        assert!(text.contains(needle), "{needle:?} missing from {text}");
+    }
+    let out = dvrlab(&["info", data("itk_t1_head.nii.gz").to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("128 × 128 × 62")
+            && text.contains("2 2 3")
+            && text.contains("sform_code"),
+        "{text}"
+    );
+}
+
+#[test]
+fn renders_write_pngs() {
+    let d = temp();
+    let out = render_to(
+        d.path(),
+        "marschner-lobb:21",
+        &["--view", "+z", "--filter", "catmull-rom", "--size", "16x16"],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let img = image::open(d.path().join("out.png")).unwrap().to_rgb8();
+    assert_eq!(img.dimensions(), (16, 16));
+    assert!(
+        img.pixels().any(|p| p.0.iter().any(|&c| c > 32)),
+        "the render is black"
+    );
+    // --size voxels gives one pixel per voxel column.
+    let out = render_to(d.path(), "sphere:12", &["--view", "-y", "--size", "voxels"]);
+    assert!(out.status.success());
+    assert_eq!(
+        image::open(d.path().join("out.png"))
+            .unwrap()
+            .to_rgb8()
+            .dimensions(),
+        (12, 12)
+    );
+    let out = dvrlab(&[
+        "render",
+        "--volume",
+        "sphere:8",
+        "--size",
+        "8x8",
+        "--quiet",
+        "--out",
+        "/no/such/dir/x.png",
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot write"));
+}

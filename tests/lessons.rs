@@ -1,0 +1,67 @@
+//! The lessons registry is the one list: every lesson has its program declared in Cargo.toml
+//! at `lessons/<program>.rs`, its stage modules in `src/`, and writes exactly the figures it
+//! lists, none of them blank.
+
+use dvrlab::lessons::{LESSONS, write_figures};
+use std::path::Path;
+
+#[test]
+fn registry_is_numbered_in_order() {
+    for (i, l) in LESSONS.iter().enumerate() {
+        assert_eq!(l.number as usize, i + 1, "{}", l.title);
+        assert!(
+            !l.toggles.is_empty() && !l.figures.is_empty(),
+            "lesson {}",
+            l.number
+        );
+    }
+}
+
+#[test]
+fn programs_and_modules_exist() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let manifest = std::fs::read_to_string(root.join("Cargo.toml")).unwrap();
+    for l in LESSONS {
+        let path = format!("lessons/{}.rs", l.program);
+        assert!(root.join(&path).is_file(), "{path} is missing");
+        let decl = format!("name = \"{}\"\npath = \"{path}\"", l.program);
+        assert!(
+            manifest.contains(&decl),
+            "Cargo.toml does not declare the example {}",
+            l.program
+        );
+        assert!(
+            l.program.starts_with(&format!("lesson{:02}_", l.number)),
+            "{}",
+            l.program
+        );
+        for m in l.modules {
+            assert!(
+                root.join(format!("src/{m}.rs")).is_file(),
+                "lesson {}: src/{m}.rs",
+                l.number
+            );
+        }
+    }
+}
+
+#[test]
+fn every_lesson_writes_its_figures() {
+    let dir = tempfile::tempdir().unwrap();
+    for l in LESSONS {
+        let paths = write_figures(l, dir.path()).unwrap();
+        assert_eq!(paths.len(), l.figures.len());
+        for (p, f) in paths.iter().zip(l.figures) {
+            assert!(p.ends_with(f.file));
+            let img = image::open(p).unwrap().to_rgb8();
+            // Not one flat colour: at least 2 % of pixels differ from the first.
+            let first = *img.get_pixel(0, 0);
+            let varied = img.pixels().filter(|q| **q != first).count();
+            assert!(
+                varied * 50 > (img.width() * img.height()) as usize,
+                "{} is nearly flat",
+                f.file
+            );
+        }
+    }
+}
