@@ -260,8 +260,8 @@ pub fn loglog(title: &str, x_label: &str, y_label: &str, series: &[Series]) -> i
     c.to_rgb8()
 }
 
-/// A picture of a transfer function: a colour bar (the TF's colour composited by its opacity
-/// over a checkerboard) above its opacity curve, with s ticks.
+/// A picture of a transfer function: a colour bar (the TF's colour alone, then composited by
+/// its opacity over a checkerboard) above its opacity curve with the control points, s ticks.
 pub fn tf_picture(tf: &TransferFunction, title: &str) -> image::RgbImage {
     let (w, h) = (640u32, 260u32);
     let (left, top, pw) = (40.0f32, 34.0f32, 560.0f32);
@@ -274,19 +274,24 @@ pub fn tf_picture(tf: &TransferFunction, title: &str) -> image::RgbImage {
         title,
         black,
     );
+    // Two bars: the colour alone, then the colour composited by its opacity over a
+    // checkerboard (what one reference length Δ₀ of the medium looks like).
+    let half = bar_h / 2.0;
     for x in 0..pw as u32 {
         let s = x as f32 / (pw - 1.0);
         let v = tf.eval(s);
-        for y in 0..bar_h as u32 {
+        let q = |ch: f32| (ch.clamp(0.0, 1.0) * 255.0).round() as u8;
+        c.rect(left + x as f32, top, 1.0, half, rgb(q(v.x), q(v.y), q(v.z)));
+        for y in 0..half as u32 {
             let checker = if ((x / 8) + (y / 8)) % 2 == 0 {
                 0.8
             } else {
                 0.5
             };
-            let mix = |ch: f32| ((ch * v.w + checker * (1.0 - v.w)) * 255.0).round() as u8;
+            let mix = |ch: f32| q(ch * v.w + checker * (1.0 - v.w));
             c.rect(
                 left + x as f32,
-                top + y as f32,
+                top + half + y as f32,
                 1.0,
                 1.0,
                 rgb(mix(v.x), mix(v.y), mix(v.z)),

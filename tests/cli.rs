@@ -88,7 +88,15 @@ fn missing_file() {
 #[test]
 fn bad_nrrd_headers() {
     let d = temp();
-    let cases: [(&str, Vec<u8>, &str); 8] = [
+    let cases: [(&str, Vec<u8>, &str); 9] = [
+        (
+            "neg.nrrd",
+            nrrd(
+                "type: uint8\ndimension: 3\nsizes: -4 4 4\nencoding: raw\n",
+                b"",
+            ),
+            "bad size \"-4\"",
+        ),
         ("magic.nrrd", b"PNG\n".to_vec(), "not a NRRD file"),
         (
             "type.nrrd",

@@ -11,6 +11,17 @@ use dvrlab::reconstruction::{Filter, trilinear};
 use dvrlab::volume::ScalarField;
 use glam::Vec3;
 use proptest::prelude::*;
+use proptest::test_runner::FileFailurePersistence;
+
+/// Failing cases are saved under `tests/proptest-regressions/` (committed) and replayed first.
+fn config() -> ProptestConfig {
+    ProptestConfig {
+        failure_persistence: Some(Box::new(FileFailurePersistence::Direct(
+            "tests/proptest-regressions/properties.txt",
+        ))),
+        ..ProptestConfig::default()
+    }
+}
 
 // ---- Strategies -------------------------------------------------------------------------
 
@@ -105,6 +116,8 @@ fn check_orders(m: &dyn Medium, i0: f64, scale: f64) -> Result<(), TestCaseError
 // ---- Lesson 1: the integral ---------------------------------------------------------------
 
 proptest! {
+    #![proptest_config(config())]
+
     /// On smooth media each rule's error ratio on doubling n matches its order (see
     /// `check_orders` for the band and the skipped cancellations).
     #[test]
@@ -201,6 +214,8 @@ proptest! {
 // ---- Lesson 2: classification -------------------------------------------------------------
 
 proptest! {
+    #![proptest_config(config())]
+
     /// The TF passes through its control points (the last of an equal-s run, which applies
     /// from s on) exactly, up to the lerp's f32 rounding (1e-6).
     #[test]
@@ -258,6 +273,8 @@ fn small_field() -> impl Strategy<Value = ScalarField> {
 }
 
 proptest! {
+    #![proptest_config(config())]
+
     /// Interpolating filters return the data at grid nodes (f32 weights that sum to one:
     /// 1e-5).
     #[test]
