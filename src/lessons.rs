@@ -3,12 +3,17 @@
 //! the viewer's panel and the book) all read this list.
 
 use crate::camera::{Camera, DEFAULT_VIEW, Projection};
-use crate::classification::{self, PRESETS, TransferFunction};
+use crate::classification::{self, DEFAULT_PRESET, PRESETS, TransferFunction, preset};
+use crate::gradient::{Estimator, GradientSettings};
+use crate::illumination::{Light, Phong};
 use crate::integral::{self, ConvergenceStudy, PiecewiseConstant};
 use crate::plot::{self, PALETTE, Series};
 use crate::reconstruction::Filter;
 use crate::render::{RenderSettings, render};
+use crate::render::{ScalarColour, Shading};
 use crate::synthetic;
+use crate::traversal::Mode;
+use crate::volume::ScalarField;
 use glam::Vec3;
 use std::path::{Path, PathBuf};
 
@@ -21,6 +26,12 @@ pub enum Stage {
     Classification,
     /// Filters between grid nodes (`reconstruction`).
     Reconstruction,
+    /// Gradients and normals with the zero-gradient guard (`gradient`).
+    Normals,
+    /// Phong shading (`illumination`).
+    Illumination,
+    /// Traversal modes and compositing order (`traversal`, `compositing`).
+    Traversal,
 }
 
 /// A figure a lesson writes.
@@ -131,6 +142,119 @@ pub const LESSONS: &[Lesson] = &[
             flag: "--filter",
         }],
     },
+    Lesson {
+        number: 4,
+        title: "Normal estimation",
+        stage: Stage::Normals,
+        modules: &["gradient", "synthetic"],
+        program: "lesson04_normals",
+        figures: &[
+            Figure {
+                file: "normals-estimators.png",
+                caption: "the s = 0.5 surface of Marschner–Lobb 41³ lit with normals from each estimator",
+            },
+            Figure {
+                file: "normals-guard.png",
+                caption: "a quantized sphere, shaded: the zero-gradient guard on, and off with the pixels it saves in magenta",
+            },
+        ],
+        toggles: &[
+            Toggle {
+                label: "Gradient estimator",
+                flag: "--gradient",
+            },
+            Toggle {
+                label: "Zero-gradient guard",
+                flag: "--no-gradient-guard",
+            },
+        ],
+    },
+    Lesson {
+        number: 5,
+        title: "Phong illumination",
+        stage: Stage::Illumination,
+        modules: &["illumination"],
+        program: "lesson05_illumination",
+        figures: &[
+            Figure {
+                file: "phong-terms.png",
+                caption: "unshaded, ambient, + diffuse, + specular on the s = 0.5 surface",
+            },
+            Figure {
+                file: "phong-colour-shift.png",
+                caption: "the same TF unshaded and lit: highlights whiten and shadows darken its hues",
+            },
+        ],
+        toggles: &[
+            Toggle {
+                label: "Shading",
+                flag: "--shading",
+            },
+            Toggle {
+                label: "Ambient I_a",
+                flag: "--ambient",
+            },
+            Toggle {
+                label: "Diffuse k_d",
+                flag: "--diffuse",
+            },
+            Toggle {
+                label: "Specular k_s",
+                flag: "--specular",
+            },
+            Toggle {
+                label: "Shininess n",
+                flag: "--shininess",
+            },
+            Toggle {
+                label: "Light",
+                flag: "--light",
+            },
+            Toggle {
+                label: "Gradient opacity",
+                flag: "--gradient-opacity",
+            },
+        ],
+    },
+    Lesson {
+        number: 6,
+        title: "Compositing and ray traversal",
+        stage: Stage::Traversal,
+        modules: &["traversal", "compositing", "render"],
+        program: "lesson06_traversal",
+        figures: &[
+            Figure {
+                file: "traversal-modes.png",
+                caption: "Marschner–Lobb 41³ under each traversal mode",
+            },
+            Figure {
+                file: "jitter.png",
+                caption: "a narrow opacity peak at a coarse step (2 Δ₀): wood-grain banding, the noise jitter trades it for, and a fine-step reference",
+            },
+        ],
+        toggles: &[
+            Toggle {
+                label: "Traversal mode",
+                flag: "--mode",
+            },
+            Toggle {
+                label: "Isovalue",
+                flag: "--iso",
+            },
+            Toggle {
+                label: "Early termination A_max",
+                flag: "--early-termination",
+            },
+            Toggle {
+                label: "Jitter",
+                flag: "--jitter",
+            },
+            Toggle {
+                label: "Order",
+                flag: "--order",
+            },
+        ],
+    },
 ];
 
 /// The lesson with this number.
@@ -138,11 +262,24 @@ pub fn lesson(number: u32) -> Option<&'static Lesson> {
     LESSONS.iter().find(|l| l.number == number)
 }
 
-/// Renders Marschner–Lobb 41³ at `size`² from the default view.
-fn ml_render(tf: &TransferFunction, filter: Filter, size: u32) -> image::RgbImage {
+/// Renders Marschner–Lobb 41³ at `size`² from the default view with `settings`.
+fn ml_render_with(
+    tf: &TransferFunction,
+    settings: &RenderSettings,
+    size: u32,
+) -> image::RgbImage {
     let field = synthetic::marschner_lobb_volume(synthetic::ML_DEFAULT_N)
         .normalized(None)
         .expect("the data's own range is valid");
+    field_render(&field, tf, settings, size)
+}
+
+fn field_render(
+    field: &ScalarField,
+    tf: &TransferFunction,
+    settings: &RenderSettings,
+    size: u32,
+) -> image::RgbImage {
     let g = field.grid();
     let cam = Camera::fit(
         DEFAULT_VIEW,
@@ -152,13 +289,35 @@ fn ml_render(tf: &TransferFunction, filter: Filter, size: u32) -> image::RgbImag
         size,
         size,
     );
-    let settings = RenderSettings {
-        filter,
-        ..RenderSettings::default()
-    };
-    render(&field, &tf.lut(1024), &cam, &settings, &|_| {})
+    render(field, &tf.lut(1024), &cam, settings, &|_| {})
         .0
         .to_rgb8()
+}
+
+/// Renders Marschner–Lobb 41³ at `size`² from the default view.
+fn ml_render(tf: &TransferFunction, filter: Filter, size: u32) -> image::RgbImage {
+    ml_render_with(
+        tf,
+        &RenderSettings {
+            filter,
+            ..RenderSettings::default()
+        },
+        size,
+    )
+}
+
+/// Settings for the shaded s = 0.5 surface of the lesson figures.
+fn surface(phong: Phong, gradient: GradientSettings) -> RenderSettings {
+    RenderSettings {
+        mode: Mode::Threshold { iso: 0.5 },
+        shading: Some(Shading {
+            phong,
+            light: Light::Headlight,
+        }),
+        scalar_colour: ScalarColour::Tf,
+        gradient,
+        ..RenderSettings::default()
+    }
 }
 
 fn study_plot(title: &str, study: &ConvergenceStudy) -> image::RgbImage {
@@ -252,6 +411,172 @@ pub fn figures(lesson: &Lesson) -> Vec<image::RgbImage> {
                 renders.push((filter.name().to_string(), ml_render(&tf, filter, 160)));
             }
             vec![plot::panels(&slices), plot::panels(&renders)]
+        }
+        Stage::Normals => {
+            let tf = preset("peak").expect("exists");
+            let estimators = Estimator::ALL
+                .iter()
+                .map(|&estimator| {
+                    let g = GradientSettings {
+                        estimator,
+                        ..GradientSettings::default()
+                    };
+                    (
+                        estimator.name().to_string(),
+                        ml_render_with(&tf, &surface(Phong::default(), g), 200),
+                    )
+                })
+                .collect::<Vec<_>>();
+            // A ball that saturates at s = 1 inside r < 3/8, quantized to 24 levels as 8-bit
+            // data is: the saturated core is a plateau of exactly zero gradient.
+            let n = 49;
+            let quantized = ScalarField::from_fn([n, n, n], Vec3::ONE, |i, j, k| {
+                let p =
+                    synthetic::unit_cube_from_voxel(n, Vec3::new(i as f32, j as f32, k as f32));
+                ((1.6 * (1.0 - p.length() as f32)).clamp(0.0, 1.0) * 24.0).floor() / 24.0
+            })
+            .expect("valid grid");
+            let shaded = |guard: bool| RenderSettings {
+                shading: Some(Shading {
+                    phong: Phong::default(),
+                    light: Light::Headlight,
+                }),
+                gradient_guard: guard,
+                ..RenderSettings::default()
+            };
+            let spectrum = preset(DEFAULT_PRESET).expect("exists");
+            let guard = vec![
+                (
+                    "guard on".to_string(),
+                    field_render(&quantized, &spectrum, &shaded(true), 200),
+                ),
+                (
+                    "guard off (magenta: no normal)".to_string(),
+                    field_render(&quantized, &spectrum, &shaded(false), 200),
+                ),
+            ];
+            vec![plot::panels(&estimators), plot::panels(&guard)]
+        }
+        Stage::Illumination => {
+            let tf = preset("peak").expect("exists");
+            let g = GradientSettings::default();
+            let unshaded = RenderSettings {
+                shading: None,
+                ..surface(Phong::default(), g)
+            };
+            let ambient = Phong {
+                i_p: 0.0,
+                ..Phong::default()
+            };
+            let diffuse = Phong {
+                k_s: 0.0,
+                ..Phong::default()
+            };
+            let terms = vec![
+                ("unshaded".to_string(), ml_render_with(&tf, &unshaded, 180)),
+                (
+                    "ambient".to_string(),
+                    ml_render_with(&tf, &surface(ambient, g), 180),
+                ),
+                (
+                    "+ diffuse".to_string(),
+                    ml_render_with(&tf, &surface(diffuse, g), 180),
+                ),
+                (
+                    "+ specular".to_string(),
+                    ml_render_with(&tf, &surface(Phong::default(), g), 180),
+                ),
+            ];
+            let spectrum = preset(DEFAULT_PRESET).expect("exists");
+            let glossy = Phong {
+                i_a: 0.1,
+                i_p: 0.9,
+                k_s: 0.8,
+                n: 10.0,
+                ..Phong::default()
+            };
+            let lit = RenderSettings {
+                shading: Some(Shading {
+                    phong: glossy,
+                    light: Light::Directional(Vec3::new(1.0, -0.5, 1.0)),
+                }),
+                ..RenderSettings::default()
+            };
+            let shift = vec![
+                (
+                    "unshaded".to_string(),
+                    ml_render_with(&spectrum, &RenderSettings::default(), 240),
+                ),
+                (
+                    "Phong, side light".to_string(),
+                    ml_render_with(&spectrum, &lit, 240),
+                ),
+            ];
+            vec![plot::panels(&terms), plot::panels(&shift)]
+        }
+        Stage::Traversal => {
+            let spectrum = preset(DEFAULT_PRESET).expect("exists");
+            let modes = [
+                Mode::Composite,
+                Mode::Mip,
+                Mode::Minip,
+                Mode::Average,
+                Mode::Additive,
+                Mode::Threshold { iso: 0.5 },
+            ];
+            let panels = modes
+                .iter()
+                .map(|&mode| {
+                    let settings = match mode {
+                        Mode::Threshold { .. } => {
+                            surface(Phong::default(), GradientSettings::default())
+                        }
+                        _ => RenderSettings {
+                            mode,
+                            ..RenderSettings::default()
+                        },
+                    };
+                    let tf = if mode.is_threshold() {
+                        preset("peak").expect("exists")
+                    } else {
+                        spectrum.clone()
+                    };
+                    (mode.name().to_string(), ml_render_with(&tf, &settings, 160))
+                })
+                .collect::<Vec<_>>();
+            // A narrow opacity peak at a coarse step: each ray meets the thin layer at a few
+            // samples whose positions line up across pixels into contours (wood grain).
+            let peak = preset("peak").expect("exists");
+            let coarse = RenderSettings {
+                step: 2.0,
+                ..RenderSettings::default()
+            };
+            let jitter = vec![
+                ("step 2".to_string(), ml_render_with(&peak, &coarse, 240)),
+                (
+                    "step 2, jittered".to_string(),
+                    ml_render_with(
+                        &peak,
+                        &RenderSettings {
+                            jitter: Some(1),
+                            ..coarse
+                        },
+                        240,
+                    ),
+                ),
+                (
+                    "step 0.1 (reference)".to_string(),
+                    ml_render_with(
+                        &peak,
+                        &RenderSettings {
+                            step: 0.1,
+                            ..coarse
+                        },
+                        240,
+                    ),
+                ),
+            ];
+            vec![plot::panels(&panels), plot::panels(&jitter)]
         }
     }
 }

@@ -3,7 +3,8 @@
 //!
 //! The pipeline, in the lecture's order: [`integral`] (the emission–absorption integral and
 //! its Riemann sum), [`classification`] (transfer functions), [`reconstruction`] (filters),
-//! [`compositing`], and the CPU ray caster in [`render`] that composes them. [`volume`],
+//! [`gradient`] (normals), [`illumination`] (Phong), [`compositing`] and [`traversal`], and
+//! the CPU ray caster in [`render`] that composes them. [`volume`],
 //! [`io`], [`synthetic`] and [`camera`] supply the data and the view; [`lessons`] lists the
 //! lessons every program, figure and test reads.
 
@@ -11,6 +12,8 @@ pub mod bench;
 pub mod camera;
 pub mod classification;
 pub mod compositing;
+pub mod gradient;
+pub mod illumination;
 pub mod info;
 pub mod integral;
 pub mod io;
@@ -19,4 +22,5 @@ pub mod plot;
 pub mod reconstruction;
 pub mod render;
 pub mod synthetic;
+pub mod traversal;
 pub mod volume;

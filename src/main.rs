@@ -5,10 +5,13 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
 use dvrlab::camera::{AxisView, Camera, Projection, View};
 use dvrlab::classification::{DEFAULT_PRESET, PRESETS, TransferFunction};
+use dvrlab::gradient::{Estimator, GradientSettings};
+use dvrlab::illumination::{Light, Phong};
 use dvrlab::integral::Rule;
 use dvrlab::io::{self, DEFAULT_MAX_VOXELS, Endian, LoadOptions, RawLayout, VolumeSpec};
 use dvrlab::reconstruction::Filter;
-use dvrlab::render::{RenderSettings, render};
+use dvrlab::render::{RenderSettings, ScalarColour, Shading, render};
+use dvrlab::traversal::{Mode, Order};
 use dvrlab::volume::{Volume, VoxelType};
 use glam::Vec3;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -85,9 +88,9 @@ struct RenderArgs {
     /// Output PNG (RGB, round(255·clamp(C)), no gamma).
     #[arg(long, default_value = "marschner-lobb.png")]
     out: PathBuf,
-    /// A preset name or a TF .json file. Presets: see the long help (--help).
-    #[arg(long, default_value = DEFAULT_PRESET, long_help = tf_help())]
-    tf: String,
+    /// A preset name or a TF .json file [default: spectrum]. Presets: see the long help (--help).
+    #[arg(long, long_help = tf_help())]
+    tf: Option<String>,
     /// An axis view (+x, -x, +y, -y, +z, -z; never mirrored). Overrides --azimuth/--elevation.
     #[arg(long, value_parser = ["+x", "-x", "+y", "-y", "+z", "-z"], allow_hyphen_values = true)]
     view: Option<String>,
@@ -119,6 +122,63 @@ struct RenderArgs {
     /// Transfer-function lookup-table entries.
     #[arg(long, default_value_t = 1024)]
     lut: usize,
+    /// Traversal: composite (the integral), mip, minip, average, additive (Σ s·Δ / box
+    /// diagonal), threshold (first crossing of --iso) or threshold-accumulate (every crossing,
+    /// with the TF's opacity). mip/minip/average/additive show grey round(255·s) unless --tf
+    /// is given, then the TF's colour at that s.
+    #[arg(long, default_value = "composite", value_parser = Mode::NAMES)]
+    mode: String,
+    /// Isovalue S ∈ [0,1] (s units) of the threshold modes.
+    #[arg(long)]
+    iso: Option<f32>,
+    /// Composite order: front-to-back (early termination allowed) or back-to-front ("over").
+    #[arg(long, default_value = "front-to-back", value_parser = ["front-to-back", "back-to-front"])]
+    order: String,
+    /// Stop a front-to-back ray once its opacity reaches A_MAX ∈ (0,1]; 1 turns it off. The
+    /// pixel then differs from the full integral by at most 1 − A_MAX per channel.
+    #[arg(long, default_value_t = dvrlab::render::DEFAULT_EARLY_TERMINATION)]
+    early_termination: f32,
+    /// Jitter the first segment boundary of each ray by a deterministic random fraction of Δ
+    /// (seeded), turning wood-grain banding into noise.
+    #[arg(long)]
+    jitter: Option<u64>,
+    /// Background radiance I₀ as R,G,B in [0,1].
+    #[arg(long, default_value = "0,0,0", value_parser = parse_colour)]
+    background: Vec3,
+    /// Shading: none (the classified colour) or phong.
+    #[arg(long, default_value = "none", value_parser = ["none", "phong"])]
+    shading: String,
+    /// Phong: ambient intensity I_a ∈ [0,1]; the light's intensity is I_p = 1 − I_a [default: 0.3].
+    #[arg(long)]
+    ambient: Option<f32>,
+    /// Phong: diffuse reflectance k_d ∈ [0,1] (also scales the ambient term) [default: 1].
+    #[arg(long)]
+    diffuse: Option<f32>,
+    /// Phong: specular reflectance k_s ∈ [0,1] [default: 0.4].
+    #[arg(long)]
+    specular: Option<f32>,
+    /// Phong: shininess n ≥ 1 [default: 20].
+    #[arg(long)]
+    shininess: Option<f32>,
+    /// Phong: `head` (a headlight at the eye) or a world direction DX,DY,DZ toward the light
+    /// [default: head].
+    #[arg(long, allow_hyphen_values = true)]
+    light: Option<String>,
+    /// Phong: light only the side the gradient points to (default: two-sided, since a
+    /// volume's gradient sign is arbitrary).
+    #[arg(long)]
+    one_sided: bool,
+    /// Gradient estimator for normals: central (second order), forward (first order) or sobel
+    /// (smoothed central).
+    #[arg(long, default_value = "central", value_parser = ["central", "forward", "sobel"])]
+    gradient: String,
+    /// Turn the zero-gradient guard off: samples with no normal are dropped and their pixels
+    /// painted magenta (what the guard prevents; never NaN).
+    #[arg(long)]
+    no_gradient_guard: bool,
+    /// Scale opacity by min(1, ‖∇s‖·Δ₀ / G): boundaries stand out, plateaus fade (off by default).
+    #[arg(long)]
+    gradient_opacity: Option<f32>,
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
@@ -166,6 +226,14 @@ fn parse_vec3(text: &str) -> Result<Vec3, String> {
     let v = Vec3::from_array(v);
     if !(v.is_finite() && v.min_element() > 0.0) {
         return Err("spacing must be finite and > 0".into());
+    }
+    Ok(v)
+}
+
+fn parse_colour(text: &str) -> Result<Vec3, String> {
+    let v = Vec3::from_array(parse_triple::<f32>(text, "colour")?);
+    if !(v.min_element() >= 0.0 && v.max_element() <= 1.0) {
+        return Err("colour components must lie in [0,1]".into());
     }
     Ok(v)
 }
@@ -245,14 +313,14 @@ fn run_render(args: &RenderArgs) -> Result<()> {
             elevation: args.elevation,
         },
     };
-    let tf = TransferFunction::preset_or_file(&args.tf)?;
+    let tf = TransferFunction::preset_or_file(args.tf.as_deref().unwrap_or(DEFAULT_PRESET))?;
     let filter = Filter::from_name(&args.filter).expect("clap checked the name");
     let rule = Rule::from_name(&args.rule).expect("clap checked the name");
     let projection = match (args.projection.as_deref(), view) {
         (Some("ortho"), _) | (None, View::Axis(_)) => Projection::Orthographic,
         _ => Projection::Perspective,
     };
-
+    let settings = traversal_settings(args, filter, rule)?;
     let (volume, _) = args.load.load(&args.volume)?;
     let field = volume.normalized(args.range)?;
     if field.non_finite() > 0 {
@@ -273,13 +341,6 @@ fn run_render(args: &RenderArgs) -> Result<()> {
         }
     };
     let (width, height) = (camera.width, camera.height);
-    let settings = RenderSettings {
-        step: args.step,
-        filter,
-        rule,
-        ..RenderSettings::default()
-    };
-
     let bar = if args.quiet {
         ProgressBar::hidden()
     } else {
@@ -302,6 +363,113 @@ fn run_render(args: &RenderArgs) -> Result<()> {
         stats.samples
     );
     Ok(())
+}
+
+/// Checks the lesson 4–6 flags against each other and builds the settings.
+fn traversal_settings(args: &RenderArgs, filter: Filter, rule: Rule) -> Result<RenderSettings> {
+    let threshold = args.mode.starts_with("threshold");
+    match args.iso {
+        Some(iso) if !(0.0..=1.0).contains(&iso) => {
+            bail!("--iso must lie in [0,1] (s units), got {iso}")
+        }
+        Some(_) if !threshold => {
+            bail!("--iso applies to --mode threshold or threshold-accumulate only")
+        }
+        None if threshold => bail!("--mode {} needs --iso S", args.mode),
+        _ => {}
+    }
+    let mode =
+        Mode::from_name(&args.mode, args.iso).expect("clap checked the name; iso checked");
+    let order = if args.order == "back-to-front" {
+        Order::BackToFront
+    } else {
+        Order::FrontToBack
+    };
+    let a_max = args.early_termination;
+    if !(a_max > 0.0 && a_max <= 1.0) {
+        bail!("--early-termination must lie in (0,1], got {a_max}");
+    }
+    if order == Order::BackToFront
+        && a_max < 1.0
+        && args.early_termination != dvrlab::render::DEFAULT_EARLY_TERMINATION
+    {
+        bail!(
+            "--early-termination needs --order front-to-back (back to front visits every segment)"
+        );
+    }
+    if args.jitter.is_some() && threshold {
+        bail!("--jitter applies to sampled modes, not to the threshold modes");
+    }
+    let phong_flags = [args.ambient, args.diffuse, args.specular, args.shininess];
+    let phong_given =
+        phong_flags.iter().any(Option::is_some) || args.light.is_some() || args.one_sided;
+    let shading = match args.shading.as_str() {
+        "phong" => {
+            let d = Phong::default();
+            let i_a = args.ambient.unwrap_or(d.i_a);
+            let phong = Phong::new(
+                i_a,
+                1.0 - i_a,
+                args.diffuse.unwrap_or(d.k_d),
+                args.specular.unwrap_or(d.k_s),
+                args.shininess.unwrap_or(d.n),
+                !args.one_sided,
+            )
+            .ok_or_else(|| anyhow::anyhow!(
+                "Phong coefficients out of range: --ambient, --diffuse and --specular must lie in [0,1] and --shininess must be ≥ 1"
+            ))?;
+            let light = match args.light.as_deref() {
+                None | Some("head") => Light::Headlight,
+                Some(text) => {
+                    let d = Vec3::from_array(
+                        parse_triple::<f32>(text, "light direction")
+                            .map_err(anyhow::Error::msg)?,
+                    );
+                    if !(d.is_finite() && d.length() > 0.0) {
+                        bail!("--light needs a non-zero finite direction DX,DY,DZ or `head`");
+                    }
+                    Light::Directional(d)
+                }
+            };
+            Some(Shading { phong, light })
+        }
+        _ if phong_given => bail!(
+            "--ambient, --diffuse, --specular, --shininess, --light and --one-sided need --shading phong"
+        ),
+        _ => None,
+    };
+    if let Some(g) = args.gradient_opacity
+        && !(g.is_finite() && g > 0.0)
+    {
+        bail!("--gradient-opacity must be a finite number > 0, got {g}");
+    }
+    if args.no_gradient_guard && shading.is_none() {
+        bail!("--no-gradient-guard needs --shading phong (the guard only matters for normals)");
+    }
+    let gradient = GradientSettings {
+        estimator: Estimator::from_name(&args.gradient).expect("clap checked the name"),
+        h: 1.0,
+        filter,
+    };
+    Ok(RenderSettings {
+        step: args.step,
+        filter,
+        rule,
+        background: args.background,
+        mode,
+        order,
+        early_termination: a_max,
+        jitter: args.jitter,
+        shading,
+        gradient,
+        gradient_guard: !args.no_gradient_guard,
+        gradient_opacity: args.gradient_opacity,
+        scalar_colour: if args.tf.is_some() {
+            ScalarColour::Tf
+        } else {
+            ScalarColour::Grey
+        },
+    })
 }
 
 fn parse_size(text: &str) -> Result<(u32, u32)> {

@@ -1,14 +1,17 @@
 //! The CPU ray caster: rays through pixels, segments along each ray, reconstruction,
-//! classification and front-to-back compositing, parallel over image tiles (lessons 1–3;
-//! book chapter "Ray casting"; viewer panel "Integral").
+//! classification, shading and compositing or another traversal, parallel over image tiles
+//! (lessons 1–6; book chapter "Ray casting"; viewer panel "Integral").
 
 use crate::camera::{Camera, Ray};
 use crate::classification::Classify;
-use crate::compositing::{Accumulator, opacity_correction};
+use crate::compositing::{Accumulator, back_to_front, opacity_correction};
+use crate::gradient::{GradientSettings, gradient, normal};
+use crate::illumination::{Light, Phong};
 use crate::integral::Rule;
 use crate::reconstruction::Filter;
+use crate::traversal::{Mode, Order, Segments, jitter_offset};
 use crate::volume::ScalarField;
-use glam::Vec3;
+use glam::{Vec3, Vec4};
 use rayon::prelude::*;
 use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -16,7 +19,28 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 /// Side of the square image tiles rendered as one parallel task.
 pub const TILE: u32 = 32;
 
-/// How each ray is sampled and composited.
+/// How samples are shaded: Phong with a light and a gradient estimator.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Shading {
+    /// The Phong coefficients.
+    pub phong: Phong,
+    /// The light.
+    pub light: Light,
+}
+
+/// How scalar modes (mip, minip, average, additive) colour their result v.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum ScalarColour {
+    /// Grey round(255·v).
+    Grey,
+    /// The transfer function's colour (rgb) at v.
+    Tf,
+}
+
+/// The colour of pixels whose ray met a zero gradient with the guard off (magenta).
+pub const GUARD_WARNING: Vec3 = Vec3::new(1.0, 0.0, 1.0);
+
+/// How each ray is sampled and turned into a pixel.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RenderSettings {
     /// Segment length Δ in units of Δ₀ (the smallest voxel spacing), > 0.
@@ -25,18 +49,52 @@ pub struct RenderSettings {
     pub filter: Filter,
     /// Where each segment is sampled: its start (the lecture's left Riemann sum), middle or end.
     pub rule: Rule,
-    /// Background radiance I₀, linear RGB.
+    /// Background radiance I₀, linear RGB in [0,1].
     pub background: Vec3,
+    /// What the ray computes.
+    pub mode: Mode,
+    /// Segment order of composite mode.
+    pub order: Order,
+    /// Front-to-back composite stops once A ≥ A_max; 1 turns early termination off.
+    pub early_termination: f32,
+    /// Seed of the stochastic jitter of the first segment boundary; `None` for none.
+    pub jitter: Option<u64>,
+    /// Phong shading, or `None` for the classified colour as is.
+    pub shading: Option<Shading>,
+    /// Gradient estimation for shading, gradient-opacity modulation and threshold normals.
+    pub gradient: GradientSettings,
+    /// The zero-gradient guard: without a normal, a sample keeps its unshaded colour. Off, the
+    /// sample is dropped and its pixel painted [`GUARD_WARNING`] (never NaN).
+    pub gradient_guard: bool,
+    /// Gradient-magnitude opacity modulation: α ← α·min(1, ‖∇s‖·Δ₀/G) with this G; `None` off.
+    pub gradient_opacity: Option<f32>,
+    /// Colouring of the scalar modes.
+    pub scalar_colour: ScalarColour,
 }
 
+/// Early termination's default A_max: a pixel then differs from the full integral by at most
+/// 0.01 per channel.
+pub const DEFAULT_EARLY_TERMINATION: f32 = 0.99;
+
 impl Default for RenderSettings {
-    /// Step 0.5, trilinear, left rule, black background.
+    /// Step 0.5, trilinear, left rule, black background, composite front to back with early
+    /// termination at 0.99, no jitter, no shading (central differences, guard on when shading
+    /// is turned on), no gradient opacity, grey scalar modes.
     fn default() -> RenderSettings {
         RenderSettings {
             step: 0.5,
             filter: Filter::Trilinear,
             rule: Rule::Left,
             background: Vec3::ZERO,
+            mode: Mode::Composite,
+            order: Order::FrontToBack,
+            early_termination: DEFAULT_EARLY_TERMINATION,
+            jitter: None,
+            shading: None,
+            gradient: GradientSettings::default(),
+            gradient_guard: true,
+            gradient_opacity: None,
+            scalar_colour: ScalarColour::Grey,
         }
     }
 }
@@ -84,47 +142,277 @@ pub struct RenderStats {
     pub samples: u64,
 }
 
+/// What one ray produced.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RayResult {
+    /// The pixel colour, background included, linear RGB.
+    pub colour: Vec3,
+    /// Samples taken (reconstructions of s along the ray, refinements excluded).
+    pub samples: u32,
+    /// Threshold modes: the distance from the ray's origin to the first crossing.
+    pub hit: Option<f32>,
+}
+
+/// The per-sample context shared by the modes.
+struct Sampler<'a, C: Classify> {
+    field: &'a ScalarField,
+    tf: &'a C,
+    settings: &'a RenderSettings,
+    to_eye: Vec3,
+    delta0: f32,
+}
+
+impl<C: Classify> Sampler<'_, C> {
+    #[inline]
+    fn s(&self, p_world: Vec3) -> f32 {
+        let g = self.field.grid();
+        self.settings
+            .filter
+            .sample(self.field, g.voxel_from_world(p_world))
+    }
+
+    /// Shades `rgb` at `p_world` if shading is on. `Err(())` marks a zero gradient met with
+    /// the guard off.
+    #[inline]
+    fn shade(&self, rgb: Vec3, p_world: Vec3) -> Result<Vec3, ()> {
+        let Some(shading) = &self.settings.shading else {
+            return Ok(rgb);
+        };
+        let g = self.field.grid();
+        let grad = gradient(
+            self.field,
+            g.voxel_from_world(p_world),
+            &self.settings.gradient,
+        );
+        match normal(grad, self.delta0) {
+            Some(n) => Ok(shading.phong.shade(
+                rgb,
+                n,
+                shading.light.to_light(self.to_eye),
+                self.to_eye,
+            )),
+            None if self.settings.gradient_guard => Ok(rgb),
+            None => Err(()),
+        }
+    }
+
+    /// The classified, shaded, opacity-corrected sample of a segment: (c = α_Δ·rgb, α_Δ).
+    #[inline]
+    fn segment(&self, p_world: Vec3, seg_len: f32) -> Result<Option<(Vec3, f32)>, ()> {
+        let rgba = self.tf.classify(self.s(p_world));
+        let mut alpha = rgba.w;
+        if alpha <= 0.0 {
+            return Ok(None);
+        }
+        if let Some(g_ref) = self.settings.gradient_opacity {
+            let g = self.field.grid();
+            let grad = gradient(
+                self.field,
+                g.voxel_from_world(p_world),
+                &self.settings.gradient,
+            );
+            alpha *= (grad.length() * self.delta0 / g_ref).min(1.0);
+        }
+        let rgb = self.shade(rgba.truncate(), p_world)?;
+        let alpha = opacity_correction(alpha, seg_len, self.delta0);
+        Ok(Some((rgb * alpha, alpha)))
+    }
+}
+
 // ANCHOR: cast_ray
-/// Integrates one ray through the field: the interval inside the box is cut into
-/// n = ⌈L/Δ⌉ segments of length Δ (the last one shorter), each sampled once where `rule`
-/// says, classified, corrected for its own length and composited front to back. Returns the
-/// pixel colour (background included) and the number of samples taken.
+/// Integrates one ray through the field. The interval inside the box is cut into segments
+/// ([`Segments`]: length Δ, the first ending at `offset`·Δ, the last shorter), each sampled
+/// once where the rule says; composite mode classifies, shades, corrects each sample's opacity
+/// for its own length and composites it; the other modes reduce the samples as [`Mode`] says.
 pub fn cast_ray(
     field: &ScalarField,
     tf: &impl Classify,
     ray: &Ray,
     settings: &RenderSettings,
-) -> (Vec3, u32) {
+    offset: f32,
+) -> RayResult {
     let grid = field.grid();
     let (lo, hi) = (Vec3::ZERO, grid.box_max());
+    let background = settings.background;
     let Some((t_entry, t_exit)) = ray.box_interval(lo, hi) else {
-        return (settings.background, 0);
+        return RayResult {
+            colour: background,
+            samples: 0,
+            hit: None,
+        };
     };
     let delta0 = grid.delta0();
-    let step_len = settings.step * delta0;
-    let length = t_exit - t_entry;
-    // A tolerance of 1e-4 Δ keeps rounding from adding a sliver segment.
-    let n = ((length / step_len) - 1e-4).ceil().max(1.0) as u32;
+    let segments = Segments::new(t_exit - t_entry, settings.step * delta0, offset);
     // Clamp the entry point onto the box so that rays along an axis start exactly on a face.
     let entry = (ray.origin + ray.dir * t_entry).clamp(lo, hi);
-    let mut acc = Accumulator::default();
-    for i in 0..n {
-        // Segment i covers [iΔ, min((i+1)Δ, L)] from the entry point.
-        let start = i as f32 * step_len;
-        let seg_len = if i + 1 == n { length - start } else { step_len };
-        let p_world = entry + ray.dir * (start + settings.rule.offset() * seg_len);
-        let s = settings
-            .filter
-            .sample(field, grid.voxel_from_world(p_world));
-        let rgba = tf.classify(s);
-        if rgba.w > 0.0 {
-            let alpha = opacity_correction(rgba.w, seg_len, delta0);
-            acc.front_to_back(rgba.truncate() * alpha, alpha);
+    let sampler = Sampler {
+        field,
+        tf,
+        settings,
+        to_eye: -ray.dir,
+        delta0,
+    };
+    let at = |i: u32| {
+        let (start, len) = segments.get(i);
+        (
+            entry + ray.dir * (start + settings.rule.offset() * len),
+            len,
+        )
+    };
+    let n = segments.len();
+    let mut taken = n;
+    let mut guard_hit = false;
+    let colour = match settings.mode {
+        Mode::Composite => match settings.order {
+            Order::FrontToBack => {
+                let mut acc = Accumulator::default();
+                for i in 0..n {
+                    let (p, len) = at(i);
+                    match sampler.segment(p, len) {
+                        Ok(Some((c, alpha))) => acc.front_to_back(c, alpha),
+                        Ok(None) => {}
+                        Err(()) => guard_hit = true,
+                    }
+                    if acc.a >= settings.early_termination {
+                        taken = i + 1;
+                        break;
+                    }
+                }
+                acc.finish(background)
+            }
+            Order::BackToFront => {
+                let mut c_dst = background;
+                for i in (0..n).rev() {
+                    let (p, len) = at(i);
+                    match sampler.segment(p, len) {
+                        Ok(Some((c, alpha))) => c_dst = back_to_front(c_dst, c, alpha),
+                        Ok(None) => {}
+                        Err(()) => guard_hit = true,
+                    }
+                }
+                c_dst
+            }
+        },
+        Mode::Mip | Mode::Minip | Mode::Average | Mode::Additive => {
+            let (mut max, mut min, mut sum, mut weight) =
+                (f32::NEG_INFINITY, f32::INFINITY, 0.0, 0.0);
+            for i in 0..n {
+                let (p, len) = at(i);
+                let s = sampler.s(p);
+                if s.is_nan() {
+                    continue; // empty voxels take no part
+                }
+                (max, min, sum, weight) = (max.max(s), min.min(s), sum + s * len, weight + len);
+            }
+            if max == f32::NEG_INFINITY {
+                background
+            } else {
+                let v = match settings.mode {
+                    Mode::Mip => max,
+                    Mode::Minip => min,
+                    Mode::Average if weight > 0.0 => sum / weight,
+                    Mode::Average => max, // a ray of zero length: its one sample
+                    _ => sum / hi.length().max(f32::MIN_POSITIVE),
+                };
+                match settings.scalar_colour {
+                    ScalarColour::Grey => Vec3::splat(v),
+                    ScalarColour::Tf => tf.classify(v).truncate(),
+                }
+            }
         }
+        Mode::Threshold { iso } | Mode::ThresholdAccumulate { iso } => {
+            let accumulate = matches!(settings.mode, Mode::ThresholdAccumulate { .. });
+            let rgba = match settings.scalar_colour {
+                ScalarColour::Tf => tf.classify(iso),
+                ScalarColour::Grey => Vec4::ONE,
+            };
+            let mut acc = Accumulator::default();
+            let mut prev: Option<(f32, f32)> = None; // (distance from entry, s)
+            let mut first_hit = None;
+            taken = 0;
+            for i in 0..n {
+                taken = i + 1;
+                let (p, _) = at(i);
+                let d = (p - entry).length();
+                let s = sampler.s(p);
+                if s.is_nan() {
+                    prev = None;
+                    continue;
+                }
+                if let Some((d0, s0)) = prev
+                    && (s0 < iso) != (s < iso)
+                {
+                    let d_hit = refine_crossing(
+                        |d| sampler.s(entry + ray.dir * d),
+                        iso,
+                        (d0, s0),
+                        (d, s),
+                    );
+                    let p_hit = entry + ray.dir * d_hit;
+                    first_hit.get_or_insert(t_entry + d_hit);
+                    let rgb = match sampler.shade(rgba.truncate(), p_hit) {
+                        Ok(rgb) => rgb,
+                        Err(()) => {
+                            guard_hit = true;
+                            rgba.truncate()
+                        }
+                    };
+                    let alpha = if accumulate { rgba.w } else { 1.0 };
+                    acc.front_to_back(rgb * alpha, alpha);
+                    if !accumulate || acc.a >= settings.early_termination {
+                        break;
+                    }
+                }
+                prev = Some((d, s));
+            }
+            return RayResult {
+                colour: if guard_hit {
+                    GUARD_WARNING
+                } else {
+                    acc.finish(background)
+                },
+                samples: taken,
+                hit: first_hit,
+            };
+        }
+    };
+    RayResult {
+        colour: if guard_hit { GUARD_WARNING } else { colour },
+        samples: taken,
+        hit: None,
     }
-    (acc.finish(settings.background), n)
 }
 // ANCHOR_END: cast_ray
+
+/// Refines a crossing of `iso` between two bracketing samples (distance, s) by 12 bisection
+/// steps on the reconstructed field (the bracket shrinks 4096-fold), then interpolates
+/// linearly inside the last bracket.
+pub fn refine_crossing(
+    s_at: impl Fn(f32) -> f32,
+    iso: f32,
+    a: (f32, f32),
+    b: (f32, f32),
+) -> f32 {
+    let (mut a, mut b) = (a, b);
+    for _ in 0..12 {
+        let m = 0.5 * (a.0 + b.0);
+        let sm = s_at(m);
+        if sm.is_nan() {
+            break;
+        }
+        if (a.1 < iso) != (sm < iso) {
+            b = (m, sm)
+        } else {
+            a = (m, sm)
+        }
+    }
+    let t = if b.1 != a.1 {
+        ((iso - a.1) / (b.1 - a.1)).clamp(0.0, 1.0)
+    } else {
+        0.5
+    };
+    a.0 + t * (b.0 - a.0)
+}
 
 /// Renders the field through `camera`, in parallel over [`TILE`]² tiles. `progress` is called
 /// with the number of finished pixels after each tile (from worker threads).
@@ -150,9 +438,12 @@ pub fn render(
             let mut samples = 0u64;
             for y in y0..y1 {
                 for x in x0..x1 {
-                    let (c, n) = cast_ray(field, tf, &camera.ray(x, y), settings);
-                    pixels.push(c);
-                    samples += n as u64;
+                    let offset = settings
+                        .jitter
+                        .map_or(1.0, |seed| jitter_offset(seed, x, y));
+                    let r = cast_ray(field, tf, &camera.ray(x, y), settings, offset);
+                    pixels.push(r.colour);
+                    samples += r.samples as u64;
                 }
             }
             let finished = done.fetch_add(pixels.len(), Ordering::Relaxed) + pixels.len();

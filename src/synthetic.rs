@@ -1,6 +1,7 @@
 //! Built-in test volumes with analytic definitions: the Marschner–Lobb signal and a
 //! distance field (lessons 2–3; book chapter "Reconstruction"; viewer panel "Volume").
 
+use crate::gradient::{Estimator, GradientSettings, gradient};
 use crate::reconstruction::Filter;
 use crate::volume::{Volume, VoxelType};
 use glam::{DVec3, Vec3};
@@ -19,6 +20,47 @@ pub fn marschner_lobb(p: DVec3) -> f64 {
     let r = (p.x * p.x + p.y * p.y).sqrt();
     let rho_r = (2.0 * PI * ML_FM * (PI * r / 2.0).cos()).cos();
     (1.0 - (PI * p.z / 2.0).sin() + ML_ALPHA * (1.0 + rho_r)) / (2.0 * (1.0 + ML_ALPHA))
+}
+
+/// The analytic gradient of [`marschner_lobb`] in [−1,1]³ coordinates.
+pub fn marschner_lobb_gradient(p: DVec3) -> DVec3 {
+    let r = (p.x * p.x + p.y * p.y).sqrt();
+    let scale = 1.0 / (2.0 * (1.0 + ML_ALPHA));
+    // dρ_r/dr = π² f_M sin(πr/2) sin(2π f_M cos(πr/2)).
+    let drho_r = PI
+        * PI
+        * ML_FM
+        * (PI * r / 2.0).sin()
+        * (2.0 * PI * ML_FM * (PI * r / 2.0).cos()).sin();
+    let radial = if r > 0.0 {
+        scale * ML_ALPHA * drho_r / r
+    } else {
+        0.0
+    };
+    DVec3::new(
+        radial * p.x,
+        radial * p.y,
+        -scale * (PI / 2.0) * (PI * p.z / 2.0).cos(),
+    )
+}
+
+/// A smooth test field on [−1,1]³ with values in [0.1, 0.9]:
+/// 0.5 + 0.2·sin(1.3x + 0.4)·cos(0.9y − 0.2) + 0.2·sin(1.1z + 0.3)·cos(0.7x).
+/// Lesson 4 measures the gradient estimators' order on it.
+pub fn smooth(p: DVec3) -> f64 {
+    0.5 + 0.2 * (1.3 * p.x + 0.4).sin() * (0.9 * p.y - 0.2).cos()
+        + 0.2 * (1.1 * p.z + 0.3).sin() * (0.7 * p.x).cos()
+}
+
+/// The analytic gradient of [`smooth`] in [−1,1]³ coordinates.
+pub fn smooth_gradient(p: DVec3) -> DVec3 {
+    let (a, b) = (1.3 * p.x + 0.4, 0.9 * p.y - 0.2);
+    let (c, d) = (1.1 * p.z + 0.3, 0.7 * p.x);
+    DVec3::new(
+        0.2 * 1.3 * a.cos() * b.cos() - 0.2 * 0.7 * c.sin() * d.sin(),
+        -0.2 * 0.9 * a.sin() * b.sin(),
+        0.2 * 1.1 * c.cos() * d.cos(),
+    )
 }
 
 /// The point of [−1,1]³ that voxel coordinates `p_voxel` of an n³ grid stand for.
@@ -102,6 +144,73 @@ pub fn reconstruction_table(n: usize, count: usize) -> String {
     out
 }
 
+/// The RMS error of `estimator`'s gradient (h = 1 voxel, trilinear) on [`smooth`] sampled at
+/// n³ nodes over [−1,1]³, against [`smooth_gradient`], at `count`³ fixed points of
+/// [−0.8, 0.8]³ (the same world points for every n, so errors at different n compare).
+pub fn gradient_rms(n: usize, estimator: Estimator, count: usize) -> f64 {
+    let field = sample_unit_cube(n, smooth)
+        .normalized(Some((0.0, 1.0)))
+        .expect("valid range");
+    let settings = GradientSettings {
+        estimator,
+        ..GradientSettings::default()
+    };
+    // Voxel → [−1,1]³ scales coordinates by 2/(n−1); gradients scale by the inverse.
+    let to_unit = (n - 1) as f64 / 2.0;
+    let mut sum = 0.0;
+    for k in 0..count {
+        for j in 0..count {
+            for i in 0..count {
+                let u = |a: usize, o: f64| -0.8 + 1.6 * (a as f64 + o) / count as f64;
+                let p = DVec3::new(u(i, 0.31), u(j, 0.53), u(k, 0.77));
+                let voxel = ((p + DVec3::ONE) * to_unit).as_vec3();
+                let g = gradient(&field, voxel, &settings).as_dvec3() * to_unit;
+                sum += (g - smooth_gradient(p)).length_squared();
+            }
+        }
+    }
+    (sum / (count * count * count) as f64).sqrt()
+}
+
+/// A text table of [`gradient_rms`] for each estimator as n doubles, with the measured order
+/// (the slope of log₂ error over the last two doublings).
+pub fn gradient_table(sizes: &[usize], count: usize) -> String {
+    let mut out = format!("{:>6}", "n");
+    for e in Estimator::ALL {
+        out += &format!("  {:>12}", e.name());
+    }
+    out.push('\n');
+    let rows: Vec<Vec<f64>> = sizes
+        .iter()
+        .map(|&n| {
+            Estimator::ALL
+                .iter()
+                .map(|&e| gradient_rms(n, e, count))
+                .collect()
+        })
+        .collect();
+    for (n, row) in sizes.iter().zip(&rows) {
+        out += &format!("{n:>6}");
+        for e in row {
+            out += &format!("  {e:>12.3e}");
+        }
+        out.push('\n');
+    }
+    out += &format!("{:>6}", "order");
+    if rows.len() >= 2 {
+        let (a, b) = (&rows[rows.len() - 2], &rows[rows.len() - 1]);
+        let ratio = (sizes[sizes.len() - 1] - 1) as f64 / (sizes[sizes.len() - 2] - 1) as f64;
+        for (e, (ea, eb)) in Estimator::ALL.iter().zip(a.iter().zip(b)) {
+            out += &format!(
+                "  {:>12}",
+                format!("{:.2} (exp {})", (ea / eb).ln() / ratio.ln(), e.order())
+            );
+        }
+    }
+    out.push('\n');
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -116,6 +225,28 @@ mod tests {
         let st = v.stats();
         assert!(st.min >= 0.0 && st.max <= 1.0);
         assert_eq!(v.grid().dims(), [21, 21, 21]);
+    }
+
+    #[test]
+    fn analytic_gradients_match_finite_differences() {
+        let h = 1e-6;
+        for p in [DVec3::new(0.3, -0.2, 0.5), DVec3::new(-0.7, 0.1, -0.4)] {
+            for (f, g) in [
+                (
+                    marschner_lobb as fn(DVec3) -> f64,
+                    marschner_lobb_gradient as fn(DVec3) -> DVec3,
+                ),
+                (smooth, smooth_gradient),
+            ] {
+                let fd = DVec3::new(
+                    f(p + DVec3::X * h) - f(p - DVec3::X * h),
+                    f(p + DVec3::Y * h) - f(p - DVec3::Y * h),
+                    f(p + DVec3::Z * h) - f(p - DVec3::Z * h),
+                ) / (2.0 * h);
+                // Central differences at h = 1e-6: error ≈ h²·f‴ + 1e-16/h ≈ 1e-9.
+                assert!((fd - g(p)).length() < 1e-6, "{fd} vs {}", g(p));
+            }
+        }
     }
 
     #[test]

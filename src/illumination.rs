@@ -1,0 +1,162 @@
+//! Phong illumination of classified samples: ambient (emission), diffuse and specular
+//! (scattering), with a headlight or a fixed directional light (lesson 5; book chapter
+//! "Illumination"; viewer panel "Illumination").
+
+use glam::Vec3;
+
+/// Phong coefficients: I = I_a·k_d + I_p·k_d·max(0, N·L) + I_p·k_s·max(0, R·V)^n.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Phong {
+    /// Ambient intensity I_a ∈ [0,1].
+    pub i_a: f32,
+    /// Light intensity I_p ∈ [0,1].
+    pub i_p: f32,
+    /// Diffuse reflectance k_d ∈ [0,1] (also scales the ambient term).
+    pub k_d: f32,
+    /// Specular reflectance k_s ∈ [0,1].
+    pub k_s: f32,
+    /// Shininess n ≥ 1.
+    pub n: f32,
+    /// Two-sided lighting: a volume's gradient sign is arbitrary (it points toward higher s),
+    /// so N is flipped to face the viewer before lighting. One-sided uses N as given.
+    pub two_sided: bool,
+}
+
+impl Default for Phong {
+    /// I_a = 0.3, I_p = 0.7, k_d = 1, k_s = 0.4, n = 20, two-sided.
+    fn default() -> Phong {
+        Phong {
+            i_a: 0.3,
+            i_p: 0.7,
+            k_d: 1.0,
+            k_s: 0.4,
+            n: 20.0,
+            two_sided: true,
+        }
+    }
+}
+
+impl Phong {
+    /// Checks the ranges (k's and intensities in [0,1], n ≥ 1); `None` outside them.
+    pub fn new(
+        i_a: f32,
+        i_p: f32,
+        k_d: f32,
+        k_s: f32,
+        n: f32,
+        two_sided: bool,
+    ) -> Option<Phong> {
+        let unit = |v: f32| (0.0..=1.0).contains(&v);
+        (unit(i_a) && unit(i_p) && unit(k_d) && unit(k_s) && n >= 1.0 && n.is_finite())
+            .then_some(Phong {
+                i_a,
+                i_p,
+                k_d,
+                k_s,
+                n,
+                two_sided,
+            })
+    }
+
+    // ANCHOR: phong_terms
+    /// The three Phong terms for a normal, a direction toward the light and a direction
+    /// toward the eye (none needs to be unit length; a zero vector gives ambient only).
+    pub fn terms(&self, normal: Vec3, to_light: Vec3, to_eye: Vec3) -> PhongTerms {
+        let ambient = self.i_a * self.k_d;
+        let (Some(mut n), Some(l), Some(v)) = (
+            normal.try_normalize(),
+            to_light.try_normalize(),
+            to_eye.try_normalize(),
+        ) else {
+            return PhongTerms {
+                ambient,
+                diffuse: 0.0,
+                specular: 0.0,
+            };
+        };
+        if self.two_sided && n.dot(v) < 0.0 {
+            n = -n;
+        }
+        let n_dot_l = n.dot(l);
+        if n_dot_l <= 0.0 {
+            return PhongTerms {
+                ambient,
+                diffuse: 0.0,
+                specular: 0.0,
+            };
+        }
+        // R is L mirrored about N.
+        let r = 2.0 * n_dot_l * n - l;
+        let diffuse = self.i_p * self.k_d * n_dot_l;
+        let specular = self.i_p * self.k_s * r.dot(v).max(0.0).powf(self.n);
+        PhongTerms {
+            ambient,
+            diffuse,
+            specular,
+        }
+    }
+    // ANCHOR_END: phong_terms
+
+    /// Shades a sample's colour: rgb·(ambient + diffuse) + specular (white light), clamped to
+    /// [0,1] before compositing.
+    pub fn shade(&self, rgb: Vec3, normal: Vec3, to_light: Vec3, to_eye: Vec3) -> Vec3 {
+        let t = self.terms(normal, to_light, to_eye);
+        (rgb * (t.ambient + t.diffuse) + Vec3::splat(t.specular)).clamp(Vec3::ZERO, Vec3::ONE)
+    }
+}
+
+/// The ambient, diffuse and specular intensities of one sample.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PhongTerms {
+    /// I_a·k_d (emission).
+    pub ambient: f32,
+    /// I_p·k_d·max(0, N·L) (scattering).
+    pub diffuse: f32,
+    /// I_p·k_s·max(0, R·V)^n (scattering).
+    pub specular: f32,
+}
+
+/// Where the light comes from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Light {
+    /// At the eye: L = V for every sample.
+    Headlight,
+    /// A fixed direction toward the light, in world space (need not be unit length).
+    Directional(Vec3),
+}
+
+impl Light {
+    /// The direction toward the light for a sample seen along `to_eye`.
+    #[inline]
+    pub fn to_light(self, to_eye: Vec3) -> Vec3 {
+        match self {
+            Light::Headlight => to_eye,
+            Light::Directional(d) => d,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn headlight_on_a_facing_surface_is_full_diffuse() {
+        let p = Phong {
+            k_s: 0.0,
+            ..Phong::default()
+        };
+        let t = p.terms(Vec3::Z, Vec3::Z, Vec3::Z);
+        assert!((t.ambient + t.diffuse - 1.0).abs() < 1e-6);
+        // Two-sided: the flipped normal lights the same.
+        let back = p.terms(-Vec3::Z, Vec3::Z, Vec3::Z);
+        assert_eq!(t, back);
+        let one = Phong {
+            two_sided: false,
+            ..p
+        };
+        assert_eq!(one.terms(-Vec3::Z, Vec3::Z, Vec3::Z).diffuse, 0.0);
+        assert!(Phong::new(0.3, 0.7, 1.2, 0.0, 10.0, true).is_none());
+        assert!(Phong::new(0.3, 0.7, 1.0, 0.0, 0.5, true).is_none());
+    }
+}

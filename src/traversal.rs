@@ -1,0 +1,192 @@
+//! Ray traversal: how samples along a ray become a pixel — accumulation (composite), maximum
+//! and minimum intensity projection, average, additive, and thresholds — plus the segment
+//! layout with jitter (lesson 6; book chapter "Traversal and compositing"; viewer panel
+//! "Compositing").
+
+/// What a ray computes from its samples.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Mode {
+    /// The emission–absorption integral: classify, correct opacity, composite.
+    Composite,
+    /// Maximum intensity projection: the largest s along the ray.
+    Mip,
+    /// Minimum intensity projection: the smallest s along the ray.
+    Minip,
+    /// The length-weighted mean of s along the ray.
+    Average,
+    /// Σ s·Δ over the ray divided by the box diagonal: an X-ray-like projection that stays in
+    /// [0,1] and is linear in the data.
+    Additive,
+    /// The first crossing of the isovalue `iso` (s units), refined between the two bracketing
+    /// samples; an opaque surface.
+    Threshold {
+        /// The isovalue S ∈ [0,1].
+        iso: f32,
+    },
+    /// Every crossing of `iso`, each composited front to back with the TF's colour and opacity
+    /// at S (no length correction: a crossing is a surface, not a segment).
+    ThresholdAccumulate {
+        /// The isovalue S ∈ [0,1].
+        iso: f32,
+    },
+}
+
+impl Mode {
+    /// The `--mode` names.
+    pub const NAMES: [&'static str; 7] = [
+        "composite",
+        "mip",
+        "minip",
+        "average",
+        "additive",
+        "threshold",
+        "threshold-accumulate",
+    ];
+
+    /// Parses a `--mode` name; the threshold modes take `iso`.
+    pub fn from_name(name: &str, iso: Option<f32>) -> Option<Mode> {
+        Some(match (name, iso) {
+            ("composite", _) => Mode::Composite,
+            ("mip", _) => Mode::Mip,
+            ("minip", _) => Mode::Minip,
+            ("average", _) => Mode::Average,
+            ("additive", _) => Mode::Additive,
+            ("threshold", Some(iso)) => Mode::Threshold { iso },
+            ("threshold-accumulate", Some(iso)) => Mode::ThresholdAccumulate { iso },
+            _ => return None,
+        })
+    }
+
+    /// The `--mode` name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::Composite => "composite",
+            Mode::Mip => "mip",
+            Mode::Minip => "minip",
+            Mode::Average => "average",
+            Mode::Additive => "additive",
+            Mode::Threshold { .. } => "threshold",
+            Mode::ThresholdAccumulate { .. } => "threshold-accumulate",
+        }
+    }
+
+    /// Whether the mode looks for crossings of an isovalue.
+    pub fn is_threshold(self) -> bool {
+        matches!(
+            self,
+            Mode::Threshold { .. } | Mode::ThresholdAccumulate { .. }
+        )
+    }
+
+    /// Whether the mode reduces the samples to one scalar (mip, minip, average, additive).
+    pub fn is_scalar(self) -> bool {
+        matches!(
+            self,
+            Mode::Mip | Mode::Minip | Mode::Average | Mode::Additive
+        )
+    }
+}
+
+/// The order in which composite mode visits the segments.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Order {
+    /// Eye to back: C ← C + (1 − A)·c; allows early termination.
+    FrontToBack,
+    /// Back to eye, "over": C ← c + (1 − α)·C starting from I₀.
+    BackToFront,
+}
+
+/// The segments of one ray: [0, L] (distances from the entry point) cut at `first`,
+/// `first + Δ`, `first + 2Δ`, …; `first` = Δ without jitter, u·Δ with a jitter offset u.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Segments {
+    /// Length of the ray inside the box.
+    pub length: f32,
+    /// The step Δ (world units).
+    pub step_len: f32,
+    first: f32,
+    count: u32,
+}
+
+impl Segments {
+    /// Segments of `step_len` over `length`, the first ending at `offset`·Δ (offset ∈ (0,1];
+    /// 1 means no jitter). n = 1 + ⌈(L − first)/Δ⌉, with a 10⁻⁴Δ tolerance so rounding adds no
+    /// sliver segment.
+    pub fn new(length: f32, step_len: f32, offset: f32) -> Segments {
+        let first = offset.clamp(1e-4, 1.0) * step_len;
+        let rest = ((length - first) / step_len - 1e-4).ceil().max(0.0);
+        Segments {
+            length,
+            step_len,
+            first,
+            count: 1 + rest as u32,
+        }
+    }
+
+    /// Number of segments.
+    pub fn len(&self) -> u32 {
+        self.count
+    }
+
+    /// Always false: a ray inside the box has at least one segment.
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+
+    /// Segment `i`: its start and its length (the last one ends at L).
+    #[inline]
+    pub fn get(&self, i: u32) -> (f32, f32) {
+        let start = if i == 0 {
+            0.0
+        } else {
+            self.first + (i - 1) as f32 * self.step_len
+        };
+        let end = if i + 1 == self.count {
+            self.length
+        } else if i == 0 {
+            self.first
+        } else {
+            self.first + i as f32 * self.step_len
+        };
+        (start, (end - start).max(0.0))
+    }
+}
+
+/// A deterministic jitter offset in (0,1] for pixel (x, y) and `seed` (SplitMix64), the same
+/// for any thread count and run.
+pub fn jitter_offset(seed: u64, x: u32, y: u32) -> f32 {
+    let mut z = seed ^ ((x as u64) << 32 | y as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^= z >> 31;
+    // 24 random bits → (0, 1].
+    ((z >> 40) as f32 + 1.0) / (1u64 << 24) as f32
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn segments_cover_the_ray() {
+        for (l, d, o) in [
+            (10.0, 1.0, 1.0),
+            (10.0, 3.0, 1.0),
+            (10.0, 3.0, 0.25),
+            (0.5, 2.0, 1.0),
+            (2.0, 0.5, 0.001),
+        ] {
+            let s = Segments::new(l, d, o);
+            let total: f32 = (0..s.len()).map(|i| s.get(i).1).sum();
+            assert!((total - l).abs() < 1e-5, "{l} {d} {o}");
+            for i in 0..s.len() {
+                assert!(s.get(i).1 <= d * 1.0001 && s.get(i).1 >= 0.0);
+            }
+        }
+        assert_eq!(Segments::new(10.0, 1.0, 1.0).len(), 10);
+        let j = jitter_offset(7, 3, 4);
+        assert!(
+            j > 0.0 && j <= 1.0 && j == jitter_offset(7, 3, 4) && j != jitter_offset(8, 3, 4)
+        );
+    }
+}
