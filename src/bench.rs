@@ -3,8 +3,10 @@
 
 use crate::camera::{Camera, DEFAULT_VIEW, Projection};
 use crate::classification::{DEFAULT_PRESET, preset};
-use crate::render::{RenderSettings, RenderStats, render};
+use crate::illumination::{Light, Phong};
+use crate::render::{RenderSettings, RenderStats, Shading, render};
 use crate::synthetic;
+use crate::traversal::Mode;
 use std::time::Instant;
 
 /// One benchmark row.
@@ -36,9 +38,12 @@ pub fn median(values: &mut [f64]) -> f64 {
     }
 }
 
-/// Renders Marschner–Lobb n³ at `size`², step 0.5, composite, default TF and view: one
-/// warm-up frame, then `frames` timed frames.
-pub fn marschner_lobb(n: usize, size: u32, frames: usize) -> BenchRow {
+/// The benchmark's rows: composite, Phong-shaded composite and MIP.
+pub const WORKLOADS: [&str; 3] = ["composite", "composite + phong", "mip"];
+
+/// Renders Marschner–Lobb n³ at `size`², step 0.5, default TF and view, for each of
+/// [`WORKLOADS`]: one warm-up frame, then `frames` timed frames (the median is reported).
+pub fn marschner_lobb(n: usize, size: u32, frames: usize) -> Vec<BenchRow> {
     let field = synthetic::marschner_lobb_volume(n)
         .normalized(None)
         .expect("own range");
@@ -52,22 +57,39 @@ pub fn marschner_lobb(n: usize, size: u32, frames: usize) -> BenchRow {
         size,
         size,
     );
-    let settings = RenderSettings::default();
-    let mut stats = render(&field, &tf, &cam, &settings, &|_| {}).1;
-    let mut times = Vec::with_capacity(frames);
-    for _ in 0..frames.max(1) {
-        let t = Instant::now();
-        stats = render(&field, &tf, &cam, &settings, &|_| {}).1;
-        times.push(t.elapsed().as_secs_f64() * 1e3);
-    }
-    let median_ms = median(&mut times);
-    BenchRow {
-        workload: format!("marschner-lobb:{n} {size}x{size} step 0.5 composite trilinear"),
-        median_ms,
-        samples_per_s: stats.samples as f64 / (median_ms / 1e3),
-        stats,
-        threads: rayon::current_num_threads(),
-    }
+    let base = RenderSettings::default();
+    let shaded = RenderSettings {
+        shading: Some(Shading {
+            phong: Phong::default(),
+            light: Light::Headlight,
+        }),
+        ..base
+    };
+    let mip = RenderSettings {
+        mode: Mode::Mip,
+        ..base
+    };
+    WORKLOADS
+        .iter()
+        .zip([base, shaded, mip])
+        .map(|(name, settings)| {
+            let mut stats = render(&field, &tf, &cam, &settings, &|_| {}).1;
+            let mut times = Vec::with_capacity(frames);
+            for _ in 0..frames.max(1) {
+                let t = Instant::now();
+                stats = render(&field, &tf, &cam, &settings, &|_| {}).1;
+                times.push(t.elapsed().as_secs_f64() * 1e3);
+            }
+            let median_ms = median(&mut times);
+            BenchRow {
+                workload: format!("marschner-lobb:{n} {size}x{size} step 0.5 {name}"),
+                median_ms,
+                samples_per_s: stats.samples as f64 / (median_ms / 1e3),
+                stats,
+                threads: rayon::current_num_threads(),
+            }
+        })
+        .collect()
 }
 
 #[cfg(test)]

@@ -106,11 +106,14 @@ fn offsets(x: f32, h: f32, n: usize, forward: bool) -> (f32, f32) {
     let top = (n - 1) as f32;
     let x = x.clamp(0.0, top);
     if forward {
-        // Forward differences, backward at the far face.
+        // Forward differences; backward at the far face; the whole axis where it is shorter
+        // than h (never a sliver span whose quotient would be all rounding).
         if x + h <= top {
             (x, x + h)
+        } else if x - h >= 0.0 {
+            (x - h, x)
         } else {
-            ((x - h).max(0.0), x)
+            (0.0, top)
         }
     } else {
         ((x - h).max(0.0), (x + h).min(top))

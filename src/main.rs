@@ -40,7 +40,8 @@ enum Command {
         #[command(flatten)]
         load: LoadArgs,
     },
-    /// Time the CPU ray caster on Marschner–Lobb N³ at 512×512, step 0.5, composite.
+    /// Time the CPU ray caster on Marschner–Lobb N³ at 512×512, step 0.5: composite,
+    /// Phong-shaded composite and MIP (median ms per frame, samples per second).
     Bench {
         /// Marschner–Lobb resolution.
         #[arg(long, default_value_t = 256)]
@@ -469,6 +470,7 @@ fn traversal_settings(args: &RenderArgs, filter: Filter, rule: Rule) -> Result<R
         } else {
             ScalarColour::Grey
         },
+        ..RenderSettings::default()
     })
 }
 
@@ -501,13 +503,20 @@ fn run(cli: Cli) -> Result<()> {
             if !(2..=1024).contains(&n) || !(1..=16384).contains(&size) || frames == 0 {
                 bail!("bench needs 2 ≤ n ≤ 1024, 1 ≤ size ≤ 16384 and frames ≥ 1");
             }
-            let row = dvrlab::bench::marschner_lobb(n, size, frames);
-            println!("workload        {}", row.workload);
-            println!("median          {:.1} ms", row.median_ms);
-            println!("samples/s       {:.3e}", row.samples_per_s);
-            println!("rays, samples   {}, {}", row.stats.rays, row.stats.samples);
-            println!("threads         {}", row.threads);
-            println!("frames          {frames} (after 1 warm-up)");
+            println!(
+                "{frames} timed frames after 1 warm-up, {} threads",
+                rayon::current_num_threads()
+            );
+            println!(
+                "{:<52} {:>10} {:>12} {:>12}",
+                "workload", "median ms", "samples", "samples/s"
+            );
+            for row in dvrlab::bench::marschner_lobb(n, size, frames) {
+                println!(
+                    "{:<52} {:>10.1} {:>12} {:>12.3e}",
+                    row.workload, row.median_ms, row.stats.samples, row.samples_per_s
+                );
+            }
             Ok(())
         }
     }

@@ -53,7 +53,8 @@ pub struct RenderSettings {
     pub background: Vec3,
     /// What the ray computes.
     pub mode: Mode,
-    /// Segment order of composite mode.
+    /// Segment order of composite mode (and of the scalar modes, whose result it must not
+    /// change).
     pub order: Order,
     /// Front-to-back composite stops once A ≥ A_max; 1 turns early termination off.
     pub early_termination: f32,
@@ -70,6 +71,9 @@ pub struct RenderSettings {
     pub gradient_opacity: Option<f32>,
     /// Colouring of the scalar modes.
     pub scalar_colour: ScalarColour,
+    /// Bisection steps refining a threshold crossing between its two bracketing samples
+    /// (0: the first sample that meets the threshold).
+    pub bisections: u32,
 }
 
 /// Early termination's default A_max: a pixel then differs from the full integral by at most
@@ -79,7 +83,7 @@ pub const DEFAULT_EARLY_TERMINATION: f32 = 0.99;
 impl Default for RenderSettings {
     /// Step 0.5, trilinear, left rule, black background, composite front to back with early
     /// termination at 0.99, no jitter, no shading (central differences, guard on when shading
-    /// is turned on), no gradient opacity, grey scalar modes.
+    /// is turned on), no gradient opacity, grey scalar modes, 12 bisections per crossing.
     fn default() -> RenderSettings {
         RenderSettings {
             step: 0.5,
@@ -95,6 +99,7 @@ impl Default for RenderSettings {
             gradient_guard: true,
             gradient_opacity: None,
             scalar_colour: ScalarColour::Grey,
+            bisections: 12,
         }
     }
 }
@@ -296,13 +301,34 @@ pub fn cast_ray(
         Mode::Mip | Mode::Minip | Mode::Average | Mode::Additive => {
             let (mut max, mut min, mut sum, mut weight) =
                 (f32::NEG_INFINITY, f32::INFINITY, 0.0, 0.0);
-            for i in 0..n {
+            let visit: Box<dyn Iterator<Item = u32>> = match settings.order {
+                Order::FrontToBack => Box::new(0..n),
+                Order::BackToFront => Box::new((0..n).rev()),
+            };
+            let mut extreme = |s: f32| {
+                if !s.is_nan() {
+                    (max, min) = (max.max(s), min.min(s));
+                }
+            };
+            for i in visit {
                 let (p, len) = at(i);
                 let s = sampler.s(p);
+                // MIP and MinIP also see every segment boundary, the exit included, so that
+                // the extremes of nodes on the ray are never missed and the samples of
+                // average and additive are a subset of theirs.
+                if settings.rule != Rule::Left {
+                    extreme(sampler.s(entry + ray.dir * segments.get(i).0));
+                    taken += 1;
+                }
+                if i + 1 == n && settings.rule != Rule::Right {
+                    extreme(sampler.s(entry + ray.dir * segments.length));
+                    taken += 1;
+                }
                 if s.is_nan() {
                     continue; // empty voxels take no part
                 }
-                (max, min, sum, weight) = (max.max(s), min.min(s), sum + s * len, weight + len);
+                extreme(s);
+                (sum, weight) = (sum + s * len, weight + len);
             }
             if max == f32::NEG_INFINITY {
                 background
@@ -342,12 +368,9 @@ pub fn cast_ray(
                 if let Some((d0, s0)) = prev
                     && (s0 < iso) != (s < iso)
                 {
-                    let d_hit = refine_crossing(
-                        |d| sampler.s(entry + ray.dir * d),
-                        iso,
-                        (d0, s0),
-                        (d, s),
-                    );
+                    let s_at = |d| sampler.s(entry + ray.dir * d);
+                    let d_hit =
+                        refine_crossing(s_at, iso, (d0, s0), (d, s), settings.bisections);
                     let p_hit = entry + ray.dir * d_hit;
                     first_hit.get_or_insert(t_entry + d_hit);
                     let rgb = match sampler.shade(rgba.truncate(), p_hit) {
@@ -384,15 +407,20 @@ pub fn cast_ray(
 }
 // ANCHOR_END: cast_ray
 
-/// Refines a crossing of `iso` between two bracketing samples (distance, s) by 12 bisection
-/// steps on the reconstructed field (the bracket shrinks 4096-fold), then interpolates
-/// linearly inside the last bracket.
+/// Refines a crossing of `iso` between two bracketing samples (distance, s) by `bisections`
+/// bisection steps on the reconstructed field (each halves the bracket), then interpolates
+/// linearly inside the last bracket. With 0 there is no refinement: the crossing is the first
+/// sample that meets the threshold, `b` (the lecture's plain threshold).
 pub fn refine_crossing(
     s_at: impl Fn(f32) -> f32,
     iso: f32,
     a: (f32, f32),
     b: (f32, f32),
+    bisections: u32,
 ) -> f32 {
+    if bisections == 0 {
+        return b.0;
+    }
     let (mut a, mut b) = (a, b);
     for _ in 0..12 {
         let m = 0.5 * (a.0 + b.0);

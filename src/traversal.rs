@@ -8,9 +8,10 @@
 pub enum Mode {
     /// The emission–absorption integral: classify, correct opacity, composite.
     Composite,
-    /// Maximum intensity projection: the largest s along the ray.
+    /// Maximum intensity projection: the largest s along the ray, over the rule's samples
+    /// and every segment boundary (the exit included).
     Mip,
-    /// Minimum intensity projection: the smallest s along the ray.
+    /// Minimum intensity projection: the smallest s, over the same samples as [`Mode::Mip`].
     Minip,
     /// The length-weighted mean of s along the ray.
     Average,
@@ -104,21 +105,23 @@ pub struct Segments {
     pub length: f32,
     /// The step Δ (world units).
     pub step_len: f32,
-    first: f32,
+    offset: f32,
     count: u32,
 }
 
 impl Segments {
     /// Segments of `step_len` over `length`, the first ending at `offset`·Δ (offset ∈ (0,1];
-    /// 1 means no jitter). n = 1 + ⌈(L − first)/Δ⌉, with a 10⁻⁴Δ tolerance so rounding adds no
+    /// 1 means no jitter). n = 1 + ⌈(L − u·Δ)/Δ⌉, with a 10⁻⁴Δ tolerance so rounding adds no
     /// sliver segment.
     pub fn new(length: f32, step_len: f32, offset: f32) -> Segments {
-        let first = offset.clamp(1e-4, 1.0) * step_len;
-        let rest = ((length - first) / step_len - 1e-4).ceil().max(0.0);
+        let offset = offset.clamp(1e-4, 1.0);
+        let rest = ((length - offset * step_len) / step_len - 1e-4)
+            .ceil()
+            .max(0.0);
         Segments {
             length,
             step_len,
-            first,
+            offset,
             count: 1 + rest as u32,
         }
     }
@@ -133,20 +136,23 @@ impl Segments {
         false
     }
 
-    /// Segment `i`: its start and its length (the last one ends at L).
+    /// Segment `i`: its start and its length (the last one ends at L). Boundary i ≥ 1 sits at
+    /// (i − 1 + u)·Δ, computed as one product so that, without jitter (u = 1), halving Δ keeps
+    /// every boundary bit for bit (nested refinement).
     #[inline]
     pub fn get(&self, i: u32) -> (f32, f32) {
-        let start = if i == 0 {
-            0.0
-        } else {
-            self.first + (i - 1) as f32 * self.step_len
+        let boundary = |i: u32| {
+            if i == 0 {
+                0.0
+            } else {
+                (i as f32 - 1.0 + self.offset) * self.step_len
+            }
         };
+        let start = boundary(i);
         let end = if i + 1 == self.count {
             self.length
-        } else if i == 0 {
-            self.first
         } else {
-            self.first + i as f32 * self.step_len
+            boundary(i + 1)
         };
         (start, (end - start).max(0.0))
     }

@@ -352,11 +352,12 @@ impl ScalarField {
         })
     }
 
-    /// A field sampled from `f(i, j, k)` at every node (values clamp to [0,1]).
+    /// A field sampled from `f(i, j, k)` at every node, called in storage order (values clamp
+    /// to [0,1]).
     pub fn from_fn(
         dims: [usize; 3],
         spacing: Vec3,
-        f: impl Fn(usize, usize, usize) -> f32,
+        mut f: impl FnMut(usize, usize, usize) -> f32,
     ) -> Option<ScalarField> {
         let grid = Grid::new(dims, spacing)?;
         let mut s = Vec::with_capacity(grid.len());

@@ -382,3 +382,149 @@ fn renders_write_pngs() {
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("cannot write"));
 }
+
+#[test]
+fn lesson_four_to_six_flags_are_checked() {
+    fails_with(&["render", "--mode", "threshold"], 1, "needs --iso");
+    fails_with(
+        &["render", "--mode", "threshold", "--iso", "1.5"],
+        1,
+        "--iso must lie in [0,1]",
+    );
+    fails_with(&["render", "--iso", "0.5"], 1, "--iso applies to");
+    fails_with(&["render", "--mode", "xray"], 2, "invalid value");
+    fails_with(
+        &["render", "--shading", "phong", "--diffuse", "1.5"],
+        1,
+        "out of range",
+    );
+    fails_with(
+        &["render", "--shading", "phong", "--ambient", "-0.1"],
+        1,
+        "out of range",
+    );
+    fails_with(
+        &["render", "--shading", "phong", "--shininess", "0.5"],
+        1,
+        "out of range",
+    );
+    fails_with(&["render", "--specular", "0.5"], 1, "need --shading phong");
+    fails_with(
+        &["render", "--shading", "phong", "--light", "0,0,0"],
+        1,
+        "non-zero",
+    );
+    fails_with(
+        &["render", "--shading", "phong", "--light", "up"],
+        1,
+        "light direction",
+    );
+    fails_with(&["render", "--early-termination", "0"], 1, "(0,1]");
+    fails_with(&["render", "--early-termination", "1.5"], 1, "(0,1]");
+    fails_with(
+        &[
+            "render",
+            "--order",
+            "back-to-front",
+            "--early-termination",
+            "0.5",
+        ],
+        1,
+        "front-to-back",
+    );
+    fails_with(
+        &[
+            "render",
+            "--mode",
+            "threshold",
+            "--iso",
+            "0.5",
+            "--jitter",
+            "3",
+        ],
+        1,
+        "--jitter",
+    );
+    fails_with(&["render", "--background", "1,2,0"], 2, "[0,1]");
+    fails_with(&["render", "--no-gradient-guard"], 1, "--shading phong");
+    fails_with(&["render", "--gradient-opacity", "0"], 1, "> 0");
+}
+
+#[test]
+fn every_mode_renders_from_the_command_line() {
+    let d = temp();
+    for extra in [
+        &["--mode", "mip"][..],
+        &["--mode", "minip", "--tf", "spectrum"],
+        &["--mode", "average", "--order", "back-to-front"],
+        &["--mode", "additive"],
+        &[
+            "--mode",
+            "threshold",
+            "--iso",
+            "0.5",
+            "--shading",
+            "phong",
+            "--light",
+            "1,-1,2",
+        ],
+        &[
+            "--mode",
+            "threshold-accumulate",
+            "--iso",
+            "0.5",
+            "--tf",
+            "peak",
+            "--shading",
+            "phong",
+            "--gradient",
+            "sobel",
+        ],
+        &[
+            "--shading",
+            "phong",
+            "--ambient",
+            "0.2",
+            "--diffuse",
+            "0.9",
+            "--specular",
+            "0.6",
+            "--shininess",
+            "40",
+            "--one-sided",
+        ],
+        &[
+            "--jitter",
+            "42",
+            "--step",
+            "2",
+            "--background",
+            "0.1,0.2,0.3",
+            "--early-termination",
+            "0.95",
+        ],
+        &[
+            "--shading",
+            "phong",
+            "--no-gradient-guard",
+            "--gradient",
+            "forward",
+            "--gradient-opacity",
+            "0.05",
+        ],
+    ] {
+        let mut args = vec!["--size", "24x24"];
+        args.extend_from_slice(extra);
+        let out = render_to(d.path(), "marschner-lobb:21", &args);
+        assert!(
+            out.status.success(),
+            "{extra:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let img = image::open(d.path().join("out.png")).unwrap().to_rgb8();
+        assert!(
+            img.pixels().any(|p| p.0.iter().any(|&c| c > 32)),
+            "{extra:?}: black"
+        );
+    }
+}

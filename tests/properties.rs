@@ -317,3 +317,359 @@ fn marschner_lobb_errors_are_ordered() {
     );
     assert!(nearest > tent && tent > cubic, "{nearest} {tent} {cubic}");
 }
+
+// ---- Lesson 4: normals ------------------------------------------------------------------
+
+use dvrlab::camera::{AxisView, Camera, Projection, View};
+use dvrlab::classification::preset;
+use dvrlab::gradient::{Estimator, GradientSettings, gradient, normal};
+use dvrlab::illumination::{Light, Phong};
+use dvrlab::render::{GUARD_WARNING, Image, RenderSettings, ScalarColour, Shading, render};
+use dvrlab::traversal::{Mode, Order};
+
+/// A linear field s = 0.5 + w·(p − box centre) on a random grid (dims ≥ 2), with w scaled so
+/// s stays in [0.1, 0.9]; returns the field and its exact gradient w.
+fn linear_field() -> impl Strategy<Value = (ScalarField, Vec3)> {
+    (
+        prop::array::uniform3(2usize..7),
+        prop::array::uniform3(0.3f32..3.0),
+        prop::array::uniform3(-1.0f32..1.0),
+    )
+        .prop_map(|(dims, sp, dir)| {
+            let spacing = Vec3::from_array(sp);
+            let half = (Vec3::new(dims[0] as f32, dims[1] as f32, dims[2] as f32) - Vec3::ONE)
+                * spacing
+                / 2.0;
+            // |w·(p − c)| ≤ Σ|wᵢ|·halfᵢ = 0.4.
+            let w = Vec3::from_array(dir) * 0.4
+                / (Vec3::from_array(dir).abs() * half).element_sum().max(1e-3);
+            let field = ScalarField::from_fn(dims, spacing, |i, j, k| {
+                let p = Vec3::new(i as f32, j as f32, k as f32) * spacing;
+                0.5 + w.dot(p - half)
+            })
+            .unwrap();
+            (field, w)
+        })
+}
+
+/// Random volumes on small grids: uniform values, 8-bit-quantized values (plateaus), a
+/// constant, and a sprinkle of NaN voxels.
+fn any_volume() -> impl Strategy<Value = ScalarField> {
+    (prop::array::uniform3(1usize..6), 0u8..4, any::<u64>()).prop_map(|(dims, kind, seed)| {
+        let mut state = seed | 1;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        ScalarField::from_fn(dims, Vec3::new(1.0, 0.7, 1.3), |_, _, _| match kind {
+            0 => next(),
+            1 => (next() * 4.0).floor() / 255.0 + 0.5,
+            2 => 0.6,
+            _ if next() < 0.2 => f32::NAN,
+            _ => next(),
+        })
+        .unwrap()
+    })
+}
+
+proptest! {
+    #![proptest_config(config())]
+
+    /// Every estimator is exact on linear fields, faces and corners included (one-sided at
+    /// the faces). Tolerance: f32 values near 0.5 carry ~1e-7 rounding, divided by the
+    /// smallest difference step (≥ 0.3 world units), and by more for Sobel's 9 terms: 2e-5.
+    #[test]
+    fn gradients_are_exact_on_linear_fields((field, w) in linear_field(), at in prop::array::uniform3(-0.2f32..1.2)) {
+        let d = field.grid().dims();
+        let top = Vec3::new(d[0] as f32, d[1] as f32, d[2] as f32) - Vec3::ONE;
+        // Positions beyond [0,1] clamp onto the faces, so faces are hit often.
+        let p = (Vec3::from_array(at) * top).clamp(Vec3::ZERO, top);
+        for estimator in Estimator::ALL {
+            let g = gradient(&field, p, &GradientSettings { estimator, ..GradientSettings::default() });
+            prop_assert!((g - w).abs().max_element() < 2e-5, "{}: {g} vs {w} at {p}", estimator.name());
+        }
+    }
+
+    /// No NaN or infinity reaches an image for any volume — random, 8-bit plateaus, constant,
+    /// NaN voxels — in any mode, shaded, with the guard on or off.
+    #[test]
+    fn images_are_always_finite(field in any_volume(), guard in any::<bool>(), m in 0usize..6) {
+        let g = field.grid();
+        let cam = Camera::fit(View::Orbit { azimuth: 30.0, elevation: 20.0 }, Projection::Perspective, g.box_max(), g.spacing(), 6, 5);
+        let mode = [Mode::Composite, Mode::Mip, Mode::Minip, Mode::Average, Mode::Additive, Mode::Threshold { iso: 0.55 }][m];
+        let settings = RenderSettings {
+            mode,
+            shading: Some(Shading { phong: Phong::default(), light: Light::Headlight }),
+            gradient_guard: guard,
+            gradient_opacity: Some(0.1),
+            ..RenderSettings::default()
+        };
+        let img = render(&field, &preset("ramp").unwrap(), &cam, &settings, &|_| {}).0;
+        prop_assert!(img.pixels.iter().all(|p| p.is_finite()));
+        if guard {
+            prop_assert!(img.pixels.iter().all(|p| *p != GUARD_WARNING));
+        }
+        for p in [Vec3::ZERO, g.box_max(), 0.5 * g.box_max()] {
+            let n = normal(gradient(&field, g.voxel_from_world(p), &GradientSettings::default()), g.delta0());
+            prop_assert!(n.is_none_or(|n| n.is_finite() && (n.length() - 1.0).abs() < 1e-5));
+        }
+    }
+}
+
+/// Central differences (and Sobel) converge at O(h²), forward at O(h), as the grid is refined
+/// with h = 1 voxel. The measured order over 33 → 65 → 129 must lie within 0.2 of the
+/// expected one (the O(h) term of the next order shifts it by ~0.05 at these sizes).
+#[test]
+fn gradient_estimators_converge_at_their_order() {
+    use dvrlab::synthetic::gradient_rms;
+    for e in Estimator::ALL {
+        let errs: Vec<f64> = [33, 65, 129]
+            .iter()
+            .map(|&n| gradient_rms(n, e, 6))
+            .collect();
+        let order = (errs[1] / errs[2]).ln() / (128.0f64 / 64.0).ln();
+        println!("{}: errors {errs:?}, measured order {order:.3}", e.name());
+        assert!(
+            (order - e.order() as f64).abs() < 0.2,
+            "{}: order {order}",
+            e.name()
+        );
+        assert!(errs[0] > errs[1] && errs[1] > errs[2]);
+    }
+}
+
+// ---- Lesson 5: Phong ----------------------------------------------------------------------
+
+fn phong() -> impl Strategy<Value = Phong> {
+    (
+        0.0f32..=1.0,
+        0.0f32..=1.0,
+        0.0f32..=1.0,
+        0.0f32..=1.0,
+        1.0f32..100.0,
+        any::<bool>(),
+    )
+        .prop_map(|(i_a, i_p, k_d, k_s, n, two)| {
+            Phong::new(i_a, i_p, k_d, k_s, n, two).unwrap()
+        })
+}
+
+fn direction() -> impl Strategy<Value = Vec3> {
+    prop::array::uniform3(-1.0f32..1.0)
+        .prop_filter("non-zero", |v| Vec3::from_array(*v).length() > 0.1)
+        .prop_map(Vec3::from_array)
+}
+
+proptest! {
+    #![proptest_config(config())]
+
+    /// Every term lies in its bounds and is finite; the shaded colour lies in [0,1].
+    #[test]
+    fn phong_terms_are_bounded(p in phong(), n in direction(), l in direction(), v in direction(), rgb in prop::array::uniform3(0.0f32..=1.0)) {
+        let t = p.terms(n, l, v);
+        prop_assert!(t.ambient.is_finite() && t.diffuse.is_finite() && t.specular.is_finite());
+        prop_assert!((0.0..=p.i_a * p.k_d).contains(&t.ambient));
+        prop_assert!((0.0..=p.i_p * p.k_d + 1e-6).contains(&t.diffuse));
+        prop_assert!((0.0..=p.i_p * p.k_s + 1e-6).contains(&t.specular));
+        let c = p.shade(Vec3::from_array(rgb), n, l, v);
+        prop_assert!(c.min_element() >= 0.0 && c.max_element() <= 1.0);
+    }
+
+    /// One-sided, there is no diffuse (nor specular) light from behind: N·L ≤ 0 gives 0.
+    #[test]
+    fn diffuse_is_zero_behind(p in phong(), n in direction(), l in direction(), v in direction()) {
+        let p = Phong { two_sided: false, ..p };
+        if n.dot(l) <= 0.0 {
+            let t = p.terms(n, l, v);
+            prop_assert_eq!(t.diffuse, 0.0);
+            prop_assert_eq!(t.specular, 0.0);
+        }
+    }
+
+    /// The specular peak lies in the mirror direction R = 2(N·L)N − L: there it is I_p·k_s
+    /// (1e-4: f32 normalisations raised to n ≤ 100), and no other view sees more.
+    #[test]
+    fn specular_peaks_in_the_mirror_direction(p in phong(), n in direction(), d in direction(), v in direction()) {
+        // L = N̂ + 0.9·d̂ keeps N·L ≥ 0.1: the light is in front of the surface.
+        let n = n.normalize();
+        let l = (n + 0.9 * d.normalize()).normalize();
+        let p = Phong { two_sided: false, ..p };
+        let r = 2.0 * n.dot(l) * n - l;
+        let peak = p.terms(n, l, r).specular;
+        prop_assert!((peak - p.i_p * p.k_s).abs() < 1e-4 * (1.0 + p.n));
+        prop_assert!(p.terms(n, l, v).specular <= peak + 1e-6);
+    }
+
+    /// With k_d = 1, k_s = 0, I_a + I_p = 1 and the light along N the colour is unchanged
+    /// (1e-6: one f32 multiply-add).
+    #[test]
+    fn full_light_along_the_normal_keeps_the_colour(i_a in 0.0f32..=1.0, n in direction(), rgb in prop::array::uniform3(0.0f32..=1.0), two in any::<bool>()) {
+        let p = Phong::new(i_a, 1.0 - i_a, 1.0, 0.0, 10.0, two).unwrap();
+        let rgb = Vec3::from_array(rgb);
+        prop_assert!((p.shade(rgb, n, n, n) - rgb).abs().max_element() < 1e-6);
+    }
+
+    /// Scaling N or L (by any positive factor) before normalisation changes nothing. The
+    /// normalised vectors differ by f32 rounding (~2e-7 in R·V), which x^n amplifies n-fold:
+    /// diffuse within 1e-6, specular within 1e-6·(1 + n).
+    #[test]
+    fn phong_ignores_vector_lengths(p in phong(), n in direction(), l in direction(), v in direction(), a in 0.01f32..100.0, b in 0.01f32..100.0) {
+        let t0 = p.terms(n, l, v);
+        let t1 = p.terms(n * a, l * b, v);
+        prop_assert!((t0.diffuse - t1.diffuse).abs() < 1e-6);
+        prop_assert!((t0.specular - t1.specular).abs() < 1e-6 * (1.0 + p.n));
+    }
+}
+
+// ---- Lesson 6: traversal -------------------------------------------------------------------
+
+fn axis_render(field: &ScalarField, settings: &RenderSettings) -> Image {
+    let g = field.grid();
+    let cam = Camera::voxel_columns(AxisView::PosZ, g.dims(), g.spacing());
+    render(field, &preset("ramp").unwrap(), &cam, settings, &|_| {}).0
+}
+
+fn orbit_render(field: &ScalarField, settings: &RenderSettings) -> Image {
+    let g = field.grid();
+    let cam = Camera::fit(
+        View::Orbit {
+            azimuth: 37.0,
+            elevation: 23.0,
+        },
+        Projection::Perspective,
+        g.box_max(),
+        g.spacing(),
+        9,
+        7,
+    );
+    render(field, &preset("spectrum").unwrap(), &cam, settings, &|_| {}).0
+}
+
+fn mode(m: Mode) -> RenderSettings {
+    RenderSettings {
+        mode: m,
+        early_termination: 1.0,
+        ..RenderSettings::default()
+    }
+}
+
+proptest! {
+    #![proptest_config(config())]
+
+    /// MIP does not depend on traversal order, bit for bit (max is exact).
+    #[test]
+    fn mip_ignores_order(field in small_field()) {
+        let a = orbit_render(&field, &mode(Mode::Mip));
+        let b = orbit_render(&field, &RenderSettings { order: Order::BackToFront, ..mode(Mode::Mip) });
+        prop_assert_eq!(a.pixels, b.pixels);
+    }
+
+    /// MIP never decreases under nested refinement: halving the step keeps every sample
+    /// position (bit for bit: halving is exact in floating point) and adds new ones.
+    #[test]
+    fn mip_never_decreases_when_refined(field in small_field(), filter in prop::sample::select(vec![Filter::Nearest, Filter::Trilinear])) {
+        let at = |step| orbit_render(&field, &RenderSettings { step, filter, ..mode(Mode::Mip) });
+        let (coarse, fine, finer) = (at(1.0), at(0.5), at(0.25));
+        for i in 0..coarse.pixels.len() {
+            prop_assert!(fine.pixels[i].x >= coarse.pixels[i].x && finer.pixels[i].x >= fine.pixels[i].x);
+        }
+    }
+
+    /// With nearest or trilinear filtering MIP never exceeds the largest node value
+    /// (convex combinations; 1e-6 for the lerp's rounding).
+    #[test]
+    fn mip_is_bounded_by_the_data(field in small_field(), filter in prop::sample::select(vec![Filter::Nearest, Filter::Trilinear]), step in 0.1f32..2.0) {
+        let max = field.values().iter().cloned().fold(0.0, f32::max);
+        let img = orbit_render(&field, &RenderSettings { step, filter, ..mode(Mode::Mip) });
+        prop_assert!(img.pixels.iter().all(|p| p.x <= max + 1e-6));
+    }
+
+    /// Seen along z (the smallest spacing) with one pixel per voxel column and a step of 1/m
+    /// voxel, MIP equals each column's maximum (1e-6: positions k·(1/m) round by an ulp).
+    #[test]
+    fn axis_mip_is_the_column_maximum(dims in prop::array::uniform3(2usize..6), m in 1u32..5, values in prop::collection::vec(0.0f32..=1.0, 125)) {
+        let spacing = Vec3::new(1.5, 1.25, 1.0);
+        let field = ScalarField::from_fn(dims, spacing, |i, j, k| values[i + 5 * (j + 5 * k)]).unwrap();
+        let img = axis_render(&field, &RenderSettings { step: 1.0 / m as f32, ..mode(Mode::Mip) });
+        for i in 0..dims[0] {
+            for j in 0..dims[1] {
+                let col = (0..dims[2]).map(|k| field.at(i, j, k)).fold(0.0, f32::max);
+                let px = img.get(i as u32, (dims[1] - 1 - j) as u32).x;
+                prop_assert!((px - col).abs() < 1e-6, "column ({i},{j}): {px} vs {col}");
+            }
+        }
+    }
+
+    /// MinIP ≤ average ≤ MIP per pixel (1e-6: the average's f32 sums).
+    #[test]
+    fn minip_average_mip_are_ordered(field in small_field(), step in 0.2f32..2.0) {
+        let [lo, mean, hi] = [Mode::Minip, Mode::Average, Mode::Mip].map(|m| orbit_render(&field, &RenderSettings { step, ..mode(m) }));
+        for i in 0..lo.pixels.len() {
+            prop_assert!(lo.pixels[i].x <= mean.pixels[i].x + 1e-6 && mean.pixels[i].x <= hi.pixels[i].x + 1e-6);
+        }
+    }
+
+    /// Average and additive are linear in the data: scaling s by c scales the pixel by c
+    /// (1e-5: f32 sums of up to a few dozen terms).
+    #[test]
+    fn average_and_additive_are_linear(field in small_field(), c in 0.0f32..=1.0) {
+        let scaled = ScalarField::from_fn(field.grid().dims(), field.grid().spacing(), |i, j, k| c * field.at(i, j, k)).unwrap();
+        for m in [Mode::Average, Mode::Additive] {
+            let (a, b) = (orbit_render(&field, &mode(m)), orbit_render(&scaled, &mode(m)));
+            for i in 0..a.pixels.len() {
+                prop_assert!((a.pixels[i] * c - b.pixels[i]).abs().max_element() < 1e-5, "{}", m.name());
+            }
+        }
+    }
+
+    /// Front to back equals back to front without early termination (1e-5: f32 sums).
+    #[test]
+    fn composite_orders_agree(field in small_field(), i0 in prop::array::uniform3(0.0f32..=1.0)) {
+        let background = Vec3::from_array(i0);
+        let ftb = orbit_render(&field, &RenderSettings { background, ..mode(Mode::Composite) });
+        let btf = orbit_render(&field, &RenderSettings { background, order: Order::BackToFront, ..mode(Mode::Composite) });
+        for i in 0..ftb.pixels.len() {
+            prop_assert!((ftb.pixels[i] - btf.pixels[i]).abs().max_element() < 1e-5);
+        }
+    }
+
+    /// Early ray termination at A_max changes the image by at most 1 − A_max per channel for
+    /// colours and background in [0,1] (what is left behind is attenuated by 1 − A ≤ 1 − A_max),
+    /// plus 1e-6 for f32, and by at most that plus one step in 8 bits.
+    #[test]
+    fn early_termination_error_is_bounded(field in small_field(), a_max in 0.3f32..1.0, i0 in prop::array::uniform3(0.0f32..=1.0)) {
+        let background = Vec3::from_array(i0);
+        let full = orbit_render(&field, &RenderSettings { background, ..mode(Mode::Composite) });
+        let cut = orbit_render(&field, &RenderSettings { background, early_termination: a_max, ..mode(Mode::Composite) });
+        for i in 0..full.pixels.len() {
+            prop_assert!((full.pixels[i] - cut.pixels[i]).abs().max_element() <= 1.0 - a_max + 1e-6);
+        }
+        let (a, b) = (full.to_rgb8(), cut.to_rgb8());
+        let bound = (255.0 * (1.0 - a_max)).ceil() as u8 + 1;
+        prop_assert!(a.pixels().zip(b.pixels()).all(|(p, q)| (0..3).all(|c| p[c].abs_diff(q[c]) <= bound)));
+    }
+}
+
+/// Turning the scalar modes' TF colouring on shows the TF's colour at the result.
+#[test]
+fn scalar_modes_colour_by_tf_when_asked() {
+    let field = ScalarField::from_fn([3, 3, 3], Vec3::ONE, |_, _, _| 0.6).unwrap();
+    let tf = preset("spectrum").unwrap();
+    let g = field.grid();
+    let cam = Camera::voxel_columns(AxisView::PosZ, g.dims(), g.spacing());
+    let s = RenderSettings {
+        scalar_colour: ScalarColour::Tf,
+        ..mode(Mode::Mip)
+    };
+    let img = render(&field, &tf, &cam, &s, &|_| {}).0;
+    assert!(
+        (img.get(1, 1) - tf.eval(0.6).truncate())
+            .abs()
+            .max_element()
+            < 1e-6
+    );
+    let grey = render(&field, &tf, &cam, &mode(Mode::Mip), &|_| {}).0;
+    assert!((grey.get(1, 1) - Vec3::splat(0.6)).abs().max_element() < 1e-6);
+}

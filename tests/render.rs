@@ -444,3 +444,180 @@ fn shared_data_loads_and_renders() {
         );
     }
 }
+
+// ---- Lessons 4–6 through the renderer ----------------------------------------------------
+
+use dvrlab::illumination::{Light, Phong};
+use dvrlab::integral::{Medium, PiecewiseConstant};
+use dvrlab::render::{GUARD_WARNING, Shading, cast_ray};
+use dvrlab::traversal::Mode;
+
+/// Composite mode through a homogeneous slab is lesson 1's closed form: a TF opacity α over
+/// Δ₀ is the absorption k = −ln(1 − α)/Δ₀ with emission q = k·rgb, and the exact
+/// I(D) = I₀e^(−kL) + q(1 − e^(−kL))/k follows for each channel (1e-5: f32 against f64).
+#[test]
+fn composite_slab_equals_the_integral_closed_form() {
+    let field = ScalarField::from_fn([3, 3, 11], Vec3::ONE, |_, _, _| 0.5).unwrap();
+    let (rgb, alpha, i0) = ([0.2f32, 0.6, 0.9], 0.15f32, [0.5f32, 0.25, 0.0]);
+    let tf = constant_tf(rgb, alpha);
+    let k = -(1.0 - alpha as f64).ln();
+    for step in [0.3, 1.0, 2.5] {
+        let settings = RenderSettings {
+            step,
+            background: Vec3::from_array(i0),
+            early_termination: 1.0,
+            ..RenderSettings::default()
+        };
+        let img = draw(&field, &tf, &axis_camera(&field, AxisView::NegZ), &settings);
+        for c in 0..3 {
+            let medium =
+                PiecewiseConstant::new(vec![0.0, 10.0], vec![k], vec![k * rgb[c] as f64])
+                    .unwrap();
+            let exact = medium.exact(i0[c] as f64);
+            assert!(
+                (img.get(1, 1)[c] as f64 - exact).abs() < 1e-5,
+                "step {step}, channel {c}"
+            );
+        }
+    }
+}
+
+/// The guard: on a constant volume no sample has a normal. Guard on, shading leaves the
+/// classified colour, exactly as unshaded; guard off, the pixels are the warning colour,
+/// never NaN.
+#[test]
+fn zero_gradient_guard() {
+    let field = ScalarField::from_fn([5, 5, 5], Vec3::ONE, |_, _, _| 0.7).unwrap();
+    let tf = preset(DEFAULT_PRESET).unwrap();
+    let cam = axis_camera(&field, AxisView::PosX);
+    let shaded = |guard| RenderSettings {
+        shading: Some(Shading {
+            phong: Phong::default(),
+            light: Light::Headlight,
+        }),
+        gradient_guard: guard,
+        ..RenderSettings::default()
+    };
+    let plain = draw(&field, &tf, &cam, &RenderSettings::default());
+    assert_eq!(draw(&field, &tf, &cam, &shaded(true)).pixels, plain.pixels);
+    let off = draw(&field, &tf, &cam, &shaded(false));
+    assert!(off.pixels.iter().all(|p| *p == GUARD_WARNING));
+}
+
+/// A distance field s = |p − c|/(n − 1) and its iso-sphere of radius S·(n − 1): the error of
+/// the first hit along the +z rays of one voxel column each, averaged over the hits.
+fn first_hit_error(n: usize, step: f32, bisections: u32) -> f64 {
+    let c = (n - 1) as f32 / 2.0;
+    let field = ScalarField::from_fn([n, n, n], Vec3::ONE, |i, j, k| {
+        (Vec3::new(i as f32, j as f32, k as f32) - Vec3::splat(c)).length() / (n - 1) as f32
+    })
+    .unwrap();
+    let iso = 0.3f32;
+    let r = iso * (n - 1) as f32;
+    let cam = Camera::voxel_columns(AxisView::PosZ, field.grid().dims(), Vec3::ONE);
+    let settings = RenderSettings {
+        mode: Mode::Threshold { iso },
+        step,
+        bisections,
+        ..RenderSettings::default()
+    };
+    let tf = constant_tf([1.0; 3], 1.0);
+    let (mut sum, mut count) = (0.0, 0);
+    for y in 0..cam.height {
+        for x in 0..cam.width {
+            let ray = cam.ray(x, y);
+            let d2 = r * r - (ray.origin.x - c).powi(2) - (ray.origin.y - c).powi(2);
+            // Rays near the silhouette graze the sphere; keep those well inside it.
+            if d2 < (0.5 * r).powi(2) {
+                continue;
+            }
+            let exact_z = c + d2.sqrt();
+            let hit = cast_ray(&field, &tf, &ray, &settings, 1.0)
+                .hit
+                .expect("the ray crosses the sphere");
+            let z = ray.origin.z - hit;
+            // In units of the box size, so grids of different n compare.
+            sum += ((z - exact_z) / (n - 1) as f32).abs() as f64;
+            count += 1;
+        }
+    }
+    sum / count as f64
+}
+
+/// The first-hit position error shrinks with the step (unrefined: the first sample past the
+/// threshold, error O(Δ): at least halved from step 2 to 0.5), refining the crossing between
+/// the bracketing samples shrinks it far more (to the reconstruction's error), and refining
+/// the grid shrinks that further (trilinear error of a distance field ∝ h²/r).
+#[test]
+fn first_hit_error_shrinks() {
+    let coarse = first_hit_error(17, 2.0, 0);
+    let fine = first_hit_error(17, 0.5, 0);
+    let refined = first_hit_error(17, 2.0, 12);
+    let finer_grid = first_hit_error(33, 2.0, 12);
+    println!(
+        "step 2: {coarse:.2e}, step 0.5: {fine:.2e}, refined: {refined:.2e}, 33³: {finer_grid:.2e}"
+    );
+    assert!(fine < 0.5 * coarse, "{fine} vs {coarse}");
+    assert!(refined < 0.5 * fine, "{refined} vs {fine}");
+    assert!(finer_grid < 0.5 * refined, "{finer_grid} vs {refined}");
+}
+
+#[test]
+fn golden_marschner_lobb_threshold_phong() {
+    let field = ml_field();
+    let g = field.grid();
+    let cam = Camera::fit(
+        DEFAULT_VIEW,
+        Projection::Perspective,
+        g.box_max(),
+        g.spacing(),
+        128,
+        128,
+    );
+    let settings = RenderSettings {
+        mode: Mode::Threshold { iso: 0.5 },
+        shading: Some(Shading {
+            phong: Phong::default(),
+            light: Light::Headlight,
+        }),
+        ..RenderSettings::default()
+    };
+    let img = render(
+        &field,
+        &preset("peak").unwrap().lut(1024),
+        &cam,
+        &settings,
+        &|_| {},
+    )
+    .0;
+    assert_golden("marschner-lobb-threshold-phong", &img);
+}
+
+#[test]
+fn golden_marschner_lobb_mip_jittered() {
+    let field = ml_field();
+    let g = field.grid();
+    let cam = Camera::fit(
+        DEFAULT_VIEW,
+        Projection::Orthographic,
+        g.box_max(),
+        g.spacing(),
+        128,
+        128,
+    );
+    let settings = RenderSettings {
+        mode: Mode::Mip,
+        step: 1.5,
+        jitter: Some(7),
+        ..RenderSettings::default()
+    };
+    let img = render(
+        &field,
+        &preset(DEFAULT_PRESET).unwrap().lut(1024),
+        &cam,
+        &settings,
+        &|_| {},
+    )
+    .0;
+    assert_golden("marschner-lobb-mip-jittered", &img);
+}
