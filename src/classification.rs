@@ -7,7 +7,7 @@
 //! {"version": 1, "points": [{"s": 0.0, "rgba": [0, 0, 0, 0]}, {"s": 1.0, "rgba": [1, 1, 1, 1]}]}
 //! ```
 //! `version` is optional (1 when absent); `name` is an optional string. `points` holds at least
-//! one control point; `s` is non-decreasing in [0,1] and every component lies in [0,1]. An equal
+//! one control point; `s` is non-decreasing in [0, 1] and every component lies in [0, 1]. An equal
 //! pair of `s` makes a step: the later point applies from s on. Below the first point and above
 //! the last the end values hold. Colours are non-premultiplied; α is the opacity of one
 //! reference length Δ₀ (the smallest voxel spacing).
@@ -25,9 +25,9 @@ pub const TF_FORMAT_VERSION: u32 = 1;
 /// One control point: a scalar position and the non-premultiplied colour and opacity there.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct ControlPoint {
-    /// Position in s ∈ [0,1].
+    /// Position in s ∈ [0, 1].
     pub s: f32,
-    /// Red, green, blue and α, each in [0,1].
+    /// Red, green, blue and α, each in [0, 1].
     pub rgba: [f32; 4],
 }
 
@@ -171,7 +171,7 @@ struct TfFileOut<'a> {
     points: &'a [ControlPoint],
 }
 
-/// A piecewise-linear transfer function over s ∈ [0,1]. Valid by construction.
+/// A piecewise-linear transfer function over s ∈ [0, 1]. Valid by construction.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TransferFunction {
     points: Vec<ControlPoint>,
@@ -258,7 +258,7 @@ impl TransferFunction {
     }
 
     // ANCHOR: classify
-    /// Evaluates the TF at s: clamps s to [0,1], holds the end values outside the control
+    /// Evaluates the TF at s: clamps s to [0, 1], holds the end values outside the control
     /// points, interpolates linearly between neighbours, and at a step (two points with equal
     /// s) takes the later one from s on. NaN s is empty (all zero).
     pub fn eval(&self, s: f32) -> Vec4 {

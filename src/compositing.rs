@@ -19,7 +19,7 @@ pub fn opacity_correction(alpha: f32, step_len: f32, delta0: f32) -> f32 {
 pub struct Accumulator {
     /// Accumulated (premultiplied) colour C.
     pub c: Vec3,
-    /// Accumulated opacity A ∈ [0,1].
+    /// Accumulated opacity A ∈ [0, 1].
     pub a: f32,
 }
 

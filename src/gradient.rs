@@ -22,7 +22,7 @@ pub enum Estimator {
     Central,
     /// (f(x+h) − f(x)) / h per axis: first order, the cheap contrast.
     Forward,
-    /// Central differences smoothed by [1,2,1]/4 along the two other axes (3×3×3 Sobel):
+    /// Central differences smoothed by [1, 2,1]/4 along the two other axes (3×3×3 Sobel):
     /// second order, less sensitive to noise.
     Sobel,
 }

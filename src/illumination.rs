@@ -7,13 +7,13 @@ use glam::Vec3;
 /// Phong coefficients: I = I_a·k_d + I_p·k_d·max(0, N·L) + I_p·k_s·max(0, R·V)^n.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Phong {
-    /// Ambient intensity I_a ∈ [0,1].
+    /// Ambient intensity I_a ∈ [0, 1].
     pub i_a: f32,
-    /// Light intensity I_p ∈ [0,1].
+    /// Light intensity I_p ∈ [0, 1].
     pub i_p: f32,
-    /// Diffuse reflectance k_d ∈ [0,1] (also scales the ambient term).
+    /// Diffuse reflectance k_d ∈ [0, 1] (also scales the ambient term).
     pub k_d: f32,
-    /// Specular reflectance k_s ∈ [0,1].
+    /// Specular reflectance k_s ∈ [0, 1].
     pub k_s: f32,
     /// Shininess n ≥ 1.
     pub n: f32,
@@ -37,7 +37,7 @@ impl Default for Phong {
 }
 
 impl Phong {
-    /// Checks the ranges (k's and intensities in [0,1], n ≥ 1); `None` outside them.
+    /// Checks the ranges (k's and intensities in [0, 1], n ≥ 1); `None` outside them.
     pub fn new(
         i_a: f32,
         i_p: f32,
@@ -98,7 +98,7 @@ impl Phong {
     // ANCHOR_END: phong_terms
 
     /// Shades a sample's colour: rgb·(ambient + diffuse) + specular (white light), clamped to
-    /// [0,1] before compositing.
+    /// [0, 1] before compositing.
     pub fn shade(&self, rgb: Vec3, normal: Vec3, to_light: Vec3, to_eye: Vec3) -> Vec3 {
         let t = self.terms(normal, to_light, to_eye);
         (rgb * (t.ambient + t.diffuse) + Vec3::splat(t.specular)).clamp(Vec3::ZERO, Vec3::ONE)

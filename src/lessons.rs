@@ -164,6 +164,10 @@ pub const LESSONS: &[Lesson] = &[
                 flag: "--gradient",
             },
             Toggle {
+                label: "Gradient step h",
+                flag: "--gradient-step",
+            },
+            Toggle {
                 label: "Zero-gradient guard",
                 flag: "--no-gradient-guard",
             },

@@ -8,6 +8,8 @@
 //! [`io`], [`synthetic`] and [`camera`] supply the data and the view; [`lessons`] lists the
 //! lessons every program, figure and test reads.
 
+#![warn(missing_docs)]
+
 pub mod bench;
 pub mod camera;
 pub mod classification;

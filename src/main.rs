@@ -81,8 +81,8 @@ struct LoadArgs {
 #[derive(Args)]
 #[command(allow_negative_numbers = true)]
 struct RenderArgs {
-    /// sphere:N (distance from the centre of [−1,1]³ on N³ nodes), marschner-lobb:N
-    /// (f_M = 6, α = 0.25 on [−1,1]³; N = 41 if omitted), a .nrrd/.nhdr or .nii/.nii.gz file,
+    /// sphere:N (distance from the centre of [−1, 1]³ on N³ nodes), marschner-lobb:N
+    /// (f_M = 6, α = 0.25 on [−1, 1]³; N = 41 if omitted), a .nrrd/.nhdr or .nii/.nii.gz file,
     /// or a headerless raw file with --dims and --type.
     #[arg(long, default_value = "marschner-lobb:41")]
     volume: String,
@@ -114,7 +114,7 @@ struct RenderArgs {
     /// Where each segment is sampled: left (its start, the lecture's Riemann sum), midpoint or right.
     #[arg(long, default_value = "left", value_parser = ["left", "midpoint", "right"])]
     rule: String,
-    /// Data range LO,HI (data units) mapped to s ∈ [0,1]; default: the data's finite min and max.
+    /// Data range LO,HI (data units) mapped to s ∈ [0, 1]; default: the data's finite min and max.
     #[arg(long, value_parser = parse_range, allow_hyphen_values = true)]
     range: Option<(f64, f64)>,
     /// Projection; default: perspective for orbit views, orthographic for axis views.
@@ -129,7 +129,7 @@ struct RenderArgs {
     /// is given, then the TF's colour at that s.
     #[arg(long, default_value = "composite", value_parser = Mode::NAMES)]
     mode: String,
-    /// Isovalue S ∈ [0,1] (s units) of the threshold modes.
+    /// Isovalue S ∈ [0, 1] (s units) of the threshold modes.
     #[arg(long)]
     iso: Option<f32>,
     /// Composite order: front-to-back (early termination allowed) or back-to-front ("over").
@@ -143,19 +143,19 @@ struct RenderArgs {
     /// (seeded), turning wood-grain banding into noise.
     #[arg(long)]
     jitter: Option<u64>,
-    /// Background radiance I₀ as R,G,B in [0,1].
+    /// Background radiance I₀ as R,G,B in [0, 1].
     #[arg(long, default_value = "0,0,0", value_parser = parse_colour)]
     background: Vec3,
     /// Shading: none (the classified colour) or phong.
     #[arg(long, default_value = "none", value_parser = ["none", "phong"])]
     shading: String,
-    /// Phong: ambient intensity I_a ∈ [0,1]; the light's intensity is I_p = 1 − I_a [default: 0.3].
+    /// Phong: ambient intensity I_a ∈ [0, 1]; the light's intensity is I_p = 1 − I_a [default: 0.3].
     #[arg(long)]
     ambient: Option<f32>,
-    /// Phong: diffuse reflectance k_d ∈ [0,1] (also scales the ambient term) [default: 1].
+    /// Phong: diffuse reflectance k_d ∈ [0, 1] (also scales the ambient term) [default: 1].
     #[arg(long)]
     diffuse: Option<f32>,
-    /// Phong: specular reflectance k_s ∈ [0,1] [default: 0.4].
+    /// Phong: specular reflectance k_s ∈ [0, 1] [default: 0.4].
     #[arg(long)]
     specular: Option<f32>,
     /// Phong: shininess n ≥ 1 [default: 20].
@@ -173,6 +173,10 @@ struct RenderArgs {
     /// (smoothed central).
     #[arg(long, default_value = "central", value_parser = ["central", "forward", "sobel"])]
     gradient: String,
+    /// Gradient step h in voxels along each axis (> 0); the render's --filter reconstructs the
+    /// field at the offsets.
+    #[arg(long, default_value_t = 1.0)]
+    gradient_step: f32,
     /// Turn the zero-gradient guard off: samples with no normal are dropped and their pixels
     /// painted magenta (what the guard prevents; never NaN).
     #[arg(long)]
@@ -447,9 +451,15 @@ fn traversal_settings(args: &RenderArgs, filter: Filter, rule: Rule) -> Result<R
     if args.no_gradient_guard && shading.is_none() {
         bail!("--no-gradient-guard needs --shading phong (the guard only matters for normals)");
     }
+    if !(args.gradient_step.is_finite() && args.gradient_step > 0.0) {
+        bail!(
+            "--gradient-step must be a finite number > 0 (voxels), got {}",
+            args.gradient_step
+        );
+    }
     let gradient = GradientSettings {
         estimator: Estimator::from_name(&args.gradient).expect("clap checked the name"),
-        h: 1.0,
+        h: args.gradient_step,
         filter,
     };
     Ok(RenderSettings {

@@ -70,7 +70,7 @@ pub fn lerp(a: f32, b: f32, t: f32) -> f32 {
 // ANCHOR: trilinear
 /// Trilinear interpolation in one cell as the lecture's seven linear interpolations:
 /// four along x, two along y, one along z. `c[dx + 2·dy + 4·dz]` is the corner value and
-/// `f` ∈ [0,1]³ the position inside the cell.
+/// `f` ∈ [0, 1]³ the position inside the cell.
 #[inline]
 pub fn trilinear(c: &[f32; 8], f: Vec3) -> f32 {
     let c00 = lerp(c[0], c[1], f.x);
@@ -116,7 +116,7 @@ fn clamp_index(x: f32, n: usize) -> usize {
     if x <= 0.0 { 0 } else { (x as usize).min(n - 1) }
 }
 
-/// Splits a coordinate into a cell index i ∈ [0, n−2] (0 when n = 1) and a fraction in [0,1].
+/// Splits a coordinate into a cell index i ∈ [0, n−2] (0 when n = 1) and a fraction in [0, 1].
 #[inline]
 fn cell(x: f32, n: usize) -> (usize, usize, f32) {
     if n == 1 {

@@ -49,7 +49,7 @@ pub struct RenderSettings {
     pub filter: Filter,
     /// Where each segment is sampled: its start (the lecture's left Riemann sum), middle or end.
     pub rule: Rule,
-    /// Background radiance I₀, linear RGB in [0,1].
+    /// Background radiance I₀, linear RGB in [0, 1].
     pub background: Vec3,
     /// What the ray computes.
     pub mode: Mode,

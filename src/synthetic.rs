@@ -11,10 +11,10 @@ use std::f64::consts::PI;
 pub const ML_FM: f64 = 6.0;
 /// Marschner–Lobb modulation α.
 pub const ML_ALPHA: f64 = 0.25;
-/// Default Marschner–Lobb resolution: 41³ samples over [−1,1]³.
+/// Default Marschner–Lobb resolution: 41³ samples over [−1, 1]³.
 pub const ML_DEFAULT_N: usize = 41;
 
-/// The analytic Marschner–Lobb function ρ(x,y,z) on [−1,1]³, with values in [0,1]:
+/// The analytic Marschner–Lobb function ρ(x,y,z) on [−1, 1]³, with values in [0, 1]:
 /// ρ = (1 − sin(πz/2) + α(1 + ρ_r(√(x²+y²)))) / (2(1 + α)), ρ_r(r) = cos(2π f_M cos(πr/2)).
 pub fn marschner_lobb(p: DVec3) -> f64 {
     let r = (p.x * p.x + p.y * p.y).sqrt();
@@ -22,7 +22,7 @@ pub fn marschner_lobb(p: DVec3) -> f64 {
     (1.0 - (PI * p.z / 2.0).sin() + ML_ALPHA * (1.0 + rho_r)) / (2.0 * (1.0 + ML_ALPHA))
 }
 
-/// The analytic gradient of [`marschner_lobb`] in [−1,1]³ coordinates.
+/// The analytic gradient of [`marschner_lobb`] in [−1, 1]³ coordinates.
 pub fn marschner_lobb_gradient(p: DVec3) -> DVec3 {
     let r = (p.x * p.x + p.y * p.y).sqrt();
     let scale = 1.0 / (2.0 * (1.0 + ML_ALPHA));
@@ -44,7 +44,7 @@ pub fn marschner_lobb_gradient(p: DVec3) -> DVec3 {
     )
 }
 
-/// A smooth test field on [−1,1]³ with values in [0.1, 0.9]:
+/// A smooth test field on [−1, 1]³ with values in [0.1, 0.9]:
 /// 0.5 + 0.2·sin(1.3x + 0.4)·cos(0.9y − 0.2) + 0.2·sin(1.1z + 0.3)·cos(0.7x).
 /// Lesson 4 measures the gradient estimators' order on it.
 pub fn smooth(p: DVec3) -> f64 {
@@ -52,7 +52,7 @@ pub fn smooth(p: DVec3) -> f64 {
         + 0.2 * (1.1 * p.z + 0.3).sin() * (0.7 * p.x).cos()
 }
 
-/// The analytic gradient of [`smooth`] in [−1,1]³ coordinates.
+/// The analytic gradient of [`smooth`] in [−1, 1]³ coordinates.
 pub fn smooth_gradient(p: DVec3) -> DVec3 {
     let (a, b) = (1.3 * p.x + 0.4, 0.9 * p.y - 0.2);
     let (c, d) = (1.1 * p.z + 0.3, 0.7 * p.x);
@@ -63,13 +63,13 @@ pub fn smooth_gradient(p: DVec3) -> DVec3 {
     )
 }
 
-/// The point of [−1,1]³ that voxel coordinates `p_voxel` of an n³ grid stand for.
+/// The point of [−1, 1]³ that voxel coordinates `p_voxel` of an n³ grid stand for.
 pub fn unit_cube_from_voxel(n: usize, p_voxel: Vec3) -> DVec3 {
     let scale = 2.0 / (n.max(2) - 1) as f64;
     p_voxel.as_dvec3() * scale - DVec3::ONE
 }
 
-/// Samples `f` on an n³ grid over [−1,1]³ with unit spacing (world = voxel index).
+/// Samples `f` on an n³ grid over [−1, 1]³ with unit spacing (world = voxel index).
 fn sample_unit_cube(n: usize, f: impl Fn(DVec3) -> f64) -> Volume {
     let mut values = Vec::with_capacity(n * n * n);
     for k in 0..n {
@@ -84,13 +84,13 @@ fn sample_unit_cube(n: usize, f: impl Fn(DVec3) -> f64) -> Volume {
         .expect("n ≥ 1 was checked by the caller, and n³ values fill an n³ grid")
 }
 
-/// The Marschner–Lobb test signal sampled at n³ points over [−1,1]³ (f_M = 6, α = 0.25),
+/// The Marschner–Lobb test signal sampled at n³ points over [−1, 1]³ (f_M = 6, α = 0.25),
 /// voxel spacing 1. `n` must be ≥ 2 (the CLI checks it).
 pub fn marschner_lobb_volume(n: usize) -> Volume {
     sample_unit_cube(n, marschner_lobb)
 }
 
-/// The distance from the centre of [−1,1]³, sampled at n³ points (0 at the centre, √3 at the
+/// The distance from the centre of [−1, 1]³, sampled at n³ points (0 at the centre, √3 at the
 /// corners), voxel spacing 1. `n` must be ≥ 2 (the CLI checks it).
 pub fn sphere_volume(n: usize) -> Volume {
     sample_unit_cube(n, |p| p.length())
@@ -145,7 +145,7 @@ pub fn reconstruction_table(n: usize, count: usize) -> String {
 }
 
 /// The RMS error of `estimator`'s gradient (h = 1 voxel, trilinear) on [`smooth`] sampled at
-/// n³ nodes over [−1,1]³, against [`smooth_gradient`], at `count`³ fixed points of
+/// n³ nodes over [−1, 1]³, against [`smooth_gradient`], at `count`³ fixed points of
 /// [−0.8, 0.8]³ (the same world points for every n, so errors at different n compare).
 pub fn gradient_rms(n: usize, estimator: Estimator, count: usize) -> f64 {
     let field = sample_unit_cube(n, smooth)

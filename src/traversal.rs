@@ -16,18 +16,18 @@ pub enum Mode {
     /// The length-weighted mean of s along the ray.
     Average,
     /// Σ s·Δ over the ray divided by the box diagonal: an X-ray-like projection that stays in
-    /// [0,1] and is linear in the data.
+    /// [0, 1] and is linear in the data.
     Additive,
     /// The first crossing of the isovalue `iso` (s units), refined between the two bracketing
     /// samples; an opaque surface.
     Threshold {
-        /// The isovalue S ∈ [0,1].
+        /// The isovalue S ∈ [0, 1].
         iso: f32,
     },
     /// Every crossing of `iso`, each composited front to back with the TF's colour and opacity
     /// at S (no length correction: a crossing is a surface, not a segment).
     ThresholdAccumulate {
-        /// The isovalue S ∈ [0,1].
+        /// The isovalue S ∈ [0, 1].
         iso: f32,
     },
 }

@@ -1,4 +1,4 @@
-//! The volume model: a node-centred scalar grid and its normalisation to s ∈ [0,1]
+//! The volume model: a node-centred scalar grid and its normalisation to s ∈ [0, 1]
 //! (every lesson; book chapter "Conventions"; viewer panel "Volume").
 
 use glam::Vec3;
@@ -82,7 +82,7 @@ impl VoxelType {
 /// A node-centred grid: voxel (i,j,k) sits at the world point (i·sx, j·sy, k·sz).
 ///
 /// Storage index is `i + nx·(j + ny·k)`. The volume's box is
-/// [0,(nx−1)sx]×[0,(ny−1)sy]×[0,(nz−1)sz]. Construct with [`Grid::new`], which rejects zero
+/// [0, (nx−1)sx]×[0, (ny−1)sy]×[0, (nz−1)sz]. Construct with [`Grid::new`], which rejects zero
 /// dims, overflowing voxel counts and non-positive or non-finite spacing.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Grid {
@@ -283,7 +283,7 @@ impl Volume {
         counts
     }
 
-    /// Normalises to s ∈ [0,1] over `range` (data units) or, if `None`, the data's own finite
+    /// Normalises to s ∈ [0, 1] over `range` (data units) or, if `None`, the data's own finite
     /// min and max. Values outside the range clamp; a constant volume maps to s = 0; NaN and
     /// infinite voxels become NaN, which classification treats as empty.
     pub fn normalized(&self, range: Option<(f64, f64)>) -> Result<ScalarField, VolumeError> {
@@ -318,7 +318,7 @@ impl Volume {
     }
 }
 
-/// Normalised scalars s ∈ [0,1] (NaN marks an empty voxel) on a [`Grid`]: what the stages
+/// Normalised scalars s ∈ [0, 1] (NaN marks an empty voxel) on a [`Grid`]: what the stages
 /// reconstruct, classify and composite.
 #[derive(Clone, Debug)]
 pub struct ScalarField {
@@ -329,7 +329,7 @@ pub struct ScalarField {
 }
 
 impl ScalarField {
-    /// A field from s values already in [0,1] (values outside clamp; NaN stays empty). `None`
+    /// A field from s values already in [0, 1] (values outside clamp; NaN stays empty). `None`
     /// if the grid is invalid or the count is wrong. The range is recorded as (0, 1).
     pub fn from_s(dims: [usize; 3], spacing: Vec3, s: Vec<f32>) -> Option<ScalarField> {
         let grid = Grid::new(dims, spacing)?;
@@ -353,7 +353,7 @@ impl ScalarField {
     }
 
     /// A field sampled from `f(i, j, k)` at every node, called in storage order (values clamp
-    /// to [0,1]).
+    /// to [0, 1]).
     pub fn from_fn(
         dims: [usize; 3],
         spacing: Vec3,
@@ -387,7 +387,7 @@ impl ScalarField {
         self.s[self.grid.index(i, j, k)]
     }
 
-    /// The data-unit range that maps to s ∈ [0,1].
+    /// The data-unit range that maps to s ∈ [0, 1].
     pub fn range(&self) -> (f64, f64) {
         self.range
     }

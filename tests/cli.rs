@@ -448,6 +448,7 @@ fn lesson_four_to_six_flags_are_checked() {
     fails_with(&["render", "--background", "1,2,0"], 2, "[0,1]");
     fails_with(&["render", "--no-gradient-guard"], 1, "--shading phong");
     fails_with(&["render", "--gradient-opacity", "0"], 1, "> 0");
+    fails_with(&["render", "--gradient-step", "0"], 1, "--gradient-step");
 }
 
 #[test]

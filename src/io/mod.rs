@@ -122,7 +122,7 @@ pub enum LoadError {
 /// What `--volume` names.
 #[derive(Clone, Debug, PartialEq)]
 pub enum VolumeSpec {
-    /// `sphere:N`: distance from the centre of [−1,1]³ on N³ nodes.
+    /// `sphere:N`: distance from the centre of [−1, 1]³ on N³ nodes.
     Sphere(usize),
     /// `marschner-lobb:N` (N = 41 when omitted): the Marschner–Lobb signal on N³ nodes.
     MarschnerLobb(usize),
