@@ -16,8 +16,10 @@ pub struct BenchRow {
     pub workload: String,
     /// Median milliseconds per frame.
     pub median_ms: f64,
-    /// Samples taken per second at the median frame time.
+    /// Samples taken per second at the median frame time (slices per second for GPU rows).
     pub samples_per_s: f64,
+    /// What `samples_per_s` counts: "samples" or "slices".
+    pub unit: &'static str,
     /// Counts of one frame.
     pub stats: RenderStats,
     /// Worker threads.
@@ -85,11 +87,71 @@ pub fn marschner_lobb(n: usize, size: u32, frames: usize) -> Vec<BenchRow> {
                 workload: format!("marschner-lobb:{n} {size}x{size} step 0.5 {name}"),
                 median_ms,
                 samples_per_s: stats.samples as f64 / (median_ms / 1e3),
+                unit: "samples",
                 stats,
                 threads: rayon::current_num_threads(),
             }
         })
         .collect()
+}
+
+/// The GPU 3-D slicer on the same workload (composite, slices Δ = 0.5 Δ₀ apart): the volume
+/// is uploaded once, then each timed frame draws every slice and reads the image back.
+#[cfg(feature = "gpu")]
+pub fn gpu_slicing(
+    n: usize,
+    size: u32,
+    frames: usize,
+) -> Result<BenchRow, crate::gpu::GpuError> {
+    use crate::gpu::{Gpu, SliceRenderer, SliceSettings};
+    use crate::slicing::{SlicePlanes, Slicing};
+    let field = synthetic::marschner_lobb_volume(n)
+        .normalized(None)
+        .expect("own range");
+    let lut = preset(DEFAULT_PRESET).expect("default preset").lut(1024);
+    let g = field.grid();
+    let cam = Camera::fit(
+        DEFAULT_VIEW,
+        Projection::Perspective,
+        g.box_max(),
+        g.spacing(),
+        size,
+        size,
+    );
+    let gpu = Gpu::new()?;
+    let renderer = SliceRenderer::new(&gpu, &field, &lut, crate::render::Classification::Post)?;
+    let slices =
+        SlicePlanes::count_for_step(Slicing::ViewAligned, &cam, g.box_max(), 0.5 * g.delta0());
+    let settings = SliceSettings {
+        slicing: Slicing::ViewAligned,
+        slices,
+        filter: crate::reconstruction::Filter::Trilinear,
+        classification: crate::render::Classification::Post,
+        order: crate::traversal::Order::FrontToBack,
+        background: glam::Vec3::ZERO,
+    };
+    renderer.render(&cam, &settings)?;
+    let mut times = Vec::with_capacity(frames);
+    for _ in 0..frames.max(1) {
+        let t = Instant::now();
+        renderer.render(&cam, &settings)?;
+        times.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    let median_ms = median(&mut times);
+    Ok(BenchRow {
+        workload: format!(
+            "marschner-lobb:{n} {size}x{size} gpu-3d, {slices} slices ({})",
+            gpu.info
+        ),
+        median_ms,
+        samples_per_s: slices as f64 / (median_ms / 1e3),
+        unit: "slices",
+        stats: RenderStats {
+            rays: size as u64 * size as u64,
+            samples: slices as u64,
+        },
+        threads: rayon::current_num_threads(),
+    })
 }
 
 #[cfg(test)]

@@ -115,15 +115,19 @@ pub struct Ray {
 
 impl Ray {
     /// The parameter interval [t_entry, t_exit] inside the box [lo, hi] with t_entry ≥ 0, or
-    /// `None` if the ray misses. A ray parallel to a face and lying exactly on it is inside
-    /// (the slab test never divides by a zero direction component, so it makes no NaN).
+    /// `None` if the ray misses. A ray parallel to a face and lying on it (within 1e-5 of the
+    /// box's size) is inside; the slab test never divides by a zero direction component, so
+    /// it makes no NaN.
     pub fn box_interval(&self, lo: Vec3, hi: Vec3) -> Option<(f32, f32)> {
         let mut t0 = 0.0f32;
         let mut t1 = f32::INFINITY;
         for a in 0..3 {
             let (o, d) = (self.origin[a], self.dir[a]);
             if d == 0.0 {
-                if o < lo[a] || o > hi[a] {
+                // Parallel to this slab: inside if on or between its faces, with a tolerance
+                // of 1e-5 of the box's size so that an origin rounded off a face still counts.
+                let tol = 1e-5 * (hi[a] - lo[a]).abs().max(1.0);
+                if o < lo[a] - tol || o > hi[a] + tol {
                     return None;
                 }
                 continue;
@@ -159,6 +163,9 @@ pub struct Camera {
     pub width: u32,
     /// Image height in pixels.
     pub height: u32,
+    /// For [`Camera::voxel_columns`]: the node spacing along the image's right and up axes;
+    /// ray origins are then node index × spacing exactly (no rounding off the faces).
+    pub columns: Option<(f32, f32)>,
 }
 
 impl Camera {
@@ -238,6 +245,7 @@ impl Camera {
             projection,
             width,
             height,
+            columns: None,
         }
     }
 
@@ -262,12 +270,35 @@ impl Camera {
             projection: Projection::Orthographic,
             width: dims[ra] as u32,
             height: dims[ua] as u32,
+            columns: Some((spacing[ra], spacing[ua])),
         }
     }
 
     /// The ray through the centre of pixel (px, py); py = 0 is the top row.
     #[inline]
     pub fn ray(&self, px: u32, py: u32) -> Ray {
+        if let Some((sr, su)) = self.columns {
+            // Pixel (px, py) looks down node column (px, height − 1 − py) of the image axes;
+            // along a negative image axis, index 0 sits at the far end of the box.
+            let (ra, ua) = (
+                self.right.abs().max_position(),
+                self.up.abs().max_position(),
+            );
+            let along = |index: u32, dir: f32, n: u32, s: f32| {
+                if dir > 0.0 {
+                    index as f32 * s
+                } else {
+                    (n - 1 - index) as f32 * s
+                }
+            };
+            let mut origin = self.eye;
+            origin[ra] = along(px, self.right[ra], self.width, sr);
+            origin[ua] = along(self.height - 1 - py, self.up[ua], self.height, su);
+            return Ray {
+                origin,
+                dir: self.forward,
+            };
+        }
         let u = ((px as f32 + 0.5) / self.width as f32) * 2.0 - 1.0;
         let v = 1.0 - ((py as f32 + 0.5) / self.height as f32) * 2.0;
         let (hw, hh) = self.half_extent;

@@ -2,6 +2,7 @@
 //! figures and viewer toggles. The lesson programs, the figure writer, the tests (and later
 //! the viewer's panel and the book) all read this list.
 
+use crate::camera::View;
 use crate::camera::{Camera, DEFAULT_VIEW, Projection};
 use crate::classification::{self, DEFAULT_PRESET, PRESETS, TransferFunction, preset};
 use crate::gradient::{Estimator, GradientSettings};
@@ -9,8 +10,9 @@ use crate::illumination::{Light, Phong};
 use crate::integral::{self, ConvergenceStudy, PiecewiseConstant};
 use crate::plot::{self, PALETTE, Series};
 use crate::reconstruction::Filter;
+use crate::render::{Classification, ScalarColour, Shading};
 use crate::render::{RenderSettings, render};
-use crate::render::{ScalarColour, Shading};
+use crate::slicing::{SlicePlanes, Slicing};
 use crate::synthetic;
 use crate::traversal::Mode;
 use crate::volume::ScalarField;
@@ -32,6 +34,8 @@ pub enum Stage {
     Illumination,
     /// Traversal modes and compositing order (`traversal`, `compositing`).
     Traversal,
+    /// GPU texture slicing (`slicing`, `gpu`).
+    Hardware,
 }
 
 /// A figure a lesson writes.
@@ -256,6 +260,41 @@ pub const LESSONS: &[Lesson] = &[
             Toggle {
                 label: "Order",
                 flag: "--order",
+            },
+        ],
+    },
+    Lesson {
+        number: 7,
+        title: "Hardware volume rendering by texture slicing",
+        stage: Stage::Hardware,
+        modules: &["slicing", "gpu"],
+        program: "lesson07_hardware",
+        figures: &[
+            Figure {
+                file: "slicing-backends.png",
+                caption: "the CPU ray caster, GPU 3-D slicing and GPU 2-D slicing of the same view, with the 2-D stack popping as the view crosses the diagonal",
+            },
+            Figure {
+                file: "slicing-classification.png",
+                caption: "pre- against post-classification on the 3-D slicer, and the slice count",
+            },
+        ],
+        toggles: &[
+            Toggle {
+                label: "Backend",
+                flag: "--backend",
+            },
+            Toggle {
+                label: "Slices",
+                flag: "--slices",
+            },
+            Toggle {
+                label: "Classification",
+                flag: "--classification",
+            },
+            Toggle {
+                label: "CPU sampling",
+                flag: "--sampling",
             },
         ],
     },
@@ -518,6 +557,7 @@ pub fn figures(lesson: &Lesson) -> Vec<image::RgbImage> {
             ];
             vec![plot::panels(&terms), plot::panels(&shift)]
         }
+        Stage::Hardware => hardware_figures(),
         Stage::Traversal => {
             let spectrum = preset(DEFAULT_PRESET).expect("exists");
             let modes = [
@@ -583,6 +623,109 @@ pub fn figures(lesson: &Lesson) -> Vec<image::RgbImage> {
             vec![plot::panels(&panels), plot::panels(&jitter)]
         }
     }
+}
+
+/// Renders with the GPU slicer when an adapter is present, else with the CPU renderer on the
+/// same planes (the same method; the label says which ran).
+fn slice_render(
+    field: &ScalarField,
+    tf: &TransferFunction,
+    cam: &Camera,
+    slicing: Slicing,
+    slices: u32,
+    classification: Classification,
+) -> (image::RgbImage, &'static str) {
+    #[cfg(feature = "gpu")]
+    if let Some(gpu) = gpu_device() {
+        let settings = crate::gpu::SliceSettings {
+            slicing,
+            slices,
+            filter: Filter::Trilinear,
+            classification,
+            order: crate::traversal::Order::FrontToBack,
+            background: Vec3::ZERO,
+        };
+        if let Ok((img, _)) =
+            crate::gpu::render_slices(gpu, field, &tf.lut(1024), cam, &settings)
+        {
+            return (img.to_rgb8(), "GPU");
+        }
+    }
+    let g = field.grid();
+    let settings = RenderSettings {
+        classification,
+        early_termination: 1.0,
+        planes: Some(SlicePlanes::new(
+            slicing,
+            cam,
+            g.box_max(),
+            g.dims(),
+            slices,
+        )),
+        ..RenderSettings::default()
+    };
+    (
+        render(field, &tf.lut(1024), cam, &settings, &|_| {})
+            .0
+            .to_rgb8(),
+        "CPU planes",
+    )
+}
+
+/// One device for all the figures of a run (None without an adapter).
+#[cfg(feature = "gpu")]
+fn gpu_device() -> Option<&'static crate::gpu::Gpu> {
+    static GPU: std::sync::OnceLock<Option<crate::gpu::Gpu>> = std::sync::OnceLock::new();
+    GPU.get_or_init(|| crate::gpu::Gpu::new().ok()).as_ref()
+}
+
+fn hardware_figures() -> Vec<image::RgbImage> {
+    let field = synthetic::marschner_lobb_volume(synthetic::ML_DEFAULT_N)
+        .normalized(None)
+        .expect("valid");
+    let g = field.grid();
+    let tf = preset(DEFAULT_PRESET).expect("exists");
+    let view = |azimuth| View::Orbit {
+        azimuth,
+        elevation: 20.0,
+    };
+    let cam = |azimuth| {
+        Camera::fit(
+            view(azimuth),
+            Projection::Perspective,
+            g.box_max(),
+            g.spacing(),
+            200,
+            200,
+        )
+    };
+    let post = Classification::Post;
+    let (v3, by3) = slice_render(&field, &tf, &cam(30.0), Slicing::ViewAligned, 120, post);
+    let (v2, by2) = slice_render(&field, &tf, &cam(30.0), Slicing::AxisAligned, 41, post);
+    // Across the x = y diagonal the 2-D slicer switches from the x stack to the y stack.
+    let (a44, _) = slice_render(&field, &tf, &cam(44.0), Slicing::AxisAligned, 41, post);
+    let (a46, _) = slice_render(&field, &tf, &cam(46.0), Slicing::AxisAligned, 41, post);
+    let backends = vec![
+        (
+            "CPU ray caster".to_string(),
+            field_render(&field, &tf, &RenderSettings::default(), 200),
+        ),
+        (format!("3-D slices ({by3})"), v3),
+        (format!("2-D slices ({by2})"), v2),
+        ("2-D, azimuth 44".to_string(), a44),
+        ("2-D, azimuth 46".to_string(), a46),
+    ];
+    let peak = preset("peak").expect("exists");
+    let mut classification = Vec::new();
+    for (label, c, n) in [
+        ("pre, 128 slices", Classification::Pre, 128),
+        ("post, 128 slices", post, 128),
+        ("post, 284 slices", post, 284),
+    ] {
+        let (img, by) = slice_render(&field, &peak, &cam(30.0), Slicing::ViewAligned, n, c);
+        classification.push((format!("{label} ({by})"), img));
+    }
+    vec![plot::panels(&backends), plot::panels(&classification)]
 }
 
 /// Writes the figures of `lesson` into `dir` (created if missing); returns their paths.

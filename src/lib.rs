@@ -14,6 +14,8 @@ pub mod bench;
 pub mod camera;
 pub mod classification;
 pub mod compositing;
+#[cfg(feature = "gpu")]
+pub mod gpu;
 pub mod gradient;
 pub mod illumination;
 pub mod info;
@@ -23,6 +25,7 @@ pub mod lessons;
 pub mod plot;
 pub mod reconstruction;
 pub mod render;
+pub mod slicing;
 pub mod synthetic;
 pub mod traversal;
 pub mod volume;

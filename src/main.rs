@@ -10,7 +10,9 @@ use dvrlab::illumination::{Light, Phong};
 use dvrlab::integral::Rule;
 use dvrlab::io::{self, DEFAULT_MAX_VOXELS, Endian, LoadOptions, RawLayout, VolumeSpec};
 use dvrlab::reconstruction::Filter;
+use dvrlab::render::Classification;
 use dvrlab::render::{RenderSettings, ScalarColour, Shading, render};
+use dvrlab::slicing::{SlicePlanes, Slicing};
 use dvrlab::traversal::{Mode, Order};
 use dvrlab::volume::{Volume, VoxelType};
 use glam::Vec3;
@@ -184,6 +186,23 @@ struct RenderArgs {
     /// Scale opacity by min(1, ‖∇s‖·Δ₀ / G): boundaries stand out, plateaus fade (off by default).
     #[arg(long)]
     gradient_opacity: Option<f32>,
+    /// Renderer: the CPU ray caster, or GPU texture slicing with 2-D (axis-aligned stacks,
+    /// bilinear) or 3-D (view-aligned, trilinear) textures. The GPU backends composite every
+    /// slice (composite mode, no shading, no jitter, nearest or trilinear).
+    #[arg(long, default_value = "cpu", value_parser = ["cpu", "gpu-2d", "gpu-3d"])]
+    backend: String,
+    /// Slices across the volume's extent along the view direction (gpu-2d and axis-planes:
+    /// across the chosen stack) [default: spaced --step apart].
+    #[arg(long)]
+    slices: Option<u32>,
+    /// CPU sampling: segments along each ray, or the planes a slicer draws (view-planes as
+    /// gpu-3d, axis-planes as gpu-2d), for exact parity in method.
+    #[arg(long, default_value = "segments", value_parser = ["segments", "view-planes", "axis-planes"])]
+    sampling: String,
+    /// Classify after reconstruction (post) or at the nodes before it (pre; nearest and
+    /// trilinear only).
+    #[arg(long, default_value = "post", value_parser = ["post", "pre"])]
+    classification: String,
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
@@ -346,6 +365,46 @@ fn run_render(args: &RenderArgs) -> Result<()> {
         }
     };
     let (width, height) = (camera.width, camera.height);
+    let slicing = match (args.backend.as_str(), args.sampling.as_str()) {
+        ("gpu-3d", _) | (_, "view-planes") => Some(Slicing::ViewAligned),
+        ("gpu-2d", _) | (_, "axis-planes") => Some(Slicing::AxisAligned),
+        _ => None,
+    };
+    if args.slices.is_some() && slicing.is_none() {
+        bail!(
+            "--slices applies to --backend gpu-2d/gpu-3d or --sampling view-planes/axis-planes"
+        );
+    }
+    if args.slices == Some(0) {
+        bail!("--slices must be at least 1");
+    }
+    let slices = slicing.map(|sl| {
+        args.slices.unwrap_or_else(|| {
+            SlicePlanes::count_for_step(sl, &camera, g.box_max(), settings.step * g.delta0())
+        })
+    });
+    if args.backend != "cpu" {
+        if args.sampling != "segments" {
+            bail!(
+                "--sampling applies to --backend cpu (the GPU backends sample their own slices)"
+            );
+        }
+        return render_gpu(
+            args,
+            &field,
+            &tf,
+            &camera,
+            &settings,
+            slicing.zip(slices).expect("gpu backends slice"),
+        );
+    }
+    let mut settings = settings;
+    if let (Some(sl), Some(n)) = (slicing, slices) {
+        if settings.mode != Mode::Composite {
+            bail!("--sampling {} needs --mode composite", args.sampling);
+        }
+        settings.planes = Some(SlicePlanes::new(sl, &camera, g.box_max(), g.dims(), n));
+    }
     let bar = if args.quiet {
         ProgressBar::hidden()
     } else {
@@ -480,8 +539,77 @@ fn traversal_settings(args: &RenderArgs, filter: Filter, rule: Rule) -> Result<R
         } else {
             ScalarColour::Grey
         },
+        classification: if args.classification == "pre" {
+            if !matches!(filter, Filter::Nearest | Filter::Trilinear) {
+                bail!("--classification pre needs --filter nearest or trilinear");
+            }
+            Classification::Pre
+        } else {
+            Classification::Post
+        },
         ..RenderSettings::default()
     })
+}
+
+/// Renders with a GPU slicer and writes the PNG.
+#[cfg(feature = "gpu")]
+fn render_gpu(
+    args: &RenderArgs,
+    field: &dvrlab::volume::ScalarField,
+    tf: &TransferFunction,
+    camera: &Camera,
+    settings: &RenderSettings,
+    (slicing, slices): (Slicing, u32),
+) -> Result<()> {
+    use dvrlab::gpu::{Gpu, SliceSettings, render_slices};
+    if settings.mode != Mode::Composite
+        || settings.shading.is_some()
+        || settings.jitter.is_some()
+    {
+        bail!(
+            "--backend {} renders composite mode only, without --shading or --jitter",
+            args.backend
+        );
+    }
+    let gpu = Gpu::new()?;
+    let slice_settings = SliceSettings {
+        slicing,
+        slices,
+        filter: settings.filter,
+        classification: settings.classification,
+        order: settings.order,
+        background: settings.background,
+    };
+    let start = std::time::Instant::now();
+    let (image, count) =
+        render_slices(&gpu, field, &tf.lut(args.lut), camera, &slice_settings)?;
+    let ms = start.elapsed().as_secs_f64() * 1e3;
+    image
+        .save_png(&args.out)
+        .with_context(|| format!("cannot write {}", args.out.display()))?;
+    eprintln!(
+        "wrote {} ({}×{}, {count} slices on {}, {ms:.0} ms with upload)",
+        args.out.display(),
+        image.width,
+        image.height,
+        gpu.info
+    );
+    Ok(())
+}
+
+#[cfg(not(feature = "gpu"))]
+fn render_gpu(
+    args: &RenderArgs,
+    _: &dvrlab::volume::ScalarField,
+    _: &TransferFunction,
+    _: &Camera,
+    _: &RenderSettings,
+    _: (Slicing, u32),
+) -> Result<()> {
+    bail!(
+        "--backend {}: this build has no GPU support (build with the `gpu` feature)",
+        args.backend
+    )
 }
 
 fn parse_size(text: &str) -> Result<(u32, u32)> {
@@ -519,12 +647,18 @@ fn run(cli: Cli) -> Result<()> {
             );
             println!(
                 "{:<52} {:>10} {:>12} {:>12}",
-                "workload", "median ms", "samples", "samples/s"
+                "workload", "median ms", "count", "per second"
             );
-            for row in dvrlab::bench::marschner_lobb(n, size, frames) {
+            let mut rows = dvrlab::bench::marschner_lobb(n, size, frames);
+            #[cfg(feature = "gpu")]
+            match dvrlab::bench::gpu_slicing(n, size, frames) {
+                Ok(row) => rows.push(row),
+                Err(e) => eprintln!("gpu-3d row skipped: {e}"),
+            }
+            for row in rows {
                 println!(
-                    "{:<52} {:>10.1} {:>12} {:>12.3e}",
-                    row.workload, row.median_ms, row.stats.samples, row.samples_per_s
+                    "{:<52} {:>10.1} {:>12} {:>10.3e} {}/s",
+                    row.workload, row.median_ms, row.stats.samples, row.samples_per_s, row.unit
                 );
             }
             Ok(())

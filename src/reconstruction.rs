@@ -137,7 +137,9 @@ fn nearest(field: &ScalarField, p: Vec3) -> f32 {
     )
 }
 
-fn trilinear_at(field: &ScalarField, p: Vec3) -> f32 {
+/// The eight corner values of the cell holding voxel position `p` (clamped to the grid),
+/// ordered `dx + 2·dy + 4·dz`, and the position inside the cell.
+pub fn cell_corners(field: &ScalarField, p: Vec3) -> ([f32; 8], Vec3) {
     let [nx, ny, nz] = field.grid().dims();
     let (i0, i1, fx) = cell(p.x, nx);
     let (j0, j1, fy) = cell(p.y, ny);
@@ -152,7 +154,12 @@ fn trilinear_at(field: &ScalarField, p: Vec3) -> f32 {
         field.at(i0, j1, k1),
         field.at(i1, j1, k1),
     ];
-    trilinear(&c, Vec3::new(fx, fy, fz))
+    (c, Vec3::new(fx, fy, fz))
+}
+
+fn trilinear_at(field: &ScalarField, p: Vec3) -> f32 {
+    let (c, f) = cell_corners(field, p);
+    trilinear(&c, f)
 }
 
 /// Separable 4×4×4 cubic reconstruction with clamp-to-edge taps.

@@ -8,7 +8,8 @@ use crate::compositing::{Accumulator, back_to_front, opacity_correction};
 use crate::gradient::{GradientSettings, gradient, normal};
 use crate::illumination::{Light, Phong};
 use crate::integral::Rule;
-use crate::reconstruction::Filter;
+use crate::reconstruction::{Filter, cell_corners, trilinear};
+use crate::slicing::SlicePlanes;
 use crate::traversal::{Mode, Order, Segments, jitter_offset};
 use crate::volume::ScalarField;
 use glam::{Vec3, Vec4};
@@ -74,6 +75,22 @@ pub struct RenderSettings {
     /// Bisection steps refining a threshold crossing between its two bracketing samples
     /// (0: the first sample that meets the threshold).
     pub bisections: u32,
+    /// Classify after reconstruction (post) or before it, at the nodes (pre).
+    pub classification: Classification,
+    /// Composite mode only: sample where the ray crosses these planes (the texture slicer's
+    /// proxy geometry) instead of at segments; each sample stands for the plane spacing along
+    /// the ray.
+    pub planes: Option<SlicePlanes>,
+}
+
+/// When the transfer function is applied.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Classification {
+    /// Reconstruct s, then classify (the default).
+    Post,
+    /// Classify every node, then reconstruct the premultiplied (α·rgb, α); nearest and
+    /// trilinear only (cubic filters reconstruct trilinearly here).
+    Pre,
 }
 
 /// Early termination's default A_max: a pixel then differs from the full integral by at most
@@ -100,6 +117,8 @@ impl Default for RenderSettings {
             gradient_opacity: None,
             scalar_colour: ScalarColour::Grey,
             bisections: 12,
+            classification: Classification::Post,
+            planes: None,
         }
     }
 }
@@ -176,6 +195,44 @@ impl<C: Classify> Sampler<'_, C> {
             .sample(self.field, g.voxel_from_world(p_world))
     }
 
+    /// Voxel coordinates of a sample; plane sampling of an axis-aligned stack snaps onto the
+    /// nearest data slice.
+    #[inline]
+    fn voxel(&self, p_world: Vec3) -> Vec3 {
+        let mut p = self.field.grid().voxel_from_world(p_world);
+        if let Some(axis) = self.settings.planes.and_then(|planes| planes.snap_axis) {
+            p[axis] = (p[axis] + 0.5).floor();
+        }
+        p
+    }
+
+    /// Non-premultiplied RGBA at a sample, post- or pre-classified.
+    #[inline]
+    fn rgba(&self, p_world: Vec3) -> Vec4 {
+        let p = self.voxel(p_world);
+        match (self.settings.classification, self.settings.filter) {
+            (Classification::Post, filter) => self.tf.classify(filter.sample(self.field, p)),
+            (Classification::Pre, Filter::Nearest) => {
+                self.tf.classify(Filter::Nearest.sample(self.field, p))
+            }
+            (Classification::Pre, _) => {
+                // Classify the cell's corners, premultiply, interpolate each channel.
+                let (c, f) = cell_corners(self.field, p);
+                let pre = c.map(|s| {
+                    let v = self.tf.classify(s);
+                    (v.truncate() * v.w).extend(v.w)
+                });
+                let ch = |i: usize| trilinear(&pre.map(|v| v[i]), f);
+                let (r, g, b, a) = (ch(0), ch(1), ch(2), ch(3));
+                if a > 0.0 {
+                    Vec4::new(r / a, g / a, b / a, a)
+                } else {
+                    Vec4::ZERO
+                }
+            }
+        }
+    }
+
     /// Shades `rgb` at `p_world` if shading is on. `Err(())` marks a zero gradient met with
     /// the guard off.
     #[inline]
@@ -204,7 +261,7 @@ impl<C: Classify> Sampler<'_, C> {
     /// The classified, shaded, opacity-corrected sample of a segment: (c = α_Δ·rgb, α_Δ).
     #[inline]
     fn segment(&self, p_world: Vec3, seg_len: f32) -> Result<Option<(Vec3, f32)>, ()> {
-        let rgba = self.tf.classify(self.s(p_world));
+        let rgba = self.rgba(p_world);
         let mut alpha = rgba.w;
         if alpha <= 0.0 {
             return Ok(None);
@@ -268,6 +325,41 @@ pub fn cast_ray(
     let mut taken = n;
     let mut guard_hit = false;
     let colour = match settings.mode {
+        Mode::Composite if settings.planes.is_some() => {
+            let planes = settings.planes.expect("checked");
+            let denom = ray.dir.dot(planes.normal);
+            // The ray's crossings with the planes inside the box, front to back.
+            let mut hits = Vec::new();
+            if denom.abs() > 1e-6 {
+                let seg_len = planes.spacing / denom.abs();
+                for k in 0..planes.count {
+                    let t = (planes.offset(k) - ray.origin.dot(planes.normal)) / denom;
+                    if t >= t_entry - 1e-5 && t <= t_exit + 1e-5 {
+                        hits.push((ray.origin + ray.dir * t, seg_len));
+                    }
+                }
+            }
+            if settings.order == Order::BackToFront {
+                hits.reverse();
+            }
+            taken = hits.len() as u32;
+            let mut acc = Accumulator::default();
+            let mut c_dst = background;
+            for (p, seg_len) in hits {
+                match sampler.segment(p, seg_len) {
+                    Ok(Some((c, alpha))) => match settings.order {
+                        Order::FrontToBack => acc.front_to_back(c, alpha),
+                        Order::BackToFront => c_dst = back_to_front(c_dst, c, alpha),
+                    },
+                    Ok(None) => {}
+                    Err(()) => guard_hit = true,
+                }
+            }
+            match settings.order {
+                Order::FrontToBack => acc.finish(background),
+                Order::BackToFront => c_dst,
+            }
+        }
         Mode::Composite => match settings.order {
             Order::FrontToBack => {
                 let mut acc = Accumulator::default();
@@ -422,7 +514,7 @@ pub fn refine_crossing(
         return b.0;
     }
     let (mut a, mut b) = (a, b);
-    for _ in 0..12 {
+    for _ in 0..bisections {
         let m = 0.5 * (a.0 + b.0);
         let sm = s_at(m);
         if sm.is_nan() {

@@ -529,3 +529,82 @@ fn every_mode_renders_from_the_command_line() {
         );
     }
 }
+
+/// With no adapter (Vulkan pointed at no driver) a GPU backend says so in one line and fails;
+/// it never falls back to the CPU silently.
+#[cfg(feature = "gpu")]
+#[test]
+fn gpu_backend_without_an_adapter_is_an_error() {
+    let d = temp();
+    let out = d.path().join("out.png");
+    let run = Command::new(env!("CARGO_BIN_EXE_dvrlab"))
+        .args([
+            "render",
+            "--backend",
+            "gpu-3d",
+            "--size",
+            "8x8",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .env("WGPU_BACKEND", "vulkan")
+        .env("VK_ICD_FILENAMES", "/nonexistent.json")
+        .env("VK_DRIVER_FILES", "/nonexistent.json")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("no GPU adapter found"), "{stderr}");
+    assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
+    assert!(!out.exists(), "no silent CPU fallback");
+}
+
+#[test]
+fn slicing_flags_are_checked() {
+    fails_with(&["render", "--slices", "10"], 1, "--slices applies to");
+    fails_with(
+        &["render", "--sampling", "view-planes", "--slices", "0"],
+        1,
+        "at least 1",
+    );
+    fails_with(
+        &["render", "--sampling", "view-planes", "--mode", "mip"],
+        1,
+        "--mode composite",
+    );
+    fails_with(
+        &[
+            "render",
+            "--classification",
+            "pre",
+            "--filter",
+            "catmull-rom",
+        ],
+        1,
+        "nearest or trilinear",
+    );
+    fails_with(
+        &["render", "--backend", "gpu-3d", "--sampling", "axis-planes"],
+        1,
+        "--sampling applies to",
+    );
+    fails_with(
+        &["render", "--backend", "gpu-2d", "--mode", "mip"],
+        1,
+        "composite mode only",
+    );
+    let d = temp();
+    for extra in [
+        &["--sampling", "view-planes", "--slices", "50"][..],
+        &["--sampling", "axis-planes", "--classification", "pre"],
+    ] {
+        let mut args = vec!["--size", "16x16"];
+        args.extend_from_slice(extra);
+        let out = render_to(d.path(), "marschner-lobb:21", &args);
+        assert!(
+            out.status.success(),
+            "{extra:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+}

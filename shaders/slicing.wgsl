@@ -1,0 +1,128 @@
+// Texture slicing (lesson 7; book chapter "Hardware volume rendering"): proxy polygons
+// sample the volume texture, the transfer function classifies each fragment, and the
+// fixed-function blender composites the polygons — the blend equation is the discrete
+// volume rendering integral.
+//
+// Reconstruction and the TF lookup are done by hand with textureLoad, exactly as the CPU
+// renderer does them: R32Float textures are not filterable without a device feature, and
+// by-hand filtering keeps the GPU and CPU images comparable to float precision.
+
+struct Params {
+    clip_from_world: mat4x4<f32>,
+    // xyz: the eye; w: 1 for perspective, 0 for orthographic.
+    eye: vec4<f32>,
+    // xyz: the viewing direction (unit); w: the distance between slice planes along `normal`.
+    forward: vec4<f32>,
+    // xyz: the slice planes' unit normal; w: Δ₀, the reference length of the TF's opacity.
+    normal: vec4<f32>,
+    // xyz: voxel spacing; w: 1 for 2-D slicing (sample the nearest data slice), else 0.
+    spacing: vec4<f32>,
+    // xyz: nodes per axis; w: LUT entries.
+    dims: vec4<u32>,
+    // x: filter (0 nearest, 1 trilinear); y: 1 if the volume is pre-classified; z: the 2-D
+    // stack's axis.
+    options: vec4<u32>,
+};
+
+@group(0) @binding(0) var<uniform> params: Params;
+// r: s ∈ [0,1] (negative marks an empty voxel), or premultiplied (α·rgb, α) if pre-classified.
+@group(0) @binding(1) var volume: texture_3d<f32>;
+// One row of LUT entries at s = i/(n−1), non-premultiplied RGBA.
+@group(0) @binding(2) var lut: texture_2d<f32>;
+
+struct VertexOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) world: vec3<f32>,
+};
+
+// ANCHOR: vertex
+@vertex
+fn vs_main(@location(0) world: vec3<f32>) -> VertexOut {
+    var out: VertexOut;
+    out.clip = params.clip_from_world * vec4<f32>(world, 1.0);
+    out.world = world;
+    return out;
+}
+// ANCHOR_END: vertex
+
+fn node(i: vec3<i32>) -> vec4<f32> {
+    let top = vec3<i32>(params.dims.xyz) - vec3<i32>(1);
+    return textureLoad(volume, clamp(i, vec3<i32>(0), top), 0);
+}
+
+// Nearest node, or trilinear as seven lerps over the cell (clamp-to-edge), in voxel
+// coordinates; an empty (negative) tap makes the result empty.
+fn reconstruct(p: vec3<f32>) -> vec4<f32> {
+    let top = vec3<f32>(params.dims.xyz) - vec3<f32>(1.0);
+    if params.options.x == 0u {
+        return node(vec3<i32>(floor(clamp(p, vec3<f32>(0.0), top) + vec3<f32>(0.5))));
+    }
+    let cell_top = max(top - vec3<f32>(1.0), vec3<f32>(0.0));
+    let i0 = min(floor(max(p, vec3<f32>(0.0))), cell_top);
+    let f = clamp(p - i0, vec3<f32>(0.0), vec3<f32>(1.0));
+    let i = vec3<i32>(i0);
+    let one = vec3<i32>(select(vec3<f32>(1.0), vec3<f32>(0.0), top < vec3<f32>(0.5)));
+    let c000 = node(i);
+    let c100 = node(i + vec3<i32>(one.x, 0, 0));
+    let c010 = node(i + vec3<i32>(0, one.y, 0));
+    let c110 = node(i + vec3<i32>(one.x, one.y, 0));
+    let c001 = node(i + vec3<i32>(0, 0, one.z));
+    let c101 = node(i + vec3<i32>(one.x, 0, one.z));
+    let c011 = node(i + vec3<i32>(0, one.y, one.z));
+    let c111 = node(i + one);
+    if params.options.y == 0u {
+        let lowest = min(min(min(c000.r, c100.r), min(c010.r, c110.r)), min(min(c001.r, c101.r), min(c011.r, c111.r)));
+        if lowest < 0.0 {
+            return vec4<f32>(-1.0);
+        }
+    }
+    let c00 = c000 + f.x * (c100 - c000);
+    let c10 = c010 + f.x * (c110 - c010);
+    let c01 = c001 + f.x * (c101 - c001);
+    let c11 = c011 + f.x * (c111 - c011);
+    let c0 = c00 + f.y * (c10 - c00);
+    let c1 = c01 + f.y * (c11 - c01);
+    return c0 + f.z * (c1 - c0);
+}
+
+// The LUT read back by linear interpolation between entries, as `Lut::classify` does.
+fn classify(s: f32) -> vec4<f32> {
+    if s < 0.0 {
+        return vec4<f32>(0.0);
+    }
+    let n = params.dims.w;
+    let x = clamp(s, 0.0, 1.0) * f32(n - 1u);
+    let i = min(u32(x), n - 2u);
+    let a = textureLoad(lut, vec2<u32>(i, 0u), 0);
+    let b = textureLoad(lut, vec2<u32>(i + 1u, 0u), 0);
+    return a + (x - f32(i)) * (b - a);
+}
+
+// ANCHOR: fragment
+@fragment
+fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
+    var p = in.world / params.spacing.xyz;
+    if params.spacing.w > 0.5 {
+        // 2-D slicing: the polygon lies on a data slice; snap onto it exactly.
+        let a = params.options.z;
+        p[a] = floor(p[a] + 0.5);
+    }
+    var rgba: vec4<f32>;
+    if params.options.y == 1u {
+        // Pre-classified: interpolated (α·rgb, α); un-premultiply for the shared path below.
+        let c = reconstruct(p);
+        rgba = vec4<f32>(select(vec3<f32>(0.0), c.rgb / c.a, c.a > 0.0), c.a);
+    } else {
+        rgba = classify(reconstruct(p).r);
+    }
+    // The segment this slice stands for: the plane spacing along this fragment's ray.
+    var dir = params.forward.xyz;
+    if params.eye.w > 0.5 {
+        dir = normalize(in.world - params.eye.xyz);
+    }
+    let seg_len = params.forward.w / abs(dot(dir, params.normal.xyz));
+    // Opacity correction α_Δ = 1 − (1 − α)^(Δ/Δ₀); the output is premultiplied for blending.
+    let alpha = 1.0 - pow(1.0 - rgba.a, seg_len / params.normal.w);
+    return vec4<f32>(rgba.rgb * alpha, alpha);
+}
+// ANCHOR_END: fragment

@@ -1,0 +1,711 @@
+//! Hardware volume rendering by texture slicing with wgpu: the volume as a texture, proxy
+//! polygons that sample it, the transfer function applied per fragment, and the polygons
+//! blended by the fixed-function blender (lesson 7; book chapter "Hardware volume
+//! rendering"; viewer panel "Hardware"). Shaders: `shaders/slicing.wgsl`.
+
+use crate::camera::{Camera, Projection};
+use crate::classification::{Classify, Lut};
+use crate::reconstruction::Filter;
+use crate::render::{Classification, Image};
+use crate::slicing::{SlicePlanes, Slicing};
+use crate::traversal::Order;
+use crate::volume::ScalarField;
+use glam::{Mat4, Vec3, Vec4};
+use thiserror::Error;
+
+/// The slicing shader, compiled into the crate.
+pub const SLICING_WGSL: &str = include_str!("../shaders/slicing.wgsl");
+
+/// Why the GPU path could not render.
+#[derive(Debug, Error)]
+pub enum GpuError {
+    /// No adapter: no GPU and no software Vulkan driver.
+    #[error(
+        "no GPU adapter found ({0}); install a Vulkan driver (Mesa's lavapipe: apt-get install \
+         mesa-vulkan-drivers libvulkan1) or use --backend cpu"
+    )]
+    NoAdapter(String),
+    /// The adapter refused a device.
+    #[error("the GPU device could not be created: {0}")]
+    Device(String),
+    /// The volume does not fit the device's 3-D textures.
+    #[error(
+        "the volume's dims {dims:?} exceed this device's 3-D texture limit of {limit} texels per side"
+    )]
+    VolumeTooLarge {
+        /// The volume's dims.
+        dims: [usize; 3],
+        /// The device's `max_texture_dimension_3d`.
+        limit: u32,
+    },
+    /// The image or LUT does not fit the device's 2-D textures.
+    #[error("{what} of {size} texels exceeds this device's 2-D texture limit of {limit}")]
+    TooWide {
+        /// "the image" or "the LUT".
+        what: &'static str,
+        /// The size asked for.
+        size: u32,
+        /// The device's `max_texture_dimension_2d`.
+        limit: u32,
+    },
+    /// A setting the slicer does not implement.
+    #[error("the GPU slicer does not support {0}")]
+    Unsupported(String),
+    /// Reading the image back failed.
+    #[error("reading the GPU image back failed: {0}")]
+    Readback(String),
+}
+
+/// A device and queue with what the slicer needs to know about them. Make one with
+/// [`Gpu::new`], or inject an existing device (the viewer's) with [`Gpu::from_device`].
+pub struct Gpu {
+    /// The device.
+    pub device: wgpu::Device,
+    /// Its queue.
+    pub queue: wgpu::Queue,
+    /// Adapter name, driver and backend, for messages.
+    pub info: String,
+    /// The accumulation target: Rgba32Float where it blends (`FLOAT32_BLENDABLE`), else
+    /// Rgba16Float.
+    pub target_format: wgpu::TextureFormat,
+}
+
+impl Gpu {
+    /// Opens the default adapter (`WGPU_BACKEND` and friends are honoured) and a device with
+    /// its limits, asking for float32 blending where it exists.
+    pub fn new() -> Result<Gpu, GpuError> {
+        let instance = wgpu::Instance::new(
+            wgpu::InstanceDescriptor::new_without_display_handle_from_env(),
+        );
+        let options = wgpu::RequestAdapterOptions {
+            power_preference: wgpu::PowerPreference::HighPerformance,
+            ..Default::default()
+        };
+        let adapter = pollster::block_on(instance.request_adapter(&options))
+            .map_err(|e| GpuError::NoAdapter(e.to_string()))?;
+        let blend32 = adapter
+            .features()
+            .contains(wgpu::Features::FLOAT32_BLENDABLE);
+        let desc = wgpu::DeviceDescriptor {
+            label: Some("dvrlab"),
+            required_features: if blend32 {
+                wgpu::Features::FLOAT32_BLENDABLE
+            } else {
+                wgpu::Features::empty()
+            },
+            required_limits: adapter.limits(),
+            ..Default::default()
+        };
+        let (device, queue) = pollster::block_on(adapter.request_device(&desc))
+            .map_err(|e| GpuError::Device(e.to_string()))?;
+        let i = adapter.get_info();
+        let info = format!("{} ({}, {:?})", i.name, i.driver, i.backend);
+        Ok(Gpu::from_device(device, queue, info))
+    }
+
+    /// Wraps an existing device; the target format follows its features.
+    pub fn from_device(device: wgpu::Device, queue: wgpu::Queue, info: String) -> Gpu {
+        let target_format = if device
+            .features()
+            .contains(wgpu::Features::FLOAT32_BLENDABLE)
+        {
+            wgpu::TextureFormat::Rgba32Float
+        } else {
+            wgpu::TextureFormat::Rgba16Float
+        };
+        Gpu {
+            device,
+            queue,
+            info,
+            target_format,
+        }
+    }
+}
+
+/// What the slicer draws.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SliceSettings {
+    /// View-aligned (3-D texture) or axis-aligned (2-D stack) slices.
+    pub slicing: Slicing,
+    /// Number of slices.
+    pub slices: u32,
+    /// Nearest or trilinear (bilinear within 2-D slices).
+    pub filter: Filter,
+    /// Post- or pre-classification.
+    pub classification: Classification,
+    /// Blending order.
+    pub order: Order,
+    /// Background I₀, added after readback as C + (1 − A)·I₀.
+    pub background: Vec3,
+}
+
+/// The clip-space transform of `camera`: x and y map the image plane's half extents to ±1
+/// (y up, row 0 at the top) and depth over the box to [0, 1].
+pub fn clip_from_world(camera: &Camera, box_max: Vec3) -> Mat4 {
+    let (hw, hh) = camera.half_extent;
+    let (r, u, f, e) = (camera.right, camera.up, camera.forward, camera.eye);
+    let mut near = f32::INFINITY;
+    let mut far = f32::NEG_INFINITY;
+    for c in 0..8 {
+        let corner = Vec3::new(
+            if c & 1 == 1 { box_max.x } else { 0.0 },
+            if c & 2 == 2 { box_max.y } else { 0.0 },
+            if c & 4 == 4 { box_max.z } else { 0.0 },
+        );
+        let d = f.dot(corner - e);
+        (near, far) = (near.min(d), far.max(d));
+    }
+    let row = |v: Vec3, w: f32| Vec4::new(v.x, v.y, v.z, w);
+    let rows = match camera.projection {
+        Projection::Orthographic => {
+            let (n, fa) = (near - 1.0, far + 1.0);
+            [
+                row(r / hw, -r.dot(e) / hw),
+                row(u / hh, -u.dot(e) / hh),
+                row(f / (fa - n), -(f.dot(e) + n) / (fa - n)),
+                Vec4::W,
+            ]
+        }
+        Projection::Perspective => {
+            let (n, fa) = ((0.5 * near).max(1e-4), 1.5 * far + 1.0);
+            let k = fa / (fa - n);
+            [
+                row(r / hw, -r.dot(e) / hw),
+                row(u / hh, -u.dot(e) / hh),
+                row(f * k, -f.dot(e) * k - fa * n / (fa - n)),
+                row(f, -f.dot(e)),
+            ]
+        }
+    };
+    Mat4::from_cols(rows[0], rows[1], rows[2], rows[3]).transpose()
+}
+
+fn texture(
+    gpu: &Gpu,
+    size: wgpu::Extent3d,
+    dim: wgpu::TextureDimension,
+    format: wgpu::TextureFormat,
+    usage: wgpu::TextureUsages,
+) -> wgpu::Texture {
+    gpu.device.create_texture(&wgpu::TextureDescriptor {
+        label: None,
+        size,
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: dim,
+        format,
+        usage,
+        view_formats: &[],
+    })
+}
+
+fn upload(gpu: &Gpu, tex: &wgpu::Texture, bytes: &[u8], bytes_per_texel: u32) {
+    let size = tex.size();
+    gpu.queue.write_texture(
+        wgpu::TexelCopyTextureInfo {
+            texture: tex,
+            mip_level: 0,
+            origin: wgpu::Origin3d::ZERO,
+            aspect: wgpu::TextureAspect::All,
+        },
+        bytes,
+        wgpu::TexelCopyBufferLayout {
+            offset: 0,
+            bytes_per_row: Some(size.width * bytes_per_texel),
+            rows_per_image: Some(size.height),
+        },
+        size,
+    );
+}
+
+// ANCHOR: blend
+/// The blend state that makes the blender composite: front to back is the lecture's
+/// C_dst ← C_dst + (1 − α_dst)·C_src on premultiplied fragments; back to front is "over",
+/// C_dst ← C_src + (1 − α_src)·C_dst. Both apply to alpha alike.
+pub fn blend_state(order: Order) -> wgpu::BlendState {
+    let component = match order {
+        Order::FrontToBack => wgpu::BlendComponent {
+            src_factor: wgpu::BlendFactor::OneMinusDstAlpha,
+            dst_factor: wgpu::BlendFactor::One,
+            operation: wgpu::BlendOperation::Add,
+        },
+        Order::BackToFront => wgpu::BlendComponent {
+            src_factor: wgpu::BlendFactor::One,
+            dst_factor: wgpu::BlendFactor::OneMinusSrcAlpha,
+            operation: wgpu::BlendOperation::Add,
+        },
+    };
+    wgpu::BlendState {
+        color: component,
+        alpha: component,
+    }
+}
+// ANCHOR_END: blend
+
+/// Size of the shader's `Params` uniform: a 4×4 matrix, four vec4<f32> and two vec4<u32>.
+const PARAMS_BYTES: u64 = 64 + 4 * 16 + 2 * 16;
+
+/// A volume and LUT uploaded once, with the slicing pipelines for both blending orders;
+/// [`SliceRenderer::render`] then draws any camera and slice count.
+pub struct SliceRenderer<'g> {
+    gpu: &'g Gpu,
+    grid: crate::volume::Grid,
+    lut_len: u32,
+    classification: Classification,
+    uniforms: wgpu::Buffer,
+    bind_group: wgpu::BindGroup,
+    /// Indexed by `Order as usize`: front to back, back to front.
+    pipelines: [wgpu::RenderPipeline; 2],
+}
+
+impl<'g> SliceRenderer<'g> {
+    /// Uploads `field` (as s, or classified at the nodes for pre-classification) and `lut`.
+    /// Sizes are checked against the device's limits before anything is allocated on it.
+    pub fn new(
+        gpu: &'g Gpu,
+        field: &ScalarField,
+        lut: &Lut,
+        classification: Classification,
+    ) -> Result<SliceRenderer<'g>, GpuError> {
+        let grid = *field.grid();
+        let dims = grid.dims();
+        let limits = gpu.device.limits();
+        if dims
+            .iter()
+            .any(|&d| d > limits.max_texture_dimension_3d as usize)
+        {
+            return Err(GpuError::VolumeTooLarge {
+                dims,
+                limit: limits.max_texture_dimension_3d,
+            });
+        }
+        if lut.len() as u32 > limits.max_texture_dimension_2d {
+            let limit = limits.max_texture_dimension_2d;
+            return Err(GpuError::TooWide {
+                what: "the LUT",
+                size: lut.len() as u32,
+                limit,
+            });
+        }
+        let settings_pre = classification == Classification::Pre;
+        // The volume: s (empty voxels as −1), or premultiplied RGBA classified at the nodes.
+        let pre = settings_pre;
+        let extent = wgpu::Extent3d {
+            width: dims[0] as u32,
+            height: dims[1] as u32,
+            depth_or_array_layers: dims[2] as u32,
+        };
+        let (format, texel, bytes): (_, u32, Vec<u8>) = if pre {
+            let rgba: Vec<f32> = field
+                .values()
+                .iter()
+                .flat_map(|&s| {
+                    let v = lut.classify(s);
+                    [v.x * v.w, v.y * v.w, v.z * v.w, v.w]
+                })
+                .collect();
+            (
+                wgpu::TextureFormat::Rgba32Float,
+                16,
+                bytemuck::cast_slice(&rgba).to_vec(),
+            )
+        } else {
+            let s: Vec<f32> = field
+                .values()
+                .iter()
+                .map(|&s| if s.is_nan() { -1.0 } else { s })
+                .collect();
+            (
+                wgpu::TextureFormat::R32Float,
+                4,
+                bytemuck::cast_slice(&s).to_vec(),
+            )
+        };
+        let usage = wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST;
+        let volume = texture(gpu, extent, wgpu::TextureDimension::D3, format, usage);
+        upload(gpu, &volume, &bytes, texel);
+        let lut_size = wgpu::Extent3d {
+            width: lut.len() as u32,
+            height: 1,
+            depth_or_array_layers: 1,
+        };
+        let lut_tex = texture(
+            gpu,
+            lut_size,
+            wgpu::TextureDimension::D2,
+            wgpu::TextureFormat::Rgba32Float,
+            usage,
+        );
+        let lut_data: Vec<f32> = lut.entries().iter().flat_map(|v| v.to_array()).collect();
+        upload(gpu, &lut_tex, bytemuck::cast_slice(&lut_data), 16);
+
+        let uniforms = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("params"),
+            size: PARAMS_BYTES,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        // Pipeline.
+        let module = gpu
+            .device
+            .create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some("slicing.wgsl"),
+                source: wgpu::ShaderSource::Wgsl(SLICING_WGSL.into()),
+            });
+        let entry = |binding, ty| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+            ty,
+            count: None,
+        };
+        let tex_entry = |binding, dim| {
+            entry(
+                binding,
+                wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                    view_dimension: dim,
+                    multisampled: false,
+                },
+            )
+        };
+        let layout = gpu
+            .device
+            .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: None,
+                entries: &[
+                    entry(
+                        0,
+                        wgpu::BindingType::Buffer {
+                            ty: wgpu::BufferBindingType::Uniform,
+                            has_dynamic_offset: false,
+                            min_binding_size: None,
+                        },
+                    ),
+                    tex_entry(1, wgpu::TextureViewDimension::D3),
+                    tex_entry(2, wgpu::TextureViewDimension::D2),
+                ],
+            });
+        let volume_view = volume.create_view(&Default::default());
+        let lut_view = lut_tex.create_view(&Default::default());
+        let bind_group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: None,
+            layout: &layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: uniforms.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::TextureView(&volume_view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::TextureView(&lut_view),
+                },
+            ],
+        });
+        let pipeline_layout =
+            gpu.device
+                .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                    label: None,
+                    bind_group_layouts: &[Some(&layout)],
+                    immediate_size: 0,
+                });
+        let make_pipeline = |order: Order| {
+            gpu.device
+                .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                    label: Some("slicing"),
+                    layout: Some(&pipeline_layout),
+                    vertex: wgpu::VertexState {
+                        module: &module,
+                        entry_point: Some("vs_main"),
+                        compilation_options: Default::default(),
+                        buffers: &[Some(wgpu::VertexBufferLayout {
+                            array_stride: 12,
+                            step_mode: wgpu::VertexStepMode::Vertex,
+                            attributes: &[wgpu::VertexAttribute {
+                                format: wgpu::VertexFormat::Float32x3,
+                                offset: 0,
+                                shader_location: 0,
+                            }],
+                        })],
+                    },
+                    primitive: wgpu::PrimitiveState {
+                        cull_mode: None,
+                        ..Default::default()
+                    },
+                    depth_stencil: None,
+                    multisample: Default::default(),
+                    fragment: Some(wgpu::FragmentState {
+                        module: &module,
+                        entry_point: Some("fs_main"),
+                        compilation_options: Default::default(),
+                        targets: &[Some(wgpu::ColorTargetState {
+                            format: gpu.target_format,
+                            blend: Some(blend_state(order)),
+                            write_mask: wgpu::ColorWrites::ALL,
+                        })],
+                    }),
+                    multiview_mask: None,
+                    cache: None,
+                })
+        };
+        let pipelines = [
+            make_pipeline(Order::FrontToBack),
+            make_pipeline(Order::BackToFront),
+        ];
+        Ok(SliceRenderer {
+            gpu,
+            grid,
+            lut_len: lut.len() as u32,
+            classification,
+            uniforms,
+            bind_group,
+            pipelines,
+        })
+    }
+
+    /// Draws the slices of `settings` for `camera` and reads the image back (background
+    /// added). The slices are [`SlicePlanes::new`]'s for the camera, so
+    /// [`crate::render::render`] with the same planes samples exactly the same points.
+    /// Returns the image and the slice count.
+    pub fn render(
+        &self,
+        camera: &Camera,
+        settings: &SliceSettings,
+    ) -> Result<(Image, u32), GpuError> {
+        let gpu = self.gpu;
+        let grid = &self.grid;
+        let dims = grid.dims();
+        let max2d = gpu.device.limits().max_texture_dimension_2d;
+        let side = camera.width.max(camera.height);
+        if side > max2d {
+            return Err(GpuError::TooWide {
+                what: "the image",
+                size: side,
+                limit: max2d,
+            });
+        }
+        if !matches!(settings.filter, Filter::Nearest | Filter::Trilinear) {
+            let name = settings.filter.name();
+            return Err(GpuError::Unsupported(format!(
+                "the {name} filter (nearest and trilinear only)"
+            )));
+        }
+        if settings.classification != self.classification {
+            return Err(GpuError::Unsupported(
+                "changing the classification of an uploaded volume".into(),
+            ));
+        }
+        let box_max = grid.box_max();
+        let planes = SlicePlanes::new(settings.slicing, camera, box_max, dims, settings.slices);
+        let pre = self.classification == Classification::Pre;
+        let lut_len = self.lut_len;
+        // Uniforms, laid out as `Params` in the shader.
+        let sp = grid.spacing();
+        let perspective = camera.projection == Projection::Perspective;
+        let mut floats: Vec<f32> = clip_from_world(camera, box_max).to_cols_array().to_vec();
+        floats.extend([
+            camera.eye.x,
+            camera.eye.y,
+            camera.eye.z,
+            if perspective { 1.0 } else { 0.0 },
+        ]);
+        floats.extend([
+            camera.forward.x,
+            camera.forward.y,
+            camera.forward.z,
+            planes.spacing,
+        ]);
+        floats.extend([
+            planes.normal.x,
+            planes.normal.y,
+            planes.normal.z,
+            grid.delta0(),
+        ]);
+        floats.extend([
+            sp.x,
+            sp.y,
+            sp.z,
+            if planes.snap_axis.is_some() { 1.0 } else { 0.0 },
+        ]);
+        let mut bytes: Vec<u8> = bytemuck::cast_slice(&floats).to_vec();
+        let uints = [
+            dims[0] as u32,
+            dims[1] as u32,
+            dims[2] as u32,
+            lut_len,
+            (settings.filter == Filter::Trilinear) as u32,
+            pre as u32,
+            planes.snap_axis.unwrap_or(0) as u32,
+            0,
+        ];
+        bytes.extend_from_slice(bytemuck::cast_slice(&uints));
+        gpu.queue.write_buffer(&self.uniforms, 0, &bytes);
+
+        // Proxy geometry: each plane's polygon as a triangle fan, in blending order.
+        let mut vertices: Vec<f32> = Vec::new();
+        let order: Vec<u32> = match settings.order {
+            Order::FrontToBack => (0..planes.count).collect(),
+            Order::BackToFront => (0..planes.count).rev().collect(),
+        };
+        for k in order {
+            let poly = planes.polygon(k, box_max);
+            for i in 1..poly.len().saturating_sub(1) {
+                for p in [poly[0], poly[i], poly[i + 1]] {
+                    vertices.extend(p.to_array());
+                }
+            }
+        }
+        let vertex_count = (vertices.len() / 3) as u32;
+        let vertex_buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("slices"),
+            size: (vertices.len().max(3) * 4) as u64,
+            usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        gpu.queue
+            .write_buffer(&vertex_buffer, 0, bytemuck::cast_slice(&vertices));
+
+        // Draw into the float target cleared to (0,0,0,0), then copy it out.
+        let (w, h) = (camera.width, camera.height);
+        let target_size = wgpu::Extent3d {
+            width: w,
+            height: h,
+            depth_or_array_layers: 1,
+        };
+        let target = texture(
+            gpu,
+            target_size,
+            wgpu::TextureDimension::D2,
+            gpu.target_format,
+            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+        );
+        let target_view = target.create_view(&Default::default());
+        let texel_bytes = if gpu.target_format == wgpu::TextureFormat::Rgba32Float {
+            16
+        } else {
+            8
+        };
+        // copy_texture_to_buffer needs rows padded to a multiple of 256 bytes.
+        let row_bytes = (w * texel_bytes).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
+            * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let readback = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("readback"),
+            size: (row_bytes * h) as u64,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let mut encoder = gpu.device.create_command_encoder(&Default::default());
+        {
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("slices"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &target_view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                depth_stencil_attachment: None,
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_pipeline(&self.pipelines[settings.order as usize]);
+            pass.set_bind_group(0, &self.bind_group, &[]);
+            pass.set_vertex_buffer(0, vertex_buffer.slice(..));
+            pass.draw(0..vertex_count, 0..1);
+        }
+        encoder.copy_texture_to_buffer(
+            wgpu::TexelCopyTextureInfo {
+                texture: &target,
+                mip_level: 0,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            wgpu::TexelCopyBufferInfo {
+                buffer: &readback,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(row_bytes),
+                    rows_per_image: Some(h),
+                },
+            },
+            target_size,
+        );
+        gpu.queue.submit([encoder.finish()]);
+        let slice = readback.slice(..);
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        gpu.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| GpuError::Readback(e.to_string()))?;
+        rx.recv()
+            .map_err(|e| GpuError::Readback(e.to_string()))?
+            .map_err(|e| GpuError::Readback(e.to_string()))?;
+        let data = slice
+            .get_mapped_range()
+            .map_err(|e| GpuError::Readback(e.to_string()))?;
+        let mut pixels = Vec::with_capacity((w * h) as usize);
+        for y in 0..h {
+            let row =
+                &data[(y * row_bytes) as usize..(y * row_bytes + w * texel_bytes) as usize];
+            for x in 0..w as usize {
+                let texel = &row[x * texel_bytes as usize..(x + 1) * texel_bytes as usize];
+                let c: [f32; 4] = if texel_bytes == 16 {
+                    bytemuck::pod_read_unaligned(texel)
+                } else {
+                    let halves: [u16; 4] = bytemuck::pod_read_unaligned(texel);
+                    halves.map(|v| half::f16::from_bits(v).to_f32())
+                };
+                // The background enters once: C + (1 − A)·I₀.
+                pixels.push(Vec3::new(c[0], c[1], c[2]) + (1.0 - c[3]) * settings.background);
+            }
+        }
+        drop(data);
+        readback.unmap();
+        Ok((
+            Image {
+                width: w,
+                height: h,
+                pixels,
+            },
+            planes.count,
+        ))
+    }
+}
+
+/// Uploads and renders once: [`SliceRenderer::new`] then [`SliceRenderer::render`].
+pub fn render_slices(
+    gpu: &Gpu,
+    field: &ScalarField,
+    lut: &Lut,
+    camera: &Camera,
+    settings: &SliceSettings,
+) -> Result<(Image, u32), GpuError> {
+    SliceRenderer::new(gpu, field, lut, settings.classification)?.render(camera, settings)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every WGSL module parses and validates with naga; no device needed.
+    #[test]
+    fn shaders_validate() {
+        let module =
+            wgpu::naga::front::wgsl::parse_str(SLICING_WGSL).expect("slicing.wgsl parses");
+        wgpu::naga::valid::Validator::new(
+            wgpu::naga::valid::ValidationFlags::all(),
+            wgpu::naga::valid::Capabilities::all(),
+        )
+        .validate(&module)
+        .expect("slicing.wgsl validates");
+    }
+}

@@ -1,0 +1,228 @@
+//! Texture-slicing geometry: the stack of planes a slicer draws and the proxy polygons where
+//! they cut the volume's box (lesson 7; book chapter "Hardware volume rendering"; viewer
+//! panel "Hardware"). The CPU renderer samples the same planes for exact parity.
+
+use crate::camera::Camera;
+use glam::Vec3;
+
+/// How the slice planes are oriented.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Slicing {
+    /// View-aligned planes through a 3-D texture (trilinear).
+    ViewAligned,
+    /// Axis-aligned planes on the data slices of the stack whose axis is most parallel to the
+    /// view (2-D textures, bilinear in the slice); the stack switches — pops — as the view
+    /// crosses a diagonal.
+    AxisAligned,
+}
+
+/// A stack of parallel planes n·x = dₖ, dₖ = `first` + k·`spacing` for k < `count`, listed in
+/// front-to-back order for the camera that made them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SlicePlanes {
+    /// Unit normal, pointing away from the eye (n·forward > 0).
+    pub normal: Vec3,
+    /// Offset of the frontmost plane.
+    pub first: f32,
+    /// Distance between neighbouring planes along the normal, > 0.
+    pub spacing: f32,
+    /// Number of planes.
+    pub count: u32,
+    /// For axis-aligned slicing: the stack's axis (samples snap to its nearest data slice).
+    pub snap_axis: Option<usize>,
+}
+
+/// Projects the box corners on `n`: the interval of n·x over [0, box_max].
+fn extent_along(n: Vec3, box_max: Vec3) -> (f32, f32) {
+    let mut lo = f32::INFINITY;
+    let mut hi = f32::NEG_INFINITY;
+    for c in 0..8 {
+        let corner = Vec3::new(
+            if c & 1 == 1 { box_max.x } else { 0.0 },
+            if c & 2 == 2 { box_max.y } else { 0.0 },
+            if c & 4 == 4 { box_max.z } else { 0.0 },
+        );
+        let d = n.dot(corner);
+        (lo, hi) = (lo.min(d), hi.max(d));
+    }
+    (lo, hi)
+}
+
+impl SlicePlanes {
+    /// The planes for `camera` over the box [0, `box_max`] with voxel `spacing` and `dims`.
+    ///
+    /// View-aligned: `count` planes perpendicular to the view direction across the box's
+    /// extent along it, at the centres of `count` equal slabs. Axis-aligned: the stack of the
+    /// axis most parallel to the view, `count` planes spread evenly from the first data slice
+    /// to the last (with `count` = the axis's node count, exactly the data slices). `count`
+    /// is raised to at least 1 (2 for axis-aligned).
+    pub fn new(
+        slicing: Slicing,
+        camera: &Camera,
+        box_max: Vec3,
+        dims: [usize; 3],
+        count: u32,
+    ) -> SlicePlanes {
+        match slicing {
+            Slicing::ViewAligned => {
+                let count = count.max(1);
+                let n = camera.forward;
+                let (lo, hi) = extent_along(n, box_max);
+                let spacing = ((hi - lo) / count as f32).max(f32::MIN_POSITIVE);
+                SlicePlanes {
+                    normal: n,
+                    first: lo + 0.5 * spacing,
+                    spacing,
+                    count,
+                    snap_axis: None,
+                }
+            }
+            Slicing::AxisAligned => {
+                let count = count.max(2);
+                let axis = camera.forward.abs().max_position();
+                let sign = camera.forward[axis].signum();
+                let mut normal = Vec3::ZERO;
+                normal[axis] = sign;
+                let extent = box_max[axis];
+                let spacing = (extent / (count - 1) as f32).max(f32::MIN_POSITIVE);
+                // Front to back: from the face nearest the eye.
+                let first = if sign > 0.0 { 0.0 } else { -extent };
+                let count = if dims[axis] == 1 { 1 } else { count };
+                SlicePlanes {
+                    normal,
+                    first,
+                    spacing,
+                    count,
+                    snap_axis: Some(axis),
+                }
+            }
+        }
+    }
+
+    /// The number of planes that spaces them `step_len` apart across the box for this view.
+    pub fn count_for_step(
+        slicing: Slicing,
+        camera: &Camera,
+        box_max: Vec3,
+        step_len: f32,
+    ) -> u32 {
+        let extent = match slicing {
+            Slicing::ViewAligned => {
+                let (lo, hi) = extent_along(camera.forward, box_max);
+                hi - lo
+            }
+            Slicing::AxisAligned => box_max[camera.forward.abs().max_position()],
+        };
+        match slicing {
+            Slicing::ViewAligned => ((extent / step_len).ceil() as u32).max(1),
+            Slicing::AxisAligned => ((extent / step_len).round() as u32 + 1).max(2),
+        }
+    }
+
+    /// Offset dₖ of plane k.
+    #[inline]
+    pub fn offset(&self, k: u32) -> f32 {
+        self.first + k as f32 * self.spacing
+    }
+
+    /// The proxy polygon of plane k: its intersection with the box [0, `box_max`], 3 to 6
+    /// vertices in order around the polygon, or none if the plane misses the box.
+    pub fn polygon(&self, k: u32, box_max: Vec3) -> Vec<Vec3> {
+        let (n, d) = (self.normal, self.offset(k));
+        let corner = |c: usize| {
+            Vec3::new(
+                if c & 1 == 1 { box_max.x } else { 0.0 },
+                if c & 2 == 2 { box_max.y } else { 0.0 },
+                if c & 4 == 4 { box_max.z } else { 0.0 },
+            )
+        };
+        // The 12 edges join corners that differ in one bit.
+        let mut points: Vec<Vec3> = Vec::with_capacity(6);
+        for a in 0..8usize {
+            for bit in [1usize, 2, 4] {
+                let b = a | bit;
+                if b == a {
+                    continue;
+                }
+                let (pa, pb) = (corner(a), corner(b));
+                let (da, db) = (n.dot(pa) - d, n.dot(pb) - d);
+                if (da <= 0.0 && db >= 0.0 || da >= 0.0 && db <= 0.0) && da != db {
+                    let p = pa + (pb - pa) * (da / (da - db));
+                    if !points.iter().any(|q| (*q - p).length_squared() < 1e-12) {
+                        points.push(p);
+                    }
+                }
+            }
+        }
+        if points.len() < 3 {
+            return Vec::new();
+        }
+        // Order the points by angle around their centroid within the plane.
+        let centre = points.iter().copied().sum::<Vec3>() / points.len() as f32;
+        let u = (points[0] - centre).normalize_or_zero();
+        let v = n.cross(u);
+        points.sort_by(|a, b| {
+            let (pa, pb) = (*a - centre, *b - centre);
+            pa.dot(v)
+                .atan2(pa.dot(u))
+                .total_cmp(&pb.dot(v).atan2(pb.dot(u)))
+        });
+        points
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::{AxisView, Projection, View};
+
+    #[test]
+    fn polygons_have_three_to_six_vertices_on_the_plane() {
+        // Looking along a cube's space diagonal, the middle planes cut regular hexagons.
+        let box_max = Vec3::splat(4.0);
+        let cam = Camera::fit(
+            View::Orbit {
+                azimuth: 45.0,
+                elevation: 35.264,
+            },
+            Projection::Perspective,
+            box_max,
+            Vec3::ONE,
+            8,
+            8,
+        );
+        let planes = SlicePlanes::new(Slicing::ViewAligned, &cam, box_max, [5, 5, 5], 40);
+        let mut max_vertices = 0;
+        for k in 0..planes.count {
+            let poly = planes.polygon(k, box_max);
+            assert!((3..=6).contains(&poly.len()), "plane {k}: {}", poly.len());
+            max_vertices = max_vertices.max(poly.len());
+            for p in poly {
+                assert!((planes.normal.dot(p) - planes.offset(k)).abs() < 1e-4);
+            }
+        }
+        assert_eq!(max_vertices, 6, "a diagonal view cuts hexagons");
+        // Front to back: offsets grow along the view direction.
+        assert!(planes.normal.dot(cam.forward) > 0.0);
+    }
+
+    #[test]
+    fn axis_aligned_stack_sits_on_data_slices() {
+        let box_max = Vec3::new(4.0, 3.0, 2.0);
+        let cam = Camera::fit(
+            View::Axis(AxisView::PosZ),
+            Projection::Orthographic,
+            box_max,
+            Vec3::ONE,
+            8,
+            8,
+        );
+        let planes = SlicePlanes::new(Slicing::AxisAligned, &cam, box_max, [5, 4, 3], 3);
+        assert_eq!(planes.snap_axis, Some(2));
+        assert_eq!(
+            (planes.normal, planes.first, planes.spacing),
+            (Vec3::NEG_Z, -2.0, 1.0)
+        );
+        assert_eq!(planes.polygon(0, box_max).len(), 4);
+    }
+}

@@ -1,0 +1,309 @@
+//! The GPU texture slicers against the CPU renderer sampling the same planes, on whatever
+//! adapter is present (Mesa's lavapipe in CI). Without an adapter the tests say why and skip,
+//! unless DVRLAB_REQUIRE_GPU=1 (set by .ci/run), which makes a missing adapter a failure.
+#![cfg(feature = "gpu")]
+
+use dvrlab::camera::{Camera, DEFAULT_VIEW, Projection, View};
+use dvrlab::classification::{DEFAULT_PRESET, preset};
+use dvrlab::gpu::{Gpu, SliceSettings, render_slices};
+use dvrlab::reconstruction::Filter;
+use dvrlab::render::{Classification, Image, RenderSettings, render};
+use dvrlab::slicing::{SlicePlanes, Slicing};
+use dvrlab::synthetic::marschner_lobb_volume;
+use dvrlab::traversal::Order;
+use dvrlab::volume::ScalarField;
+use glam::Vec3;
+use std::path::Path;
+
+fn gpu() -> Option<Gpu> {
+    match Gpu::new() {
+        Ok(gpu) => Some(gpu),
+        Err(e) if std::env::var_os("DVRLAB_REQUIRE_GPU").is_some_and(|v| v == "1") => {
+            panic!("DVRLAB_REQUIRE_GPU=1 but {e}")
+        }
+        Err(e) => {
+            eprintln!("skipped: {e}");
+            None
+        }
+    }
+}
+
+fn ml() -> ScalarField {
+    marschner_lobb_volume(41).normalized(None).unwrap()
+}
+
+fn camera(field: &ScalarField, projection: Projection) -> Camera {
+    let g = field.grid();
+    Camera::fit(DEFAULT_VIEW, projection, g.box_max(), g.spacing(), 96, 96)
+}
+
+/// The CPU renderer sampling exactly the slicer's planes.
+fn cpu_planes(field: &ScalarField, cam: &Camera, s: &SliceSettings) -> Image {
+    let g = field.grid();
+    let settings = RenderSettings {
+        filter: s.filter,
+        classification: s.classification,
+        order: s.order,
+        background: s.background,
+        early_termination: 1.0,
+        planes: Some(SlicePlanes::new(
+            s.slicing,
+            cam,
+            g.box_max(),
+            g.dims(),
+            s.slices,
+        )),
+        ..RenderSettings::default()
+    };
+    render(
+        field,
+        &preset(DEFAULT_PRESET).unwrap().lut(1024),
+        cam,
+        &settings,
+        &|_| {},
+    )
+    .0
+}
+
+fn gpu_image(gpu: &Gpu, field: &ScalarField, cam: &Camera, s: &SliceSettings) -> Image {
+    render_slices(
+        gpu,
+        field,
+        &preset(DEFAULT_PRESET).unwrap().lut(1024),
+        cam,
+        s,
+    )
+    .unwrap()
+    .0
+}
+
+/// Mean and 99th-percentile absolute per-channel difference (in units of 1/255).
+fn error_stats(a: &Image, b: &Image) -> (f32, f32) {
+    let mut d: Vec<f32> = a
+        .pixels
+        .iter()
+        .zip(&b.pixels)
+        .flat_map(|(x, y)| (*x - *y).abs().to_array())
+        .map(|v| v * 255.0)
+        .collect();
+    let mean = d.iter().sum::<f32>() / d.len() as f32;
+    d.sort_by(f32::total_cmp);
+    (mean, d[(d.len() as f32 * 0.99) as usize])
+}
+
+/// On mismatch, writes NAME-actual.png, NAME-reference.png and NAME-difference.png
+/// (×16) under target/gpu-parity/.
+fn save_mismatch(name: &str, actual: &Image, reference: &Image) {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/gpu-parity");
+    std::fs::create_dir_all(&dir).unwrap();
+    actual
+        .save_png(&dir.join(format!("{name}-actual.png")))
+        .unwrap();
+    reference
+        .save_png(&dir.join(format!("{name}-reference.png")))
+        .unwrap();
+    let diff = Image {
+        width: actual.width,
+        height: actual.height,
+        pixels: actual
+            .pixels
+            .iter()
+            .zip(&reference.pixels)
+            .map(|(a, b)| (*a - *b).abs() * 16.0)
+            .collect(),
+    };
+    diff.save_png(&dir.join(format!("{name}-difference.png")))
+        .unwrap();
+}
+
+fn settings(slicing: Slicing, slices: u32) -> SliceSettings {
+    SliceSettings {
+        slicing,
+        slices,
+        filter: Filter::Trilinear,
+        classification: Classification::Post,
+        order: Order::FrontToBack,
+        background: Vec3::new(0.1, 0.1, 0.2),
+    }
+}
+
+/// GPU 3-D slicing matches the CPU renderer on the same planes. Tolerances, per channel in
+/// 1/255: mean ≤ 0.25 — both sides compute the same trilinear taps, LUT lerp and
+/// 1 − (1 − α)^(Δ/Δ₀) in f32, and differ by the GPU's pow (exp2·log2, a few ulps) and by
+/// the blender's rounding in the float target; p99 ≤ 1.5 — the rasterizer's top-left rule
+/// drops or keeps the pixels whose centres fall exactly on a polygon edge (the box's
+/// silhouette), where the CPU counts the grazing crossing.
+#[test]
+fn slicing_3d_matches_cpu_planes() {
+    let Some(gpu) = gpu() else { return };
+    let field = ml();
+    for (projection, classification, filter) in [
+        (
+            Projection::Orthographic,
+            Classification::Post,
+            Filter::Trilinear,
+        ),
+        (
+            Projection::Perspective,
+            Classification::Post,
+            Filter::Trilinear,
+        ),
+        (
+            Projection::Orthographic,
+            Classification::Pre,
+            Filter::Trilinear,
+        ),
+        (
+            Projection::Orthographic,
+            Classification::Post,
+            Filter::Nearest,
+        ),
+    ] {
+        let cam = camera(&field, projection);
+        let s = SliceSettings {
+            classification,
+            filter,
+            ..settings(Slicing::ViewAligned, 90)
+        };
+        let (g, c) = (
+            gpu_image(&gpu, &field, &cam, &s),
+            cpu_planes(&field, &cam, &s),
+        );
+        let (mean, p99) = error_stats(&g, &c);
+        let name = format!("3d-{projection:?}-{classification:?}-{}", filter.name());
+        println!(
+            "{name}: mean {mean:.3}/255, p99 {p99:.3}/255 on {}",
+            gpu.info
+        );
+        if mean > 0.25 || p99 > 1.5 {
+            save_mismatch(&name, &g, &c);
+            panic!("{name}: mean {mean}/255, p99 {p99}/255");
+        }
+        assert!(
+            c.pixels.iter().filter(|p| p.max_element() > 0.3).count() > 500,
+            "a blank image proves nothing"
+        );
+    }
+}
+
+/// GPU 2-D slicing (axis-aligned stack, bilinear in the slice) matches the CPU on the same
+/// planes, with the tolerances of the 3-D test for the same reasons.
+#[test]
+fn slicing_2d_matches_cpu_planes() {
+    let Some(gpu) = gpu() else { return };
+    let field = ml();
+    for projection in [Projection::Orthographic, Projection::Perspective] {
+        let cam = camera(&field, projection);
+        let s = settings(Slicing::AxisAligned, 41);
+        let (g, c) = (
+            gpu_image(&gpu, &field, &cam, &s),
+            cpu_planes(&field, &cam, &s),
+        );
+        let (mean, p99) = error_stats(&g, &c);
+        let name = format!("2d-{projection:?}");
+        println!("{name}: mean {mean:.3}/255, p99 {p99:.3}/255");
+        if mean > 0.25 || p99 > 1.5 {
+            save_mismatch(&name, &g, &c);
+            panic!("{name}: mean {mean}/255, p99 {p99}/255");
+        }
+    }
+}
+
+/// Front-to-back and back-to-front blending agree within the float target's precision
+/// (Rgba32Float: sums of ≤ 100 terms, 1e-4; Rgba16Float: 11-bit mantissa, 4e-3).
+#[test]
+fn blending_orders_agree() {
+    let Some(gpu) = gpu() else { return };
+    let field = ml();
+    let cam = camera(&field, Projection::Perspective);
+    let ftb = gpu_image(&gpu, &field, &cam, &settings(Slicing::ViewAligned, 80));
+    let btf = gpu_image(
+        &gpu,
+        &field,
+        &cam,
+        &SliceSettings {
+            order: Order::BackToFront,
+            ..settings(Slicing::ViewAligned, 80)
+        },
+    );
+    let tol = if gpu.target_format == wgpu::TextureFormat::Rgba32Float {
+        1e-4
+    } else {
+        4e-3
+    };
+    let worst = ftb
+        .pixels
+        .iter()
+        .zip(&btf.pixels)
+        .map(|(a, b)| (*a - *b).abs().max_element())
+        .fold(0.0, f32::max);
+    assert!(worst < tol, "{worst} ≥ {tol}");
+}
+
+/// More slices converge toward the CPU ray caster's fine-step reference: the mean error falls
+/// as the slice count grows 16 → 64 → 256.
+#[test]
+fn more_slices_converge() {
+    let Some(gpu) = gpu() else { return };
+    let field = ml();
+    let cam = camera(&field, Projection::Orthographic);
+    let reference = render(
+        &field,
+        &preset(DEFAULT_PRESET).unwrap().lut(1024),
+        &cam,
+        &RenderSettings {
+            step: 0.05,
+            early_termination: 1.0,
+            background: Vec3::new(0.1, 0.1, 0.2),
+            ..RenderSettings::default()
+        },
+        &|_| {},
+    )
+    .0;
+    let errors: Vec<f32> = [16, 64, 256]
+        .iter()
+        .map(|&n| {
+            error_stats(
+                &gpu_image(&gpu, &field, &cam, &settings(Slicing::ViewAligned, n)),
+                &reference,
+            )
+            .0
+        })
+        .collect();
+    println!("mean error against the reference: {errors:?} (1/255)");
+    assert!(errors[0] > errors[1] && errors[1] > errors[2], "{errors:?}");
+}
+
+/// A volume beyond the device's 3-D texture limit is refused with both sizes named, before
+/// anything is allocated on the device.
+#[test]
+fn oversized_volumes_are_refused() {
+    let Some(gpu) = gpu() else { return };
+    let limit = gpu.device.limits().max_texture_dimension_3d as usize;
+    // A 1-voxel-thick slab one texel wider than the limit: small in memory.
+    let field = ScalarField::from_fn([limit + 1, 1, 2], Vec3::ONE, |_, _, _| 0.5).unwrap();
+    let cam = Camera::fit(
+        View::Orbit {
+            azimuth: 0.0,
+            elevation: 0.0,
+        },
+        Projection::Orthographic,
+        field.grid().box_max(),
+        Vec3::ONE,
+        8,
+        8,
+    );
+    let err = render_slices(
+        &gpu,
+        &field,
+        &preset(DEFAULT_PRESET).unwrap().lut(64),
+        &cam,
+        &settings(Slicing::ViewAligned, 4),
+    )
+    .unwrap_err();
+    let msg = err.to_string();
+    assert!(
+        msg.contains(&(limit + 1).to_string()) && msg.contains(&limit.to_string()),
+        "{msg}"
+    );
+}
