@@ -42,12 +42,12 @@ pub trait Classify: Sync {
 #[derive(Debug, Error)]
 pub enum TfError {
     /// The file could not be read.
-    #[error("cannot read transfer function {path}: {source}")]
+    #[error("cannot read transfer function {path}: {error}")]
     Io {
         /// The file.
         path: String,
         /// The OS error.
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// The JSON is malformed or breaks a rule of the format.
     #[error("transfer function{file}: line {line}, column {column}: {message}")]
@@ -232,7 +232,7 @@ impl TransferFunction {
     pub fn load(path: &Path) -> Result<TransferFunction, TfError> {
         let text = std::fs::read_to_string(path).map_err(|source| TfError::Io {
             path: path.display().to_string(),
-            source,
+            error: source,
         })?;
         TransferFunction::from_json(&text, Some(&path.display().to_string()))
     }
@@ -392,6 +392,16 @@ pub const PRESETS: &[Preset] = &[
             (0.4, [0.9, 0.7, 0.6, 0.03]),
             (0.45, [1.0, 1.0, 0.9, 0.3]),
             (1.0, [1.0, 1.0, 1.0, 0.8]),
+        ],
+    },
+    Preset {
+        name: "cold",
+        description: "low values opaque blue fading to transparent at s = 0.85: cold anomalies \
+                      in a nearly uniform field (the deep-convection plumes)",
+        points: &[
+            (0.0, [0.1, 0.2, 1.0, 0.5]),
+            (0.6, [0.3, 0.8, 1.0, 0.1]),
+            (0.85, [1.0, 1.0, 1.0, 0.0]),
         ],
     },
     Preset {

@@ -18,6 +18,11 @@ pub trait Medium {
     fn tau(&self, a: f64, b: f64) -> f64;
     /// The exact radiance I(D) leaving the medium for background radiance `i0`.
     fn exact(&self, i0: f64) -> f64;
+    /// Whether k and q are smooth along the ray, so that each rule reaches its order; with
+    /// jumps every rule is first order.
+    fn is_smooth(&self) -> bool {
+        true
+    }
 }
 
 /// The transparency T(a, b) = e^(−τ(a,b)) of a medium between a and b.
@@ -79,6 +84,9 @@ impl Medium for PiecewiseConstant {
             }
         }
         tau
+    }
+    fn is_smooth(&self) -> bool {
+        false
     }
     fn exact(&self, i0: f64) -> f64 {
         // Each piece: I ← I·e^(−kℓ) + q·(1 − e^(−kℓ))/k, the segment form, exact here.
@@ -331,6 +339,9 @@ pub struct ConvergenceStudy {
     pub rules: Vec<Rule>,
     /// One row per n, n doubling.
     pub rows: Vec<ConvergenceRow>,
+    /// Whether the medium was smooth (each rule's own order expected) or had jumps (first
+    /// order expected of every rule).
+    pub smooth: bool,
 }
 
 impl ConvergenceStudy {
@@ -348,7 +359,11 @@ impl ConvergenceStudy {
                 ConvergenceRow { n, errors }
             })
             .collect();
-        ConvergenceStudy { rules, rows }
+        ConvergenceStudy {
+            rules,
+            rows,
+            smooth: m.is_smooth(),
+        }
     }
 
     /// The measured order of each rule: the least-squares slope of −log₂(error) against
@@ -370,6 +385,11 @@ impl ConvergenceStudy {
             .collect()
     }
 
+    /// The order the study should measure for `rule`: its own on smooth media, 1 with jumps.
+    pub fn expected_order(&self, rule: Rule) -> u32 {
+        if self.smooth { rule.order() } else { 1 }
+    }
+
     /// The study as a text table: n, each rule's error, and the measured orders.
     pub fn table(&self) -> String {
         let mut out = format!("{:>8}", "n");
@@ -386,7 +406,10 @@ impl ConvergenceStudy {
         }
         out += &format!("{:>8}", "order");
         for (r, p) in self.rules.iter().zip(self.measured_orders()) {
-            out += &format!("  {:>12}", format!("{p:.2} (exp {})", r.order()));
+            out += &format!(
+                "  {:>12}",
+                format!("{p:.2} (exp {})", self.expected_order(*r))
+            );
         }
         out.push('\n');
         out

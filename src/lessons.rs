@@ -371,7 +371,12 @@ fn study_plot(title: &str, study: &ConvergenceStudy) -> image::RgbImage {
         .map(|(r, rule)| {
             let (cr, cg, cb) = PALETTE[r];
             Series {
-                name: format!("{} (order {})", rule.name(), rule.order()),
+                name: format!(
+                    "{}: measured {:.2}, expected {}",
+                    rule.name(),
+                    study.measured_orders()[r],
+                    study.expected_order(*rule)
+                ),
                 color: plot::rgb(cr, cg, cb),
                 points: study
                     .rows

@@ -94,15 +94,15 @@ struct RenderArgs {
     /// A preset name or a TF .json file [default: spectrum]. Presets: see the long help (--help).
     #[arg(long, long_help = tf_help())]
     tf: Option<String>,
-    /// An axis view (+x, -x, +y, -y, +z, -z; never mirrored). Overrides --azimuth/--elevation.
+    /// An axis view (+x, -x, +y, -y, +z, -z; never mirrored); not with --azimuth/--elevation.
     #[arg(long, value_parser = ["+x", "-x", "+y", "-y", "+z", "-z"], allow_hyphen_values = true)]
     view: Option<String>,
-    /// Orbit view: degrees from +x toward +y.
-    #[arg(long, default_value_t = 30.0, allow_hyphen_values = true)]
-    azimuth: f32,
-    /// Orbit view: degrees toward +z (world up), in [−90, 90].
-    #[arg(long, default_value_t = 20.0, allow_hyphen_values = true)]
-    elevation: f32,
+    /// Orbit view: degrees from +x toward +y [default: 30].
+    #[arg(long, allow_hyphen_values = true)]
+    azimuth: Option<f32>,
+    /// Orbit view: degrees toward +z (world up), in [−90, 90] [default: 20].
+    #[arg(long, allow_hyphen_values = true)]
+    elevation: Option<f32>,
     /// Image size WxH, or `voxels` (axis views only: one pixel per voxel column).
     #[arg(long, default_value = "512x512")]
     size: String,
@@ -134,13 +134,15 @@ struct RenderArgs {
     /// Isovalue S ∈ [0, 1] (s units) of the threshold modes.
     #[arg(long)]
     iso: Option<f32>,
-    /// Composite order: front-to-back (early termination allowed) or back-to-front ("over").
-    #[arg(long, default_value = "front-to-back", value_parser = ["front-to-back", "back-to-front"])]
-    order: String,
+    /// Order of composite (and scalar) modes: front-to-back (early termination allowed) or
+    /// back-to-front ("over") [default: front-to-back].
+    #[arg(long, value_parser = ["front-to-back", "back-to-front"])]
+    order: Option<String>,
     /// Stop a front-to-back ray once its opacity reaches A_MAX ∈ (0,1]; 1 turns it off. The
-    /// pixel then differs from the full integral by at most 1 − A_MAX per channel.
-    #[arg(long, default_value_t = dvrlab::render::DEFAULT_EARLY_TERMINATION)]
-    early_termination: f32,
+    /// pixel then differs from the full integral by at most 1 − A_MAX per channel
+    /// [default: 0.99].
+    #[arg(long)]
+    early_termination: Option<f32>,
     /// Jitter the first segment boundary of each ray by a deterministic random fraction of Δ
     /// (seeded), turning wood-grain banding into noise.
     #[arg(long)]
@@ -256,7 +258,7 @@ fn parse_vec3(text: &str) -> Result<Vec3, String> {
 
 fn parse_colour(text: &str) -> Result<Vec3, String> {
     let v = Vec3::from_array(parse_triple::<f32>(text, "colour")?);
-    if !(v.min_element() >= 0.0 && v.max_element() <= 1.0) {
+    if !(v.is_finite() && v.min_element() >= 0.0 && v.max_element() <= 1.0) {
         return Err("colour components must lie in [0,1]".into());
     }
     Ok(v)
@@ -315,9 +317,9 @@ impl LoadArgs {
 
 fn run_render(args: &RenderArgs) -> Result<()> {
     // Check every flag before loading anything.
-    if !(args.step.is_finite() && args.step > 0.0) {
+    if !(args.step.is_finite() && (1e-3..=1e6).contains(&args.step)) {
         bail!(
-            "--step must be a finite number > 0 (units of Δ₀), got {}",
+            "--step must lie in [0.001, 1e6] (units of Δ₀), got {}",
             args.step
         );
     }
@@ -327,15 +329,18 @@ fn run_render(args: &RenderArgs) -> Result<()> {
             args.lut
         );
     }
-    if !(-90.0..=90.0).contains(&args.elevation) || !args.azimuth.is_finite() {
+    let (azimuth, elevation) = (args.azimuth.unwrap_or(30.0), args.elevation.unwrap_or(20.0));
+    if !(-90.0..=90.0).contains(&elevation) || !azimuth.is_finite() {
         bail!("--elevation must lie in [-90, 90] and --azimuth must be finite");
     }
     let view = match &args.view {
+        Some(_) if args.azimuth.is_some() || args.elevation.is_some() => {
+            bail!(
+                "--view is an axis view; --azimuth and --elevation set an orbit view: give one"
+            )
+        }
         Some(v) => View::Axis(AxisView::from_name(v).expect("clap checked the name")),
-        None => View::Orbit {
-            azimuth: args.azimuth,
-            elevation: args.elevation,
-        },
+        None => View::Orbit { azimuth, elevation },
     };
     let tf = TransferFunction::preset_or_file(args.tf.as_deref().unwrap_or(DEFAULT_PRESET))?;
     let filter = Filter::from_name(&args.filter).expect("clap checked the name");
@@ -444,22 +449,28 @@ fn traversal_settings(args: &RenderArgs, filter: Filter, rule: Rule) -> Result<R
     }
     let mode =
         Mode::from_name(&args.mode, args.iso).expect("clap checked the name; iso checked");
-    let order = if args.order == "back-to-front" {
-        Order::BackToFront
-    } else {
-        Order::FrontToBack
+    let order = match args.order.as_deref() {
+        Some("back-to-front") => Order::BackToFront,
+        _ => Order::FrontToBack,
     };
-    let a_max = args.early_termination;
+    if args.order.is_some() && threshold {
+        bail!("--order applies to the sampled modes; the threshold modes walk front to back");
+    }
+    let a_max = args
+        .early_termination
+        .unwrap_or(dvrlab::render::DEFAULT_EARLY_TERMINATION);
     if !(a_max > 0.0 && a_max <= 1.0) {
         bail!("--early-termination must lie in (0,1], got {a_max}");
     }
-    if order == Order::BackToFront
-        && a_max < 1.0
-        && args.early_termination != dvrlab::render::DEFAULT_EARLY_TERMINATION
-    {
-        bail!(
-            "--early-termination needs --order front-to-back (back to front visits every segment)"
-        );
+    if let Some(given) = args.early_termination {
+        if order == Order::BackToFront && given < 1.0 {
+            bail!(
+                "--early-termination needs --order front-to-back (back to front visits every segment)"
+            );
+        }
+        if matches!(mode, Mode::Threshold { .. }) || mode.is_scalar() {
+            bail!("--early-termination applies to composite and threshold-accumulate modes");
+        }
     }
     if args.jitter.is_some() && threshold {
         bail!("--jitter applies to sampled modes, not to the threshold modes");
@@ -506,6 +517,14 @@ fn traversal_settings(args: &RenderArgs, filter: Filter, rule: Rule) -> Result<R
         && !(g.is_finite() && g > 0.0)
     {
         bail!("--gradient-opacity must be a finite number > 0, got {g}");
+    }
+    if mode.is_scalar()
+        && (shading.is_some() || args.gradient != "central" || args.gradient_opacity.is_some())
+    {
+        bail!(
+            "--mode {}: --shading, --gradient and --gradient-opacity apply to composite and threshold modes",
+            mode.name()
+        );
     }
     if args.no_gradient_guard && shading.is_none() {
         bail!("--no-gradient-guard needs --shading phong (the guard only matters for normals)");
@@ -638,8 +657,8 @@ fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Some(Command::Bench { n, size, frames }) => {
-            if !(2..=1024).contains(&n) || !(1..=16384).contains(&size) || frames == 0 {
-                bail!("bench needs 2 ≤ n ≤ 1024, 1 ≤ size ≤ 16384 and frames ≥ 1");
+            if !(2..=512).contains(&n) || !(1..=16384).contains(&size) || frames == 0 {
+                bail!("bench needs 2 ≤ n ≤ 512, 1 ≤ size ≤ 16384 and frames ≥ 1");
             }
             println!(
                 "{frames} timed frames after 1 warm-up, {} threads",
@@ -649,6 +668,7 @@ fn run(cli: Cli) -> Result<()> {
                 "{:<52} {:>10} {:>12} {:>12}",
                 "workload", "median ms", "count", "per second"
             );
+            #[cfg_attr(not(feature = "gpu"), allow(unused_mut))]
             let mut rows = dvrlab::bench::marschner_lobb(n, size, frames);
             #[cfg(feature = "gpu")]
             match dvrlab::bench::gpu_slicing(n, size, frames) {

@@ -232,8 +232,9 @@ pub fn loglog(title: &str, x_label: &str, y_label: &str, series: &[Series]) -> i
         for &(x, y) in &line {
             c.dot(x, y, 3.0, s.color);
         }
-        let ly = top as i32 + 8 + 20 * i as i32;
-        let lx = (left + pw) as i32 - 260;
+        // The legend sits bottom left, where decreasing errors leave the plot empty.
+        let ly = (top + ph) as i32 - 12 - 20 * (series.len() - i) as i32;
+        let lx = left as i32 + 12;
         c.polyline(
             &[
                 (lx as f32, ly as f32 + 8.0),

@@ -122,7 +122,8 @@ impl Segments {
             length,
             step_len,
             offset,
-            count: 1 + rest as u32,
+            // `as` saturates; the add must too (a tiny step asks for more than u32::MAX).
+            count: (rest as u32).saturating_add(1),
         }
     }
 

@@ -3,7 +3,7 @@
 
 use flate2::Compression;
 use flate2::write::GzEncoder;
-use std::io::Write;
+use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -187,6 +187,48 @@ fn gzip_that_ends_early() {
         ),
     );
     fails_with(&["info", &path], 1, "more than a gzip stream");
+    // A gzip stream longer than the dims say: the header disagrees with the data.
+    let path = write(
+        d.path(),
+        "long.nrrd",
+        &nrrd(
+            "type: uint8\ndimension: 3\nsizes: 8 8 8\nencoding: gzip\n",
+            &gz,
+        ),
+    );
+    fails_with(&["info", &path], 1, "need 512 bytes but the data has 4096");
+}
+
+#[test]
+fn nrrd_skips() {
+    let d = temp();
+    let data = [7u8; 8];
+    // Line skip over one text line inside the attached data, then the 8 voxels.
+    let mut body = b"comment line\n".to_vec();
+    body.extend_from_slice(&data);
+    let path = write(
+        d.path(),
+        "ls.nrrd",
+        &nrrd(
+            "type: uint8\ndimension: 3\nsizes: 2 2 2\nencoding: raw\nline skip: 1\n",
+            &body,
+        ),
+    );
+    let out = dvrlab(&["info", &path]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let path = write(
+        d.path(),
+        "bs.nrrd",
+        &nrrd(
+            "type: uint8\ndimension: 3\nsizes: 2 2 2\nencoding: raw\nbyte skip: -2\n",
+            &data,
+        ),
+    );
+    fails_with(&["info", &path], 1, "byte skip -2");
 }
 
 #[test]
@@ -277,6 +319,23 @@ fn bad_nifti() {
     let real = std::fs::read(data("itk_t1_head.nii.gz")).unwrap();
     let path = write(d.path(), "cut.nii.gz", &real[..real.len() / 2]);
     fails_with(&["info", &path], 1, "gzip stream ends early");
+    // Edits of the real header: a negative dim, a vox_offset inside the header.
+    let mut raw = Vec::new();
+    flate2::read::GzDecoder::new(&real[..])
+        .read_to_end(&mut raw)
+        .unwrap();
+    let mut neg = raw.clone();
+    neg[44..46].copy_from_slice(&(-5i16).to_le_bytes()); // dim[2]
+    let path = write(d.path(), "neg.nii", &neg);
+    fails_with(&["info", &path], 1, "not a positive size");
+    let mut off = raw.clone();
+    off[108..112].copy_from_slice(&100f32.to_le_bytes()); // vox_offset
+    let path = write(d.path(), "off.nii", &off);
+    fails_with(&["info", &path], 1, "vox_offset 100");
+    let mut long = raw;
+    long.extend_from_slice(&[0u8; 10]);
+    let path = write(d.path(), "long.nii", &long);
+    fails_with(&["info", &path], 1, "but the data has");
 }
 
 #[test]
@@ -449,6 +508,55 @@ fn lesson_four_to_six_flags_are_checked() {
     fails_with(&["render", "--no-gradient-guard"], 1, "--shading phong");
     fails_with(&["render", "--gradient-opacity", "0"], 1, "> 0");
     fails_with(&["render", "--gradient-step", "0"], 1, "--gradient-step");
+    fails_with(
+        &["render", "--view", "+z", "--azimuth", "10"],
+        1,
+        "give one",
+    );
+    fails_with(
+        &["render", "--mode", "mip", "--shading", "phong"],
+        1,
+        "apply to composite",
+    );
+    fails_with(
+        &[
+            "render",
+            "--mode",
+            "threshold",
+            "--iso",
+            "0.5",
+            "--order",
+            "back-to-front",
+        ],
+        1,
+        "--order applies",
+    );
+    fails_with(
+        &[
+            "render",
+            "--mode",
+            "threshold",
+            "--iso",
+            "0.5",
+            "--early-termination",
+            "0.9",
+        ],
+        1,
+        "--early-termination applies",
+    );
+    fails_with(
+        &[
+            "render",
+            "--order",
+            "back-to-front",
+            "--early-termination",
+            "0.99",
+        ],
+        1,
+        "front-to-back",
+    );
+    fails_with(&["render", "--step", "1e-30"], 1, "--step must lie");
+    fails_with(&["render", "--background", "nan,0,0"], 2, "[0,1]");
 }
 
 #[test]

@@ -587,17 +587,19 @@ proptest! {
     }
 
     /// Seen along z (the smallest spacing) with one pixel per voxel column and a step of 1/m
-    /// voxel, MIP equals each column's maximum (1e-6: positions k·(1/m) round by an ulp).
+    /// voxel, MIP equals each column's maximum. Tolerance 1e-5: sample positions k·Δ/m round
+    /// by an ulp of z (≈ 1e-7·z), a fraction ≲ 1e-6 of a cell here, times node jumps ≤ 1.
     #[test]
-    fn axis_mip_is_the_column_maximum(dims in prop::array::uniform3(2usize..6), m in 1u32..5, values in prop::collection::vec(0.0f32..=1.0, 125)) {
-        let spacing = Vec3::new(1.5, 1.25, 1.0);
+    fn axis_mip_is_the_column_maximum(dims in prop::array::uniform3(2usize..6), m in 1u32..5, values in prop::collection::vec(0.0f32..=1.0, 125), sxy in prop::array::uniform2(1.0f32..40.0), sz in 0.05f32..20.0) {
+        // z has the smallest spacing (Δ₀), x and y any larger one that rounds inexactly.
+        let spacing = Vec3::new(sxy[0] * sz, sxy[1] * sz, sz);
         let field = ScalarField::from_fn(dims, spacing, |i, j, k| values[i + 5 * (j + 5 * k)]).unwrap();
         let img = axis_render(&field, &RenderSettings { step: 1.0 / m as f32, ..mode(Mode::Mip) });
         for i in 0..dims[0] {
             for j in 0..dims[1] {
                 let col = (0..dims[2]).map(|k| field.at(i, j, k)).fold(0.0, f32::max);
                 let px = img.get(i as u32, (dims[1] - 1 - j) as u32).x;
-                prop_assert!((px - col).abs() < 1e-6, "column ({i},{j}): {px} vs {col}");
+                prop_assert!((px - col).abs() < 1e-5, "column ({i},{j}): {px} vs {col}");
             }
         }
     }

@@ -41,12 +41,12 @@ impl Endian {
 #[derive(Debug, Error)]
 pub enum LoadError {
     /// The OS could not open or read the file.
-    #[error("{path}: {source}")]
+    #[error("{path}: {error}")]
     Io {
         /// The file.
         path: PathBuf,
         /// The OS error.
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// A header that cannot be parsed or breaks its format's rules.
     #[error("{path}: {message}")]
@@ -110,12 +110,12 @@ pub enum LoadError {
     #[error("{0}")]
     Spec(String),
     /// The loaded parts do not form a volume.
-    #[error("{path}: {source}")]
+    #[error("{path}: {error}")]
     Volume {
         /// The file.
         path: PathBuf,
         /// Why.
-        source: VolumeError,
+        error: VolumeError,
     },
 }
 
@@ -265,7 +265,7 @@ pub(crate) fn file_len(path: &Path) -> Result<u64, LoadError> {
         .map(|m| m.len())
         .map_err(|source| LoadError::Io {
             path: path.to_path_buf(),
-            source,
+            error: source,
         })
 }
 
@@ -273,7 +273,7 @@ pub(crate) fn file_len(path: &Path) -> Result<u64, LoadError> {
 /// stream is [`LoadError::GzipEnded`] when `gzip`, else [`LoadError::Truncated`].
 pub(crate) fn read_exact_bytes(
     path: &Path,
-    reader: impl Read,
+    reader: &mut impl Read,
     len: u64,
     gzip: bool,
 ) -> Result<Vec<u8>, LoadError> {
@@ -282,7 +282,7 @@ pub(crate) fn read_exact_bytes(
         .try_reserve_exact(len as usize)
         .map_err(|_| LoadError::Io {
             path: path.to_path_buf(),
-            source: std::io::Error::new(
+            error: std::io::Error::new(
                 std::io::ErrorKind::OutOfMemory,
                 format!("cannot allocate {len} bytes for the data"),
             ),
@@ -309,9 +309,43 @@ pub(crate) fn read_exact_bytes(
         }
         Err(source) => Err(LoadError::Io {
             path: path.to_path_buf(),
-            source,
+            error: source,
         }),
     }
+}
+
+/// Checks that `reader` holds nothing after the data: more would mean the header's dims
+/// disagree with the data's size.
+pub(crate) fn ensure_consumed(
+    path: &Path,
+    reader: &mut impl Read,
+    dims: [usize; 3],
+    voxel_type: VoxelType,
+    expected: u64,
+) -> Result<(), LoadError> {
+    let mut extra = [0u8; 4096];
+    let mut found = expected;
+    loop {
+        match reader.read(&mut extra) {
+            Ok(0) => break,
+            Ok(n) => found += n as u64,
+            // A damaged tail after complete data: the data itself was read in full.
+            Err(_) => break,
+        }
+        if found > expected + (1 << 20) {
+            break; // enough to say it is too long
+        }
+    }
+    if found > expected {
+        return Err(LoadError::SizeMismatch {
+            path: path.to_path_buf(),
+            dims,
+            type_name: voxel_type.name(),
+            expected,
+            found,
+        });
+    }
+    Ok(())
 }
 
 /// Decodes samples of `voxel_type` in byte order `endian` to f32 (data units).
@@ -347,11 +381,11 @@ pub(crate) fn is_gzip(path: &Path) -> Result<bool, LoadError> {
     let mut magic = [0u8; 2];
     let mut file = std::fs::File::open(path).map_err(|source| LoadError::Io {
         path: path.to_path_buf(),
-        source,
+        error: source,
     })?;
     let n = file.read(&mut magic).map_err(|source| LoadError::Io {
         path: path.to_path_buf(),
-        source,
+        error: source,
     })?;
     Ok(n == 2 && magic == [0x1f, 0x8b])
 }

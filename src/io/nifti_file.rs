@@ -2,8 +2,8 @@
 //! read here after the dims are checked against the voxel budget and the file's size.
 
 use super::{
-    Endian, GZIP_MAX_RATIO, LoadError, SourceInfo, check_dims, decode_samples, file_len,
-    is_gzip, read_exact_bytes,
+    Endian, GZIP_MAX_RATIO, LoadError, SourceInfo, check_dims, decode_samples, ensure_consumed,
+    file_len, is_gzip, read_exact_bytes,
 };
 use crate::volume::{Volume, VoxelType};
 use glam::Vec3;
@@ -35,7 +35,7 @@ fn voxel_type(t: NiftiType) -> Option<VoxelType> {
 pub(super) fn load(path: &Path, max_voxels: u64) -> Result<(Volume, SourceInfo), LoadError> {
     let io = |source| LoadError::Io {
         path: path.to_path_buf(),
-        source,
+        error: source,
     };
     let header_err = |message: String| LoadError::Header {
         path: path.to_path_buf(),
@@ -70,6 +70,14 @@ pub(super) fn load(path: &Path, max_voxels: u64) -> Result<(Volume, SourceInfo),
             dim[0]
         )));
     }
+    // dim[] is signed in the format: a value above i16::MAX is a negative dim.
+    if let Some(d) = dim[1..=rank].iter().find(|&&d| d as i16 <= 0) {
+        return Err(header_err(format!(
+            "dim {} is not a positive size (dims {:?})",
+            *d as i16,
+            dim[1..=rank].iter().map(|&d| d as i16).collect::<Vec<_>>()
+        )));
+    }
     let mut dims = [1usize; 3];
     for (a, d) in dims.iter_mut().enumerate().take(rank.min(3)) {
         *d = dim[a + 1] as usize;
@@ -93,18 +101,33 @@ pub(super) fn load(path: &Path, max_voxels: u64) -> Result<(Volume, SourceInfo),
     let voxels = check_dims(path, dims, max_voxels)?;
     let bytes_needed = voxels * datatype.size() as u64;
     let pix = header.pixdim;
-    let spacing = Vec3::new(pix[1].abs(), pix[2].abs(), pix[3].abs());
-    let spacing = if spacing.is_finite() && spacing.min_element() > 0.0 {
-        spacing
-    } else {
-        Vec3::ONE
-    };
+    // pixdim[1..=3] is the spacing; an unusable one falls back to 1 on its axis alone.
+    let mut spacing = Vec3::ONE;
+    let mut bad_pixdim = Vec::new();
+    for a in 0..3 {
+        let p = pix[a + 1].abs();
+        if p.is_finite() && p > 0.0 {
+            spacing[a] = p;
+        } else {
+            bad_pixdim.push(format!(
+                "pixdim[{}] = {} is not a spacing: 1 used",
+                a + 1,
+                pix[a + 1]
+            ));
+        }
+    }
 
     // Data: after vox_offset (extensions skipped), exactly bytes_needed bytes.
     let vox_offset = header.vox_offset;
     if !(vox_offset.is_finite() && vox_offset >= 0.0) {
         return Err(header_err(format!(
             "vox_offset {vox_offset} is not a byte offset"
+        )));
+    }
+    // A single-file .nii has its data at 352 or later (the header plus 4 extension bytes).
+    if (vox_offset as u64) < HEADER_LEN + 4 {
+        return Err(header_err(format!(
+            "vox_offset {vox_offset} lies inside the header (a .nii file needs ≥ 352)"
         )));
     }
     let skip = (vox_offset as u64).saturating_sub(HEADER_LEN);
@@ -129,6 +152,15 @@ pub(super) fn load(path: &Path, max_voxels: u64) -> Result<(Volume, SourceInfo),
                 found,
             });
         }
+        if found > bytes_needed {
+            return Err(LoadError::SizeMismatch {
+                path: path.to_path_buf(),
+                dims,
+                type_name: datatype.name(),
+                expected: bytes_needed,
+                found,
+            });
+        }
     }
     let skipped =
         std::io::copy(&mut (&mut reader).take(skip), &mut std::io::sink()).map_err(io)?;
@@ -139,7 +171,10 @@ pub(super) fn load(path: &Path, max_voxels: u64) -> Result<(Volume, SourceInfo),
             found: 0,
         });
     }
-    let bytes = read_exact_bytes(path, reader, bytes_needed, gzip)?;
+    let bytes = read_exact_bytes(path, &mut reader, bytes_needed, gzip)?;
+    if gzip {
+        ensure_consumed(path, &mut reader, dims, datatype, bytes_needed)?;
+    }
     let endian = if header.endianness == nifti::Endianness::Big {
         Endian::Big
     } else {
@@ -155,15 +190,16 @@ pub(super) fn load(path: &Path, max_voxels: u64) -> Result<(Volume, SourceInfo),
     let volume =
         Volume::new(dims, spacing, values, datatype).map_err(|source| LoadError::Volume {
             path: path.to_path_buf(),
-            source,
+            error: source,
         })?;
-    let notes = vec![
+    let mut notes = vec![
         format!(
             "sform_code {}, qform_code {}: orientation reported, not applied (index space is world space up to spacing)",
             header.sform_code, header.qform_code
         ),
         format!("scl_slope {slope}, scl_inter {inter}"),
     ];
+    notes.extend(bad_pixdim);
     let e = if endian == Endian::Big {
         "big-endian"
     } else {

@@ -2,8 +2,8 @@
 //! ASCII encodings, both byte orders, 3-D scalar volumes.
 
 use super::{
-    Endian, GZIP_MAX_RATIO, LoadError, SourceInfo, check_dims, decode_samples, file_len,
-    read_exact_bytes,
+    Endian, GZIP_MAX_RATIO, LoadError, SourceInfo, check_dims, decode_samples, ensure_consumed,
+    file_len, read_exact_bytes,
 };
 use crate::volume::{Volume, VoxelType};
 use glam::Vec3;
@@ -82,7 +82,7 @@ fn parse_header(path: &Path, reader: &mut impl BufRead) -> Result<Header, LoadEr
             .read_until(b'\n', &mut raw_line)
             .map_err(|source| LoadError::Io {
                 path: path.to_path_buf(),
-                source,
+                error: source,
             })?;
         if n == 0 {
             if limited.limit() == 0 {
@@ -206,6 +206,14 @@ fn parse_header(path: &Path, reader: &mut impl BufRead) -> Result<Header, LoadEr
                 byte_skip = value
                     .parse()
                     .map_err(|_| err(number, "bad byte skip".into()))?;
+                if byte_skip < -1 {
+                    return Err(err(
+                        number,
+                        format!(
+                            "byte skip {byte_skip}: must be ≥ 0, or -1 for the end of the file"
+                        ),
+                    ));
+                }
             }
             "line skip" | "lineskip" => {
                 line_skip = value
@@ -254,7 +262,7 @@ fn parse_header(path: &Path, reader: &mut impl BufRead) -> Result<Header, LoadEr
 pub(super) fn load(path: &Path, max_voxels: u64) -> Result<(Volume, SourceInfo), LoadError> {
     let io = |source| LoadError::Io {
         path: path.to_path_buf(),
-        source,
+        error: source,
     };
     let file = File::open(path).map_err(io)?;
     let mut reader = BufReader::new(file);
@@ -270,13 +278,14 @@ pub(super) fn load(path: &Path, max_voxels: u64) -> Result<(Volume, SourceInfo),
     let data_len = file_len(&data_path)?;
     let dio = |source| LoadError::Io {
         path: data_path.clone(),
-        source,
+        error: source,
     };
     let mut data = BufReader::new(File::open(&data_path).map_err(dio)?);
     let endian = header.endian.unwrap_or(Endian::Little);
     let (encoding_name, values) = match header.encoding {
         Encoding::Raw => {
-            // byte skip −1: the data is the last bytes of the file.
+            // Line skip first, then byte skip (NRRD's order); byte skip −1 means the data
+            // is the last bytes of the file.
             let offset = if header.byte_skip == -1 {
                 data_len
                     .checked_sub(bytes_needed)
@@ -286,7 +295,11 @@ pub(super) fn load(path: &Path, max_voxels: u64) -> Result<(Volume, SourceInfo),
                         found: data_len,
                     })?
             } else {
-                start + header.byte_skip.max(0) as u64
+                data.seek(SeekFrom::Start(start)).map_err(dio)?;
+                skip_lines(&data_path, &mut data, header.line_skip)?;
+                data.stream_position()
+                    .map_err(dio)?
+                    .saturating_add(header.byte_skip as u64)
             };
             let available = data_len.saturating_sub(offset);
             if available < bytes_needed {
@@ -306,8 +319,7 @@ pub(super) fn load(path: &Path, max_voxels: u64) -> Result<(Volume, SourceInfo),
                 });
             }
             data.seek(SeekFrom::Start(offset)).map_err(dio)?;
-            skip_lines(&data_path, &mut data, header.line_skip)?;
-            let bytes = read_exact_bytes(&data_path, data, bytes_needed, false)?;
+            let bytes = read_exact_bytes(&data_path, &mut data, bytes_needed, false)?;
             ("raw", decode_samples(&bytes, header.voxel_type, endian))
         }
         Encoding::Gzip => {
@@ -332,7 +344,16 @@ pub(super) fn load(path: &Path, max_voxels: u64) -> Result<(Volume, SourceInfo),
                 )
                 .map_err(dio)?;
             }
-            let bytes = read_exact_bytes(&data_path, gz, bytes_needed, true)?;
+            let bytes = read_exact_bytes(&data_path, &mut gz, bytes_needed, true)?;
+            if header.data_file.is_none() {
+                ensure_consumed(
+                    &data_path,
+                    &mut gz,
+                    header.dims,
+                    header.voxel_type,
+                    bytes_needed,
+                )?;
+            }
             ("gzip", decode_samples(&bytes, header.voxel_type, endian))
         }
         Encoding::Ascii => {
@@ -379,7 +400,7 @@ pub(super) fn load(path: &Path, max_voxels: u64) -> Result<(Volume, SourceInfo),
     let volume = Volume::new(header.dims, header.spacing, values, header.voxel_type).map_err(
         |source| LoadError::Volume {
             path: path.to_path_buf(),
-            source,
+            error: source,
         },
     )?;
     let endian_name = match endian {
@@ -408,7 +429,7 @@ fn skip_lines(path: &Path, reader: &mut impl BufRead, lines: u64) -> Result<(), 
             .read_until(b'\n', &mut buf)
             .map_err(|source| LoadError::Io {
                 path: path.to_path_buf(),
-                source,
+                error: source,
             })?;
         if n == 0 {
             return Err(LoadError::Header {

@@ -52,17 +52,17 @@ pub(super) fn load(
     }
     let io = |source| LoadError::Io {
         path: path.to_path_buf(),
-        source,
+        error: source,
     };
     let mut file = BufReader::new(File::open(path).map_err(io)?);
     file.seek(SeekFrom::Start(layout.header_bytes))
         .map_err(io)?;
-    let bytes = read_exact_bytes(path, file, expected, false)?;
+    let bytes = read_exact_bytes(path, &mut file, expected, false)?;
     let values = decode_samples(&bytes, layout.voxel_type, layout.endian);
     let volume = Volume::new(layout.dims, layout.spacing, values, layout.voxel_type).map_err(
         |source| LoadError::Volume {
             path: path.to_path_buf(),
-            source,
+            error: source,
         },
     )?;
     let endian = if layout.endian == Endian::Big {
