@@ -74,6 +74,7 @@ fn gpu_tables(field: &dvrlab::volume::ScalarField, cam: &Camera) {
             classification: Classification::Post,
             order: Order::FrontToBack,
             background: glam::Vec3::ZERO,
+            target: dvrlab::gpu::Target::Float,
         };
         let Ok((img, _)) = render_slices(&gpu, field, &lut, cam, &s) else {
             continue;

@@ -129,6 +129,7 @@ pub fn gpu_slicing(
         classification: crate::render::Classification::Post,
         order: crate::traversal::Order::FrontToBack,
         background: glam::Vec3::ZERO,
+        target: crate::gpu::Target::Float,
     };
     renderer.render(&cam, &settings)?;
     let mut times = Vec::with_capacity(frames);

@@ -122,6 +122,16 @@ impl Gpu {
     }
 }
 
+/// The accumulation target the blender composites into.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Target {
+    /// Rgba32Float where it blends, else Rgba16Float ([`Gpu::target_format`]).
+    Float,
+    /// Rgba8Unorm: every blend rounds to 1/255, so low opacities accumulate error (the
+    /// quantization lesson).
+    Unorm8,
+}
+
 /// What the slicer draws.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SliceSettings {
@@ -137,6 +147,8 @@ pub struct SliceSettings {
     pub order: Order,
     /// Background I₀, added after readback as C + (1 − A)·I₀.
     pub background: Vec3,
+    /// The accumulation target.
+    pub target: Target,
 }
 
 /// The clip-space transform of `camera`: x and y map the image plane's half extents to ±1
@@ -254,8 +266,8 @@ pub struct SliceRenderer<'g> {
     classification: Classification,
     uniforms: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
-    /// Indexed by `Order as usize`: front to back, back to front.
-    pipelines: [wgpu::RenderPipeline; 2],
+    /// Indexed by `[Target as usize][Order as usize]`.
+    pipelines: [[wgpu::RenderPipeline; 2]; 2],
 }
 
 impl<'g> SliceRenderer<'g> {
@@ -412,7 +424,7 @@ impl<'g> SliceRenderer<'g> {
                     bind_group_layouts: &[Some(&layout)],
                     immediate_size: 0,
                 });
-        let make_pipeline = |order: Order| {
+        let make_pipeline = |order: Order, format: wgpu::TextureFormat| {
             gpu.device
                 .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                     label: Some("slicing"),
@@ -442,7 +454,7 @@ impl<'g> SliceRenderer<'g> {
                         entry_point: Some("fs_main"),
                         compilation_options: Default::default(),
                         targets: &[Some(wgpu::ColorTargetState {
-                            format: gpu.target_format,
+                            format,
                             blend: Some(blend_state(order)),
                             write_mask: wgpu::ColorWrites::ALL,
                         })],
@@ -451,10 +463,9 @@ impl<'g> SliceRenderer<'g> {
                     cache: None,
                 })
         };
-        let pipelines = [
-            make_pipeline(Order::FrontToBack),
-            make_pipeline(Order::BackToFront),
-        ];
+        let pipelines = [gpu.target_format, wgpu::TextureFormat::Rgba8Unorm].map(|format| {
+            [Order::FrontToBack, Order::BackToFront].map(|o| make_pipeline(o, format))
+        });
         Ok(SliceRenderer {
             gpu,
             grid,
@@ -570,6 +581,10 @@ impl<'g> SliceRenderer<'g> {
 
         // Draw into the float target cleared to (0,0,0,0), then copy it out.
         let (w, h) = (camera.width, camera.height);
+        let format = match settings.target {
+            Target::Float => gpu.target_format,
+            Target::Unorm8 => wgpu::TextureFormat::Rgba8Unorm,
+        };
         let target_size = wgpu::Extent3d {
             width: w,
             height: h,
@@ -579,14 +594,14 @@ impl<'g> SliceRenderer<'g> {
             gpu,
             target_size,
             wgpu::TextureDimension::D2,
-            gpu.target_format,
+            format,
             wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
         );
         let target_view = target.create_view(&Default::default());
-        let texel_bytes = if gpu.target_format == wgpu::TextureFormat::Rgba32Float {
-            16
-        } else {
-            8
+        let texel_bytes = match format {
+            wgpu::TextureFormat::Rgba32Float => 16,
+            wgpu::TextureFormat::Rgba16Float => 8,
+            _ => 4,
         };
         // copy_texture_to_buffer needs rows padded to a multiple of 256 bytes.
         let row_bytes = (w * texel_bytes).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
@@ -615,7 +630,9 @@ impl<'g> SliceRenderer<'g> {
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            pass.set_pipeline(&self.pipelines[settings.order as usize]);
+            pass.set_pipeline(
+                &self.pipelines[settings.target as usize][settings.order as usize],
+            );
             pass.set_bind_group(0, &self.bind_group, &[]);
             pass.set_vertex_buffer(0, vertex_buffer.slice(..));
             pass.draw(0..vertex_count, 0..1);
@@ -658,11 +675,13 @@ impl<'g> SliceRenderer<'g> {
                 &data[(y * row_bytes) as usize..(y * row_bytes + w * texel_bytes) as usize];
             for x in 0..w as usize {
                 let texel = &row[x * texel_bytes as usize..(x + 1) * texel_bytes as usize];
-                let c: [f32; 4] = if texel_bytes == 16 {
-                    bytemuck::pod_read_unaligned(texel)
-                } else {
-                    let halves: [u16; 4] = bytemuck::pod_read_unaligned(texel);
-                    halves.map(|v| half::f16::from_bits(v).to_f32())
+                let c: [f32; 4] = match texel_bytes {
+                    16 => bytemuck::pod_read_unaligned(texel),
+                    8 => {
+                        let halves: [u16; 4] = bytemuck::pod_read_unaligned(texel);
+                        halves.map(|v| half::f16::from_bits(v).to_f32())
+                    }
+                    _ => [0, 1, 2, 3].map(|i| texel[i] as f32 / 255.0),
                 };
                 // The background enters once: C + (1 − A)·I₀.
                 pixels.push(Vec3::new(c[0], c[1], c[2]) + (1.0 - c[3]) * settings.background);

@@ -649,6 +649,7 @@ fn slice_render(
             classification,
             order: crate::traversal::Order::FrontToBack,
             background: Vec3::ZERO,
+            target: crate::gpu::Target::Float,
         };
         if let Ok((img, _)) =
             crate::gpu::render_slices(gpu, field, &tf.lut(1024), cam, &settings)

@@ -205,6 +205,10 @@ struct RenderArgs {
     /// trilinear only).
     #[arg(long, default_value = "post", value_parser = ["post", "pre"])]
     classification: String,
+    /// GPU accumulation target: float (Rgba32Float, or Rgba16Float without float32
+    /// blending) or 8bit (Rgba8Unorm: every blend rounds to 1/255).
+    #[arg(long, default_value = "float", value_parser = ["float", "8bit"])]
+    gpu_target: String,
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
@@ -380,6 +384,9 @@ fn run_render(args: &RenderArgs) -> Result<()> {
             "--slices applies to --backend gpu-2d/gpu-3d or --sampling view-planes/axis-planes"
         );
     }
+    if args.gpu_target != "float" && args.backend == "cpu" {
+        bail!("--gpu-target applies to --backend gpu-2d/gpu-3d");
+    }
     if args.slices == Some(0) {
         bail!("--slices must be at least 1");
     }
@@ -392,6 +399,15 @@ fn run_render(args: &RenderArgs) -> Result<()> {
         if args.sampling != "segments" {
             bail!(
                 "--sampling applies to --backend cpu (the GPU backends sample their own slices)"
+            );
+        }
+        if settings.mode != Mode::Composite
+            || settings.shading.is_some()
+            || settings.jitter.is_some()
+        {
+            bail!(
+                "--backend {} renders composite mode only, without --shading or --jitter",
+                args.backend
             );
         }
         return render_gpu(
@@ -580,16 +596,7 @@ fn render_gpu(
     settings: &RenderSettings,
     (slicing, slices): (Slicing, u32),
 ) -> Result<()> {
-    use dvrlab::gpu::{Gpu, SliceSettings, render_slices};
-    if settings.mode != Mode::Composite
-        || settings.shading.is_some()
-        || settings.jitter.is_some()
-    {
-        bail!(
-            "--backend {} renders composite mode only, without --shading or --jitter",
-            args.backend
-        );
-    }
+    use dvrlab::gpu::{Gpu, SliceSettings, Target, render_slices};
     let gpu = Gpu::new()?;
     let slice_settings = SliceSettings {
         slicing,
@@ -598,6 +605,11 @@ fn render_gpu(
         classification: settings.classification,
         order: settings.order,
         background: settings.background,
+        target: if args.gpu_target == "8bit" {
+            Target::Unorm8
+        } else {
+            Target::Float
+        },
     };
     let start = std::time::Instant::now();
     let (image, count) =

@@ -124,6 +124,7 @@ fn settings(slicing: Slicing, slices: u32) -> SliceSettings {
         classification: Classification::Post,
         order: Order::FrontToBack,
         background: Vec3::new(0.1, 0.1, 0.2),
+        target: dvrlab::gpu::Target::Float,
     }
 }
 
@@ -306,4 +307,23 @@ fn oversized_volumes_are_refused() {
         msg.contains(&(limit + 1).to_string()) && msg.contains(&limit.to_string()),
         "{msg}"
     );
+}
+
+/// The 8-bit target quantizes every blend to 1/255: its image strays from the float target's
+/// by far more than float rounding (mean > 0.5/255 with 120 faint slices), yet stays a
+/// recognisable image (mean < 24/255).
+#[test]
+fn eight_bit_target_quantizes() {
+    let Some(gpu) = gpu() else { return };
+    let field = ml();
+    let cam = camera(&field, Projection::Orthographic);
+    let float = gpu_image(&gpu, &field, &cam, &settings(Slicing::ViewAligned, 120));
+    let s8 = SliceSettings {
+        target: dvrlab::gpu::Target::Unorm8,
+        ..settings(Slicing::ViewAligned, 120)
+    };
+    let eight = gpu_image(&gpu, &field, &cam, &s8);
+    let (mean, _) = error_stats(&eight, &float);
+    println!("8-bit vs float target: mean {mean:.2}/255");
+    assert!(mean > 0.5 && mean < 24.0, "{mean}");
 }
