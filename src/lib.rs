@@ -28,4 +28,6 @@ pub mod render;
 pub mod slicing;
 pub mod synthetic;
 pub mod traversal;
+#[cfg(feature = "viewer")]
+pub mod viewer;
 pub mod volume;

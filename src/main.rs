@@ -1,5 +1,6 @@
-//! The `dvrlab` command line: `render`, `info` and `bench`. With no subcommand it renders the
-//! built-in Marschner–Lobb volume (the main job until the viewer exists).
+//! The `dvrlab` command line: `render`, `view`, `info` and `bench`. With no subcommand it
+//! opens the viewer on the built-in Marschner–Lobb volume (without a display it writes the
+//! lesson gallery to `dvrlab-gallery/`).
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
@@ -35,6 +36,12 @@ struct Cli {
 enum Command {
     /// Render a volume to a PNG with the CPU ray caster.
     Render(Box<RenderArgs>),
+    /// Open the viewer (without a display: write the lesson gallery to dvrlab-gallery/).
+    View {
+        /// The volume to open (as `render --volume`).
+        #[arg(long, default_value = "marschner-lobb:41")]
+        volume: String,
+    },
     /// Print a volume's dims, type, spacing, value range, NaN count and histogram.
     Info {
         /// A .nrrd/.nhdr, .nii/.nii.gz or raw file, or a built-in spec (sphere:N, marschner-lobb:N).
@@ -656,13 +663,8 @@ fn parse_size(text: &str) -> Result<(u32, u32)> {
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Some(Command::Render(args)) => run_render(&args),
-        None => {
-            // The main job until the viewer exists: the built-in Marschner–Lobb volume.
-            match Cli::parse_from(["dvrlab", "render"]).command {
-                Some(Command::Render(args)) => run_render(&args),
-                _ => unreachable!("\"render\" parses as the render subcommand"),
-            }
-        }
+        None => open_viewer("marschner-lobb:41"),
+        Some(Command::View { volume }) => open_viewer(&volume),
         Some(Command::Info { file, load }) => {
             let (volume, source) = load.load(&file)?;
             print!("{}", dvrlab::info::report(&file, &volume, &source));
@@ -695,6 +697,21 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
+    }
+}
+
+/// The main job: the viewer, or a render of the volume where the build has no viewer.
+#[cfg(feature = "viewer")]
+fn open_viewer(spec: &str) -> Result<()> {
+    dvrlab::viewer::run(spec)
+}
+
+#[cfg(not(feature = "viewer"))]
+fn open_viewer(spec: &str) -> Result<()> {
+    eprintln!("this build has no viewer (feature `viewer`): rendering {spec} instead");
+    match Cli::parse_from(["dvrlab", "render", "--volume", spec]).command {
+        Some(Command::Render(args)) => run_render(&args),
+        _ => unreachable!("\"render\" parses as the render subcommand"),
     }
 }
 

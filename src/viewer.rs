@@ -1,0 +1,680 @@
+//! The viewer: one window where every lesson of the registry is a panel of toggles over a
+//! live CPU rendering (issue "The viewer"; book appendix "The viewer"). Without a display it
+//! writes the lesson gallery instead, so `cargo run --release` is never a dead end.
+
+use crate::camera::{AxisView, Camera, Projection, View};
+use crate::classification::{DEFAULT_PRESET, Lut, PRESETS, preset};
+use crate::gradient::Estimator;
+use crate::illumination::{Light, Phong};
+use crate::integral::Rule;
+use crate::io::{self, LoadOptions, VolumeSpec};
+use crate::lessons::{LESSONS, Stage, write_figures};
+use crate::reconstruction::Filter;
+use crate::render::{Classification, Image, RenderSettings, RenderStats, Shading, render};
+use crate::slicing::{SlicePlanes, Slicing};
+use crate::traversal::{Mode, Order};
+use crate::volume::ScalarField;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::mpsc::{Receiver, Sender, channel};
+use std::time::Instant;
+
+/// The image side of a full-quality frame.
+pub const FULL_SIZE: u32 = 512;
+/// Coarse frames (while the camera moves) are this many times smaller, with this many times
+/// the step.
+pub const COARSE_FACTOR: u32 = 4;
+
+/// How the CPU renderer samples: segments along rays, or a slicer's planes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Sampling {
+    /// Segments along each ray (the ray caster).
+    Segments,
+    /// The planes a slicer draws.
+    Planes(Slicing),
+}
+
+/// Everything the panels edit: plain data, so tests can drive it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ViewState {
+    /// The `--volume` spec of the loaded volume.
+    pub volume_spec: String,
+    /// The transfer function's preset name.
+    pub tf_name: String,
+    /// Sampling, classification, shading and traversal.
+    pub settings: RenderSettings,
+    /// Orbit azimuth in degrees (when no axis view).
+    pub azimuth: f32,
+    /// Orbit elevation in degrees.
+    pub elevation: f32,
+    /// An axis preset, or `None` for the orbit.
+    pub axis: Option<AxisView>,
+    /// Perspective (true) or orthographic projection.
+    pub perspective: bool,
+    /// Zoom factor ≥ 1 narrows the view.
+    pub zoom: f32,
+    /// CPU sampling and the slice count for plane sampling.
+    pub sampling: Sampling,
+    /// Slices for plane sampling.
+    pub slices: u32,
+}
+
+impl Default for ViewState {
+    /// Marschner–Lobb 41³ with the CLI's defaults.
+    fn default() -> ViewState {
+        ViewState {
+            volume_spec: "marschner-lobb:41".into(),
+            tf_name: DEFAULT_PRESET.into(),
+            settings: RenderSettings::default(),
+            azimuth: 30.0,
+            elevation: 20.0,
+            axis: None,
+            perspective: true,
+            zoom: 1.0,
+            sampling: Sampling::Segments,
+            slices: 128,
+        }
+    }
+}
+
+impl ViewState {
+    /// The camera for an image of `size`².
+    pub fn camera(&self, field: &ScalarField, size: u32) -> Camera {
+        let g = field.grid();
+        let view = match self.axis {
+            Some(a) => View::Axis(a),
+            None => View::Orbit {
+                azimuth: self.azimuth,
+                elevation: self.elevation,
+            },
+        };
+        let projection = if self.perspective {
+            Projection::Perspective
+        } else {
+            Projection::Orthographic
+        };
+        let mut cam = Camera::fit(view, projection, g.box_max(), g.spacing(), size, size);
+        cam.half_extent = (cam.half_extent.0 / self.zoom, cam.half_extent.1 / self.zoom);
+        cam
+    }
+
+    /// The settings of a frame: coarse frames take `COARSE_FACTOR` times the step.
+    pub fn frame_settings(
+        &self,
+        field: &ScalarField,
+        cam: &Camera,
+        coarse: bool,
+    ) -> RenderSettings {
+        let mut s = self.settings;
+        if coarse {
+            s.step *= COARSE_FACTOR as f32;
+        }
+        if let Sampling::Planes(slicing) = self.sampling
+            && s.mode == Mode::Composite
+        {
+            let g = field.grid();
+            let slices = if coarse {
+                (self.slices / COARSE_FACTOR).max(2)
+            } else {
+                self.slices
+            };
+            s.planes = Some(SlicePlanes::new(
+                slicing,
+                cam,
+                g.box_max(),
+                g.dims(),
+                slices,
+            ));
+        }
+        s
+    }
+}
+
+/// A loaded volume and its one-line summary.
+pub struct Loaded {
+    /// The normalised field.
+    pub field: Arc<ScalarField>,
+    /// Dims, type, spacing, value range, NaN count.
+    pub summary: String,
+}
+
+/// Loads a `--volume` spec for the viewer.
+pub fn load(spec: &str) -> Result<Loaded, String> {
+    let parsed = VolumeSpec::parse(spec).map_err(|e| e.to_string())?;
+    let (volume, _) = io::load(&parsed, &LoadOptions::default()).map_err(|e| e.to_string())?;
+    let g = *volume.grid();
+    let st = volume.stats();
+    let field = volume.normalized(None).map_err(|e| e.to_string())?;
+    let [nx, ny, nz] = g.dims();
+    let sp = g.spacing();
+    let summary = format!(
+        "{nx}×{ny}×{nz} {}, spacing {} {} {}, range {:.4} … {:.4}, NaN/inf {}",
+        volume.voxel_type().name(),
+        sp.x,
+        sp.y,
+        sp.z,
+        st.min,
+        st.max,
+        st.non_finite
+    );
+    Ok(Loaded {
+        field: Arc::new(field),
+        summary,
+    })
+}
+
+struct Job {
+    generation: u64,
+    field: Arc<ScalarField>,
+    lut: Arc<Lut>,
+    camera: Camera,
+    settings: RenderSettings,
+    coarse: bool,
+}
+
+/// A finished frame.
+pub struct Frame {
+    generation: u64,
+    /// The image.
+    pub image: Image,
+    /// What it took.
+    pub stats: RenderStats,
+    /// Milliseconds.
+    pub ms: f64,
+    /// Whether it was a coarse frame.
+    pub coarse: bool,
+}
+
+fn run_job(job: Job) -> Frame {
+    let start = Instant::now();
+    let (image, stats) = render(
+        &job.field,
+        job.lut.as_ref(),
+        &job.camera,
+        &job.settings,
+        &|_| {},
+    );
+    Frame {
+        generation: job.generation,
+        image,
+        stats,
+        ms: start.elapsed().as_secs_f64() * 1e3,
+        coarse: job.coarse,
+    }
+}
+
+/// The viewer's state and its render worker.
+pub struct Viewer {
+    /// What the panels edit.
+    pub state: ViewState,
+    loaded: Loaded,
+    lut: Arc<Lut>,
+    /// The last load error, shown in the window.
+    pub error: Option<String>,
+    path_input: String,
+    /// The newest frame shown.
+    pub frame: Option<Frame>,
+    texture: Option<egui::TextureHandle>,
+    generation: u64,
+    requested: Option<(ViewState, bool)>,
+    jobs: Option<Sender<Job>>,
+    frames: Option<Receiver<Frame>>,
+    dragging: bool,
+    /// Show the frame time and samples per second (off for reproducible snapshots).
+    pub show_timing: bool,
+}
+
+impl Viewer {
+    /// A viewer on `spec`; `threaded` renders off the UI thread (false renders inline, for
+    /// tests).
+    pub fn new(
+        spec: &str,
+        threaded: bool,
+        repaint: Option<egui::Context>,
+    ) -> Result<Viewer, String> {
+        let loaded = load(spec)?;
+        let state = ViewState {
+            volume_spec: spec.to_string(),
+            ..ViewState::default()
+        };
+        let lut = Arc::new(preset(&state.tf_name).expect("default preset").lut(1024));
+        let (jobs, frames) = if threaded {
+            let (job_tx, job_rx) = channel::<Job>();
+            let (frame_tx, frame_rx) = channel::<Frame>();
+            std::thread::spawn(move || {
+                while let Ok(mut job) = job_rx.recv() {
+                    // Only the newest request matters.
+                    while let Ok(newer) = job_rx.try_recv() {
+                        job = newer;
+                    }
+                    if frame_tx.send(run_job(job)).is_err() {
+                        break;
+                    }
+                    if let Some(ctx) = &repaint {
+                        ctx.request_repaint();
+                    }
+                }
+            });
+            (Some(job_tx), Some(frame_rx))
+        } else {
+            (None, None)
+        };
+        Ok(Viewer {
+            state,
+            loaded,
+            lut,
+            error: None,
+            path_input: String::new(),
+            frame: None,
+            texture: None,
+            generation: 0,
+            requested: None,
+            jobs,
+            frames,
+            dragging: false,
+            show_timing: true,
+        })
+    }
+
+    /// The loaded volume's summary line.
+    pub fn summary(&self) -> &str {
+        &self.loaded.summary
+    }
+
+    /// Loads another volume; on failure the previous one stays and the error is shown.
+    pub fn open(&mut self, spec: &str) {
+        match load(spec) {
+            Ok(l) => {
+                self.loaded = l;
+                self.state.volume_spec = spec.to_string();
+                self.error = None;
+            }
+            Err(e) => self.error = Some(e),
+        }
+    }
+
+    fn set_tf(&mut self, name: &str) {
+        if let Some(tf) = preset(name) {
+            self.state.tf_name = name.to_string();
+            self.lut = Arc::new(tf.lut(1024));
+        }
+    }
+
+    /// Requests a frame if the state changed (coarse while the camera moves), and takes in
+    /// finished frames.
+    pub fn update_frames(&mut self) {
+        let coarse = self.dragging;
+        if self.requested.as_ref() != Some(&(self.state.clone(), coarse)) {
+            self.generation += 1;
+            let size = if coarse {
+                FULL_SIZE / COARSE_FACTOR
+            } else {
+                FULL_SIZE
+            };
+            let field = self.loaded.field.clone();
+            let camera = self.state.camera(&field, size);
+            let settings = self.state.frame_settings(&field, &camera, coarse);
+            let job = Job {
+                generation: self.generation,
+                field,
+                lut: self.lut.clone(),
+                camera,
+                settings,
+                coarse,
+            };
+            match &self.jobs {
+                Some(tx) => {
+                    let _ = tx.send(job);
+                }
+                None => self.frame = Some(run_job(job)),
+            }
+            self.requested = Some((self.state.clone(), coarse));
+        }
+        if let Some(rx) = &self.frames {
+            while let Ok(f) = rx.try_recv() {
+                if self
+                    .frame
+                    .as_ref()
+                    .is_none_or(|old| f.generation >= old.generation)
+                {
+                    self.frame = Some(f);
+                    self.texture = None;
+                }
+            }
+        }
+    }
+
+    /// The whole window: the lesson panel on the left, the rendering in the middle.
+    pub fn ui(&mut self, ui: &mut egui::Ui) {
+        self.update_frames();
+        egui::Panel::left("lessons")
+            .resizable(true)
+            .default_size(340.0)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| self.panel(ui));
+            });
+        egui::CentralPanel::default().show(ui, |ui| self.view(ui));
+    }
+
+    fn panel(&mut self, ui: &mut egui::Ui) {
+        ui.heading("dvrlab");
+        ui.label("Volume");
+        ui.horizontal(|ui| {
+            for spec in ["marschner-lobb:41", "marschner-lobb:81", "sphere:64"] {
+                if ui
+                    .selectable_label(self.state.volume_spec == spec, spec)
+                    .clicked()
+                {
+                    self.open(spec);
+                }
+            }
+        });
+        ui.horizontal(|ui| {
+            ui.add(
+                egui::TextEdit::singleline(&mut self.path_input)
+                    .hint_text(".nrrd / .nii(.gz) path")
+                    .desired_width(220.0),
+            );
+            if ui.button("Open").clicked() {
+                let path = self.path_input.clone();
+                self.open(&path);
+            }
+        });
+        ui.small(self.loaded.summary.clone());
+        if let Some(e) = &self.error {
+            ui.colored_label(egui::Color32::from_rgb(220, 60, 60), e);
+        }
+        ui.separator();
+        ui.label("Camera");
+        let s = &mut self.state;
+        ui.add(egui::Slider::new(&mut s.azimuth, -180.0..=180.0).text("azimuth°"));
+        ui.add(egui::Slider::new(&mut s.elevation, -90.0..=90.0).text("elevation°"));
+        ui.add(egui::Slider::new(&mut s.zoom, 1.0..=8.0).text("zoom"));
+        ui.horizontal_wrapped(|ui| {
+            if ui.selectable_label(s.axis.is_none(), "orbit").clicked() {
+                s.axis = None;
+            }
+            for a in AxisView::ALL {
+                if ui.selectable_label(s.axis == Some(a), a.name()).clicked() {
+                    s.axis = Some(a);
+                    s.perspective = false;
+                }
+            }
+        });
+        ui.horizontal(|ui| {
+            ui.checkbox(&mut s.perspective, "perspective");
+            if ui.button("reset").clicked() {
+                let spec = s.volume_spec.clone();
+                *s = ViewState {
+                    volume_spec: spec,
+                    tf_name: s.tf_name.clone(),
+                    ..ViewState::default()
+                };
+            }
+        });
+        ui.separator();
+        for lesson in LESSONS {
+            let title = format!("{}. {}", lesson.number, lesson.title);
+            egui::CollapsingHeader::new(title)
+                .default_open(lesson.number == 1)
+                .show(ui, |ui| {
+                    self.lesson_controls(ui, lesson.stage);
+                    let flags: Vec<&str> = lesson.toggles.iter().map(|t| t.flag).collect();
+                    ui.small(format!("CLI: {}", flags.join(" ")));
+                });
+        }
+    }
+
+    fn lesson_controls(&mut self, ui: &mut egui::Ui, stage: Stage) {
+        let tf_name = self.state.tf_name.clone();
+        let s = &mut self.state.settings;
+        match stage {
+            Stage::Integral => {
+                ui.add(
+                    egui::Slider::new(&mut s.step, 0.05..=8.0)
+                        .logarithmic(true)
+                        .text("step Δ/Δ₀"),
+                );
+                egui::ComboBox::from_label("sample rule")
+                    .selected_text(s.rule.name())
+                    .show_ui(ui, |ui| {
+                        for r in Rule::ALL {
+                            ui.selectable_value(&mut s.rule, r, r.name());
+                        }
+                    });
+            }
+            Stage::Classification => {
+                let mut chosen = tf_name.clone();
+                egui::ComboBox::from_label("transfer function")
+                    .selected_text(&chosen)
+                    .show_ui(ui, |ui| {
+                        for p in PRESETS {
+                            ui.selectable_value(&mut chosen, p.name.to_string(), p.name)
+                                .on_hover_text(p.description);
+                        }
+                    });
+                let mut pre = s.classification == Classification::Pre;
+                ui.checkbox(&mut pre, "pre-classification");
+                s.classification = if pre {
+                    Classification::Pre
+                } else {
+                    Classification::Post
+                };
+                if chosen != tf_name {
+                    self.set_tf(&chosen);
+                }
+            }
+            Stage::Reconstruction => {
+                egui::ComboBox::from_label("filter")
+                    .selected_text(s.filter.name())
+                    .show_ui(ui, |ui| {
+                        for f in Filter::ALL {
+                            ui.selectable_value(&mut s.filter, f, f.name());
+                        }
+                    });
+                s.gradient.filter = s.filter;
+            }
+            Stage::Normals => {
+                egui::ComboBox::from_label("gradient")
+                    .selected_text(s.gradient.estimator.name())
+                    .show_ui(ui, |ui| {
+                        for e in Estimator::ALL {
+                            ui.selectable_value(&mut s.gradient.estimator, e, e.name());
+                        }
+                    });
+                ui.add(
+                    egui::Slider::new(&mut s.gradient.h, 0.25..=3.0).text("step h (voxels)"),
+                );
+                ui.checkbox(
+                    &mut s.gradient_guard,
+                    "zero-gradient guard (off: magenta where no normal)",
+                );
+            }
+            Stage::Illumination => {
+                let mut on = s.shading.is_some();
+                ui.checkbox(&mut on, "Phong shading");
+                match (on, s.shading.as_mut()) {
+                    (true, Some(sh)) => {
+                        let p = &mut sh.phong;
+                        ui.add(egui::Slider::new(&mut p.i_a, 0.0..=1.0).text("ambient I_a"));
+                        p.i_p = 1.0 - p.i_a;
+                        ui.add(egui::Slider::new(&mut p.k_d, 0.0..=1.0).text("diffuse k_d"));
+                        ui.add(egui::Slider::new(&mut p.k_s, 0.0..=1.0).text("specular k_s"));
+                        ui.add(egui::Slider::new(&mut p.n, 1.0..=100.0).text("shininess n"));
+                        ui.checkbox(&mut p.two_sided, "two-sided");
+                        let mut head = sh.light == Light::Headlight;
+                        ui.checkbox(&mut head, "headlight (off: from +x+z)");
+                        sh.light = if head {
+                            Light::Headlight
+                        } else {
+                            Light::Directional(glam::Vec3::new(1.0, 0.0, 1.0))
+                        };
+                    }
+                    (true, None) => {
+                        s.shading = Some(Shading {
+                            phong: Phong::default(),
+                            light: Light::Headlight,
+                        })
+                    }
+                    (false, _) => s.shading = None,
+                }
+            }
+            Stage::Traversal => {
+                let mut name = s.mode.name();
+                egui::ComboBox::from_label("mode")
+                    .selected_text(name)
+                    .show_ui(ui, |ui| {
+                        for m in Mode::NAMES {
+                            ui.selectable_value(&mut name, m, m);
+                        }
+                    });
+                let iso = match s.mode {
+                    Mode::Threshold { iso } | Mode::ThresholdAccumulate { iso } => iso,
+                    _ => 0.5,
+                };
+                s.mode = Mode::from_name(name, Some(iso)).expect("listed names parse");
+                if let Mode::Threshold { iso } | Mode::ThresholdAccumulate { iso } = &mut s.mode
+                {
+                    ui.add(egui::Slider::new(iso, 0.0..=1.0).text("isovalue S"));
+                }
+                ui.add(
+                    egui::Slider::new(&mut s.early_termination, 0.5..=1.0)
+                        .text("early termination A_max"),
+                );
+                let mut jitter = s.jitter.is_some();
+                ui.checkbox(&mut jitter, "jitter");
+                s.jitter = jitter.then_some(1);
+                let mut btf = s.order == Order::BackToFront;
+                ui.checkbox(&mut btf, "back to front");
+                s.order = if btf {
+                    Order::BackToFront
+                } else {
+                    Order::FrontToBack
+                };
+            }
+            Stage::Hardware => {
+                let sampling = &mut self.state.sampling;
+                ui.label("CPU sampling (the GPU backends are in the CLI for now)");
+                ui.radio_value(sampling, Sampling::Segments, "segments along rays");
+                ui.radio_value(
+                    sampling,
+                    Sampling::Planes(Slicing::ViewAligned),
+                    "view-aligned planes (as 3-D slicing)",
+                );
+                ui.radio_value(
+                    sampling,
+                    Sampling::Planes(Slicing::AxisAligned),
+                    "axis-aligned planes (as 2-D slicing)",
+                );
+                ui.add(egui::Slider::new(&mut self.state.slices, 2..=1024).text("slices"));
+            }
+        }
+    }
+
+    fn view(&mut self, ui: &mut egui::Ui) {
+        if let Some(frame) = &self.frame {
+            let rgb = frame.image.to_rgb8();
+            let texture = self.texture.get_or_insert_with(|| {
+                let img = egui::ColorImage::from_rgb(
+                    [rgb.width() as usize, rgb.height() as usize],
+                    rgb.as_raw(),
+                );
+                ui.ctx()
+                    .load_texture("render", img, egui::TextureOptions::LINEAR)
+            });
+            let kind = if frame.coarse { "coarse" } else { "full" };
+            if self.show_timing {
+                ui.label(format!(
+                    "{kind} frame: {:.0} ms, {:.2e} samples/s",
+                    frame.ms,
+                    frame.stats.samples as f64 / (frame.ms / 1e3).max(1e-9)
+                ));
+            } else {
+                ui.label(format!("{kind} frame: {} samples", frame.stats.samples));
+            }
+            let side = ui.available_width().min(ui.available_height()).max(64.0);
+            let response = ui.add(
+                egui::Image::new((texture.id(), egui::vec2(side, side)))
+                    .sense(egui::Sense::drag()),
+            );
+            // Drag orbits (a coarse frame while moving), the wheel zooms.
+            self.dragging = response.dragged();
+            if response.dragged() {
+                let d = response.drag_delta();
+                self.state.axis = None;
+                self.state.azimuth =
+                    (self.state.azimuth - d.x * 0.4 + 180.0).rem_euclid(360.0) - 180.0;
+                self.state.elevation = (self.state.elevation + d.y * 0.4).clamp(-90.0, 90.0);
+            }
+            if response.hovered() {
+                let scroll = ui.input(|i| i.smooth_scroll_delta.y);
+                if scroll != 0.0 {
+                    self.state.zoom =
+                        (self.state.zoom * (1.0 + scroll * 0.002)).clamp(1.0, 8.0);
+                }
+            }
+        } else {
+            ui.label("rendering…");
+        }
+    }
+}
+
+impl eframe::App for Viewer {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        Viewer::ui(self, ui);
+    }
+}
+
+/// Writes every lesson's figures under `dir/lesson<NN>/` and a default render of
+/// Marschner–Lobb as `dir/marschner-lobb.png`; returns `dir`.
+pub fn gallery(dir: &Path) -> anyhow::Result<PathBuf> {
+    std::fs::create_dir_all(dir)?;
+    for lesson in LESSONS {
+        write_figures(lesson, &dir.join(format!("lesson{:02}", lesson.number)))?;
+    }
+    let viewer = Viewer::new("marschner-lobb:41", false, None).map_err(anyhow::Error::msg)?;
+    let mut viewer = viewer;
+    viewer.update_frames();
+    if let Some(frame) = &viewer.frame {
+        frame.image.save_png(&dir.join("marschner-lobb.png"))?;
+    }
+    Ok(dir.to_path_buf())
+}
+
+/// Opens the viewer on `spec`. Without a display (no DISPLAY or WAYLAND_DISPLAY), or when the
+/// window cannot open, says so in one line, writes the gallery to `dvrlab-gallery/` and
+/// prints its path.
+pub fn run(spec: &str) -> anyhow::Result<()> {
+    let has_display =
+        std::env::var_os("DISPLAY").is_some() || std::env::var_os("WAYLAND_DISPLAY").is_some();
+    if has_display {
+        let spec = spec.to_string();
+        let options = eframe::NativeOptions {
+            viewport: egui::ViewportBuilder::default()
+                .with_inner_size([1280.0, 800.0])
+                .with_title("dvrlab"),
+            ..Default::default()
+        };
+        let result = eframe::run_native(
+            "dvrlab",
+            options,
+            Box::new(move |cc| {
+                let viewer = Viewer::new(&spec, true, Some(cc.egui_ctx.clone()))?;
+                Ok(Box::new(viewer) as Box<dyn eframe::App>)
+            }),
+        );
+        match result {
+            Ok(()) => return Ok(()),
+            Err(e) => eprintln!(
+                "the viewer window could not open ({e}); writing the lesson gallery instead"
+            ),
+        }
+    } else {
+        eprintln!(
+            "no display (DISPLAY and WAYLAND_DISPLAY are unset): writing the lesson gallery instead"
+        );
+    }
+    let dir = gallery(Path::new("dvrlab-gallery"))?;
+    println!("{}", dir.canonicalize().unwrap_or(dir).display());
+    Ok(())
+}
