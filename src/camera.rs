@@ -274,6 +274,39 @@ impl Camera {
         }
     }
 
+    /// The same camera magnified `zoom` times about the image centre (the image plane's half
+    /// extents divided by `zoom`; > 1 narrows the view). Drops the voxel-column layout.
+    pub fn zoomed(mut self, zoom: f32) -> Camera {
+        self.half_extent = (self.half_extent.0 / zoom, self.half_extent.1 / zoom);
+        self.columns = None;
+        self
+    }
+
+    /// The image position (x right, y down, in pixels; pixel centres at k + ½) where the world
+    /// point `p` appears, or `None` behind a perspective eye. The inverse of [`Camera::ray`]:
+    /// a point on the ray through pixel (px, py) projects to (px + ½, py + ½).
+    pub fn project(&self, p: Vec3) -> Option<(f32, f32)> {
+        let d = p - self.eye;
+        let (hw, hh) = self.half_extent;
+        let (u, v) = match self.projection {
+            Projection::Orthographic => (d.dot(self.right) / hw, d.dot(self.up) / hh),
+            Projection::Perspective => {
+                let depth = d.dot(self.forward);
+                if depth <= 1e-6 {
+                    return None;
+                }
+                (
+                    d.dot(self.right) / (depth * hw),
+                    d.dot(self.up) / (depth * hh),
+                )
+            }
+        };
+        Some((
+            (u + 1.0) * 0.5 * self.width as f32,
+            (1.0 - v) * 0.5 * self.height as f32,
+        ))
+    }
+
     /// The ray through the centre of pixel (px, py); py = 0 is the top row.
     #[inline]
     pub fn ray(&self, px: u32, py: u32) -> Ray {
@@ -327,6 +360,31 @@ mod tests {
             // The camera looks from the named side toward the centre.
             let sign = if v.name().starts_with('+') { -1.0 } else { 1.0 };
             assert_eq!(forward[v.axis()], sign);
+        }
+    }
+
+    #[test]
+    fn project_inverts_ray() {
+        let box_max = Vec3::new(4.0, 3.0, 2.0);
+        for projection in [Projection::Perspective, Projection::Orthographic] {
+            let cam = Camera::fit(
+                View::Orbit {
+                    azimuth: 40.0,
+                    elevation: 25.0,
+                },
+                projection,
+                box_max,
+                Vec3::ONE,
+                30,
+                20,
+            );
+            for (px, py) in [(0, 0), (7, 13), (29, 19)] {
+                let r = cam.ray(px, py);
+                let (x, y) = cam.project(r.origin + r.dir * 10.0).unwrap();
+                assert!(
+                    (x - px as f32 - 0.5).abs() < 1e-3 && (y - py as f32 - 0.5).abs() < 1e-3
+                );
+            }
         }
     }
 

@@ -110,6 +110,9 @@ struct RenderArgs {
     /// Orbit view: degrees toward +z (world up), in [−90, 90] [default: 20].
     #[arg(long, allow_hyphen_values = true)]
     elevation: Option<f32>,
+    /// Magnify the view about the image centre, in (0, 100] [default: 1].
+    #[arg(long)]
+    zoom: Option<f32>,
     /// Image size WxH, or `voxels` (axis views only: one pixel per voxel column).
     #[arg(long, default_value = "512x512")]
     size: String,
@@ -379,6 +382,14 @@ fn run_render(args: &RenderArgs) -> Result<()> {
             let (width, height) = parse_size(s)?;
             Camera::fit(view, projection, g.box_max(), g.spacing(), width, height)
         }
+    };
+    let camera = match args.zoom {
+        None => camera,
+        Some(z) if args.size == "voxels" => {
+            bail!("--zoom {z} does not combine with --size voxels")
+        }
+        Some(z) if z.is_finite() && z > 0.0 && z <= 100.0 => camera.zoomed(z),
+        Some(z) => bail!("--zoom must lie in (0, 100], got {z}"),
     };
     let (width, height) = (camera.width, camera.height);
     let slicing = match (args.backend.as_str(), args.sampling.as_str()) {

@@ -10,7 +10,9 @@ use crate::integral::Rule;
 use crate::io::{self, LoadOptions, VolumeSpec};
 use crate::lessons::{LESSONS, Stage, write_figures};
 use crate::reconstruction::Filter;
-use crate::render::{Classification, Image, RenderSettings, RenderStats, Shading, render};
+use crate::render::{
+    Classification, Image, RenderSettings, RenderStats, ScalarColour, Shading, render,
+};
 use crate::slicing::{SlicePlanes, Slicing};
 use crate::traversal::{Mode, Order};
 use crate::volume::ScalarField;
@@ -93,9 +95,131 @@ impl ViewState {
         } else {
             Projection::Orthographic
         };
-        let mut cam = Camera::fit(view, projection, g.box_max(), g.spacing(), size, size);
-        cam.half_extent = (cam.half_extent.0 / self.zoom, cam.half_extent.1 / self.zoom);
-        cam
+        Camera::fit(view, projection, g.box_max(), g.spacing(), size, size).zoomed(self.zoom)
+    }
+
+    /// The `dvrlab render` arguments (after `render`) that reproduce the full frame of this
+    /// state, every toggle included.
+    pub fn command_line(&self, out: &str) -> Vec<String> {
+        let s = &self.settings;
+        let mut a: Vec<String> = vec![
+            "--volume".into(),
+            self.volume_spec.clone(),
+            "--out".into(),
+            out.into(),
+        ];
+        let mut push = |flag: &str, value: String| {
+            a.push(flag.into());
+            a.push(value);
+        };
+        if s.mode == Mode::Composite || s.scalar_colour == ScalarColour::Tf {
+            push("--tf", self.tf_name.clone());
+        }
+        match self.axis {
+            Some(axis) => push("--view", axis.name().into()),
+            None => {
+                push("--azimuth", format!("{}", self.azimuth));
+                push("--elevation", format!("{}", self.elevation));
+            }
+        }
+        push(
+            "--projection",
+            if self.perspective {
+                "perspective"
+            } else {
+                "ortho"
+            }
+            .into(),
+        );
+        push("--size", format!("{FULL_SIZE}x{FULL_SIZE}"));
+        if self.zoom != 1.0 {
+            push("--zoom", format!("{}", self.zoom));
+        }
+        push("--step", format!("{}", s.step));
+        push("--filter", s.filter.name().into());
+        push("--rule", s.rule.name().into());
+        push("--mode", s.mode.name().into());
+        if let Mode::Threshold { iso } | Mode::ThresholdAccumulate { iso } = s.mode {
+            push("--iso", format!("{iso}"));
+        } else if s.order == Order::BackToFront {
+            push("--order", "back-to-front".into());
+        }
+        let early = matches!(s.mode, Mode::Composite | Mode::ThresholdAccumulate { .. });
+        if early
+            && s.order == Order::FrontToBack
+            && s.early_termination != crate::render::DEFAULT_EARLY_TERMINATION
+        {
+            push("--early-termination", format!("{}", s.early_termination));
+        }
+        if let Some(seed) = s.jitter.filter(|_| !s.mode.is_threshold()) {
+            push("--jitter", format!("{seed}"));
+        }
+        if s.background != glam::Vec3::ZERO {
+            let b = s.background;
+            push("--background", format!("{},{},{}", b.x, b.y, b.z));
+        }
+        let shaded = !s.mode.is_scalar();
+        if let Some(sh) = s.shading.filter(|_| shaded) {
+            let p = sh.phong;
+            push("--shading", "phong".into());
+            push("--ambient", format!("{}", p.i_a));
+            push("--diffuse", format!("{}", p.k_d));
+            push("--specular", format!("{}", p.k_s));
+            push("--shininess", format!("{}", p.n));
+            push(
+                "--light",
+                match sh.light {
+                    Light::Headlight => "head".into(),
+                    Light::Directional(d) => format!("{},{},{}", d.x, d.y, d.z),
+                },
+            );
+            if !p.two_sided {
+                a.push("--one-sided".into());
+            }
+            if !s.gradient_guard {
+                a.push("--no-gradient-guard".into());
+            }
+        }
+        if shaded {
+            let mut push = |flag: &str, value: String| {
+                a.push(flag.into());
+                a.push(value);
+            };
+            push("--gradient", s.gradient.estimator.name().into());
+            push("--gradient-step", format!("{}", s.gradient.h));
+        }
+        if s.classification == Classification::Pre {
+            a.push("--classification".into());
+            a.push("pre".into());
+        }
+        if let Sampling::Planes(slicing) = self.sampling
+            && s.mode == Mode::Composite
+        {
+            a.push("--sampling".into());
+            a.push(
+                if slicing == Slicing::ViewAligned {
+                    "view-planes"
+                } else {
+                    "axis-planes"
+                }
+                .into(),
+            );
+            a.push("--slices".into());
+            a.push(format!("{}", self.slices));
+        }
+        a
+    }
+
+    /// Makes the settings agree with the CLI's rules: gradients use the render's filter, and
+    /// pre-classification reconstructs trilinearly unless the filter is nearest.
+    pub fn normalize(&mut self) {
+        let s = &mut self.settings;
+        if s.classification == Classification::Pre
+            && !matches!(s.filter, Filter::Nearest | Filter::Trilinear)
+        {
+            s.filter = Filter::Trilinear;
+        }
+        s.gradient.filter = s.filter;
     }
 
     /// The settings of a frame: coarse frames take `COARSE_FACTOR` times the step.
@@ -293,7 +417,9 @@ impl Viewer {
         }
     }
 
-    fn set_tf(&mut self, name: &str) {
+    /// Selects a transfer-function preset (what the classification panel does); unknown names
+    /// change nothing.
+    pub fn select_tf(&mut self, name: &str) {
         if let Some(tf) = preset(name) {
             self.state.tf_name = name.to_string();
             self.lut = Arc::new(tf.lut(1024));
@@ -303,6 +429,7 @@ impl Viewer {
     /// Requests a frame if the state changed (coarse while the camera moves), and takes in
     /// finished frames.
     pub fn update_frames(&mut self) {
+        self.state.normalize();
         let coarse = self.dragging;
         if self.requested.as_ref() != Some(&(self.state.clone(), coarse)) {
             self.generation += 1;
@@ -413,6 +540,8 @@ impl Viewer {
             }
         });
         ui.separator();
+        self.export(ui);
+        ui.separator();
         for lesson in LESSONS {
             let title = format!("{}. {}", lesson.number, lesson.title);
             egui::CollapsingHeader::new(title)
@@ -423,6 +552,28 @@ impl Viewer {
                     ui.small(format!("CLI: {}", flags.join(" ")));
                 });
         }
+    }
+
+    /// Export: the current full frame as a PNG, and the `dvrlab render` command that
+    /// reproduces it.
+    fn export(&mut self, ui: &mut egui::Ui) {
+        let out = "dvrlab-view.png";
+        let command = format!("dvrlab render {}", self.state.command_line(out).join(" "));
+        ui.horizontal(|ui| {
+            if ui.button("Save PNG").clicked()
+                && let Some(frame) = self.frame.as_ref().filter(|f| !f.coarse)
+            {
+                self.error = frame
+                    .image
+                    .save_png(Path::new(out))
+                    .err()
+                    .map(|e| format!("cannot write {out}: {e}"));
+            }
+            if ui.button("Copy command").clicked() {
+                ui.ctx().copy_text(command.clone());
+            }
+        });
+        ui.add(egui::Label::new(egui::RichText::new(&command).monospace().small()).wrap());
     }
 
     fn lesson_controls(&mut self, ui: &mut egui::Ui, stage: Stage) {
@@ -461,7 +612,7 @@ impl Viewer {
                     Classification::Post
                 };
                 if chosen != tf_name {
-                    self.set_tf(&chosen);
+                    self.select_tf(&chosen);
                 }
             }
             Stage::Reconstruction => {
@@ -472,7 +623,6 @@ impl Viewer {
                             ui.selectable_value(&mut s.filter, f, f.name());
                         }
                     });
-                s.gradient.filter = s.filter;
             }
             Stage::Normals => {
                 egui::ComboBox::from_label("gradient")
@@ -544,6 +694,16 @@ impl Viewer {
                 let mut jitter = s.jitter.is_some();
                 ui.checkbox(&mut jitter, "jitter");
                 s.jitter = jitter.then_some(1);
+                let mut tf_colour = s.scalar_colour == ScalarColour::Tf;
+                ui.checkbox(
+                    &mut tf_colour,
+                    "colour mip/minip/average/additive/threshold by the TF",
+                );
+                s.scalar_colour = if tf_colour {
+                    ScalarColour::Tf
+                } else {
+                    ScalarColour::Grey
+                };
                 let mut btf = s.order == Order::BackToFront;
                 ui.checkbox(&mut btf, "back to front");
                 s.order = if btf {
@@ -567,6 +727,55 @@ impl Viewer {
                     "axis-aligned planes (as 2-D slicing)",
                 );
                 ui.add(egui::Slider::new(&mut self.state.slices, 2..=1024).text("slices"));
+            }
+        }
+    }
+
+    /// The volume's bounding box and an x/y/z axis triad at its origin, drawn over the image
+    /// with the frame's own camera, so orientation is never a guess.
+    fn overlay(&self, ui: &egui::Ui, rect: egui::Rect) {
+        let field = &self.loaded.field;
+        let cam = self.state.camera(field, FULL_SIZE);
+        let scale = rect.width() / FULL_SIZE as f32;
+        let to_screen = |p: glam::Vec3| {
+            cam.project(p)
+                .map(|(x, y)| rect.min + egui::vec2(x * scale, y * scale))
+        };
+        let b = field.grid().box_max();
+        let corner = |c: usize| {
+            glam::Vec3::new(
+                if c & 1 == 1 { b.x } else { 0.0 },
+                if c & 2 == 2 { b.y } else { 0.0 },
+                if c & 4 == 4 { b.z } else { 0.0 },
+            )
+        };
+        let painter = ui.painter_at(rect);
+        let edge = egui::Stroke::new(1.0, egui::Color32::from_gray(150));
+        for a in 0..8usize {
+            for bit in [1usize, 2, 4] {
+                if a & bit == 0
+                    && let (Some(p), Some(q)) =
+                        (to_screen(corner(a)), to_screen(corner(a | bit)))
+                {
+                    painter.line_segment([p, q], edge);
+                }
+            }
+        }
+        let len = 0.25 * b.max_element().max(1.0);
+        for (axis, colour, name) in [
+            (glam::Vec3::X, egui::Color32::from_rgb(230, 70, 70), "x"),
+            (glam::Vec3::Y, egui::Color32::from_rgb(70, 200, 70), "y"),
+            (glam::Vec3::Z, egui::Color32::from_rgb(80, 120, 240), "z"),
+        ] {
+            if let (Some(o), Some(t)) = (to_screen(glam::Vec3::ZERO), to_screen(axis * len)) {
+                painter.line_segment([o, t], egui::Stroke::new(2.5, colour));
+                painter.text(
+                    t,
+                    egui::Align2::CENTER_CENTER,
+                    name,
+                    egui::FontId::proportional(14.0),
+                    colour,
+                );
             }
         }
     }
@@ -597,6 +806,7 @@ impl Viewer {
                 egui::Image::new((texture.id(), egui::vec2(side, side)))
                     .sense(egui::Sense::drag()),
             );
+            self.overlay(ui, response.rect);
             // Drag orbits (a coarse frame while moving), the wheel zooms.
             self.dragging = response.dragged();
             if response.dragged() {

@@ -95,3 +95,76 @@ fn snapshot_of_the_main_window() {
     h.run();
     h.snapshot("viewer-main");
 }
+
+/// The exported command line reproduces the viewer's full frame exactly (±1/255 for the PNG
+/// round trip, which is exact here: the same code renders both).
+#[test]
+fn exported_command_line_reproduces_the_frame() {
+    use dvrlab::classification::preset;
+    use dvrlab::illumination::{Light, Phong};
+    use dvrlab::render::{ScalarColour, Shading};
+    use dvrlab::traversal::Mode;
+    use dvrlab::viewer::Sampling;
+    let dir = tempfile::tempdir().unwrap();
+    let mut states = Vec::new();
+    let mut v = viewer();
+    states.push(v.state.clone());
+    v.state.azimuth = -50.0;
+    v.state.zoom = 1.7;
+    v.state.tf_name = "ct".into();
+    v.state.settings.shading = Some(Shading {
+        phong: Phong {
+            k_s: 0.7,
+            two_sided: false,
+            ..Phong::default()
+        },
+        light: Light::Directional(glam::Vec3::new(1.0, 0.0, 1.0)),
+    });
+    v.state.settings.filter = dvrlab::reconstruction::Filter::CatmullRom;
+    states.push(v.state.clone());
+    v.state.settings.mode = Mode::Threshold { iso: 0.45 };
+    v.state.settings.scalar_colour = ScalarColour::Tf;
+    v.state.perspective = false;
+    states.push(v.state.clone());
+    v.state.settings.mode = Mode::Mip;
+    v.state.settings.scalar_colour = ScalarColour::Grey;
+    v.state.axis = Some(dvrlab::camera::AxisView::NegY);
+    states.push(v.state.clone());
+    v.state.settings.mode = Mode::Composite;
+    v.state.settings.shading = None;
+    v.state.settings.jitter = Some(1);
+    v.state.settings.early_termination = 0.9;
+    v.state.sampling = Sampling::Planes(dvrlab::slicing::Slicing::ViewAligned);
+    v.state.slices = 60;
+    states.push(v.state.clone());
+    for (i, state) in states.into_iter().enumerate() {
+        let mut v = viewer();
+        v.state = state;
+        let tf = v.state.tf_name.clone();
+        assert!(preset(&tf).is_some());
+        v.select_tf(&tf);
+        v.update_frames();
+        let frame = v.frame.as_ref().unwrap().image.to_rgb8();
+        let out = dir.path().join(format!("cli{i}.png"));
+        let mut args = vec!["render".to_string(), "--quiet".to_string()];
+        args.extend(v.state.command_line(out.to_str().unwrap()));
+        let run = std::process::Command::new(env!("CARGO_BIN_EXE_dvrlab"))
+            .args(&args)
+            .output()
+            .unwrap();
+        assert!(
+            run.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        let cli = image::open(&out).unwrap().to_rgb8();
+        assert_eq!(cli.dimensions(), frame.dimensions());
+        let worst = cli
+            .pixels()
+            .zip(frame.pixels())
+            .flat_map(|(a, b)| (0..3).map(move |c| a[c].abs_diff(b[c])))
+            .max()
+            .unwrap();
+        assert!(worst <= 1, "state {i}: {worst}/255 apart; {args:?}");
+    }
+}
