@@ -339,6 +339,11 @@ pub struct Viewer {
     /// The newest frame shown.
     pub frame: Option<Frame>,
     texture: Option<egui::TextureHandle>,
+    /// Node index of each orthogonal slice view (x, y, z).
+    pub slice_index: [usize; 3],
+    slice_textures: [Option<(usize, egui::TextureHandle)>; 3],
+    /// What the cursor is over in a slice view: the node and its s and data value.
+    pub probe: Option<String>,
     generation: u64,
     requested: Option<(ViewState, bool)>,
     jobs: Option<Sender<Job>>,
@@ -357,6 +362,7 @@ impl Viewer {
         repaint: Option<egui::Context>,
     ) -> Result<Viewer, String> {
         let loaded = load(spec)?;
+        let slice_index = loaded.field.grid().dims().map(|n| n / 2);
         let state = ViewState {
             volume_spec: spec.to_string(),
             ..ViewState::default()
@@ -391,6 +397,9 @@ impl Viewer {
             path_input: String::new(),
             frame: None,
             texture: None,
+            slice_index,
+            slice_textures: [None, None, None],
+            probe: None,
             generation: 0,
             requested: None,
             jobs,
@@ -410,6 +419,9 @@ impl Viewer {
         match load(spec) {
             Ok(l) => {
                 self.loaded = l;
+                self.slice_textures = [None, None, None];
+                self.slice_index = self.loaded.field.grid().dims().map(|n| n / 2);
+                self.probe = None;
                 self.state.volume_spec = spec.to_string();
                 self.error = None;
             }
@@ -480,6 +492,10 @@ impl Viewer {
             .show(ui, |ui| {
                 egui::ScrollArea::vertical().show(ui, |ui| self.panel(ui));
             });
+        egui::Panel::right("slices")
+            .resizable(false)
+            .default_size(200.0)
+            .show(ui, |ui| self.slice_views(ui));
         egui::CentralPanel::default().show(ui, |ui| self.view(ui));
     }
 
@@ -777,6 +793,94 @@ impl Viewer {
                     colour,
                 );
             }
+        }
+    }
+
+    /// Three orthogonal slices through the nodes with a crosshair at the other slices, and
+    /// the value under the cursor (s and data units), to relate the rendering to the data.
+    fn slice_views(&mut self, ui: &mut egui::Ui) {
+        let field = self.loaded.field.clone();
+        let dims = field.grid().dims();
+        let (lo, hi) = field.range();
+        for a in 0..3 {
+            self.slice_index[a] = self.slice_index[a].min(dims[a] - 1);
+        }
+        // For the slice normal to `a`: the image's right and up axes.
+        let axes = [(1, 2), (0, 2), (0, 1)];
+        for (a, name) in ["x", "y", "z"].iter().enumerate() {
+            let (r, u) = axes[a];
+            let k = self.slice_index[a];
+            let stale = self.slice_textures[a]
+                .as_ref()
+                .is_none_or(|(index, _)| *index != k);
+            if stale {
+                let mut img =
+                    egui::ColorImage::filled([dims[r], dims[u]], egui::Color32::BLACK);
+                for y in 0..dims[u] {
+                    for x in 0..dims[r] {
+                        let mut node = [0usize; 3];
+                        node[a] = k;
+                        node[r] = x;
+                        node[u] = dims[u] - 1 - y;
+                        let s = field.at(node[0], node[1], node[2]);
+                        img.pixels[y * dims[r] + x] = if s.is_nan() {
+                            egui::Color32::from_rgb(200, 0, 0)
+                        } else {
+                            egui::Color32::from_gray((s * 255.0).round() as u8)
+                        };
+                    }
+                }
+                let tex = ui.ctx().load_texture(
+                    format!("slice-{name}"),
+                    img,
+                    egui::TextureOptions::NEAREST,
+                );
+                self.slice_textures[a] = Some((k, tex));
+            }
+            ui.add(
+                egui::Slider::new(&mut self.slice_index[a], 0..=dims[a] - 1)
+                    .text(format!("{name} slice")),
+            );
+            let Some((_, tex)) = &self.slice_textures[a] else {
+                continue;
+            };
+            let side = 180.0;
+            let aspect = dims[u] as f32 / dims[r] as f32;
+            let size = if aspect > 1.0 {
+                egui::vec2(side / aspect, side)
+            } else {
+                egui::vec2(side, side * aspect)
+            };
+            let response =
+                ui.add(egui::Image::new((tex.id(), size)).sense(egui::Sense::hover()));
+            let rect = response.rect;
+            // The crosshair: where the other two slices cut this one.
+            let px = |i: usize, n: usize| (i as f32 + 0.5) / n as f32;
+            let cx = rect.left() + px(self.slice_index[r], dims[r]) * rect.width();
+            let cy = rect.bottom() - px(self.slice_index[u], dims[u]) * rect.height();
+            let stroke = egui::Stroke::new(1.0, egui::Color32::from_rgb(255, 200, 0));
+            ui.painter().line_segment(
+                [egui::pos2(cx, rect.top()), egui::pos2(cx, rect.bottom())],
+                stroke,
+            );
+            ui.painter().line_segment(
+                [egui::pos2(rect.left(), cy), egui::pos2(rect.right(), cy)],
+                stroke,
+            );
+            if let Some(pos) = response.hover_pos() {
+                let fx = ((pos.x - rect.left()) / rect.width() * dims[r] as f32) as usize;
+                let fy = ((rect.bottom() - pos.y) / rect.height() * dims[u] as f32) as usize;
+                let mut node = [0usize; 3];
+                node[a] = k;
+                node[r] = fx.min(dims[r] - 1);
+                node[u] = fy.min(dims[u] - 1);
+                let s = field.at(node[0], node[1], node[2]);
+                let value = lo + s as f64 * (hi - lo);
+                self.probe = Some(format!("node {node:?}: s = {s:.4}, value {value:.5}"));
+            }
+        }
+        if let Some(p) = &self.probe {
+            ui.small(p.clone());
         }
     }
 
