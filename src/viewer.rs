@@ -802,8 +802,8 @@ impl Viewer {
         let field = self.loaded.field.clone();
         let dims = field.grid().dims();
         let (lo, hi) = field.range();
-        for a in 0..3 {
-            self.slice_index[a] = self.slice_index[a].min(dims[a] - 1);
+        for (index, n) in self.slice_index.iter_mut().zip(dims) {
+            *index = (*index).min(n - 1);
         }
         // For the slice normal to `a`: the image's right and up axes.
         let axes = [(1, 2), (0, 2), (0, 1)];
