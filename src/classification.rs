@@ -257,6 +257,45 @@ impl TransferFunction {
         }
     }
 
+    /// A new point at `s` with opacity `alpha` and the colour the TF has there, inserted after
+    /// any points at the same s; returns its index. Values clamp to [0, 1].
+    pub fn add_point(&mut self, s: f32, alpha: f32) -> usize {
+        let s = s.clamp(0.0, 1.0);
+        let rgb = self.eval(s).truncate().to_array();
+        let at = self.points.partition_point(|p| p.s <= s);
+        let rgba = [rgb[0], rgb[1], rgb[2], alpha.clamp(0.0, 1.0)];
+        self.points.insert(at, ControlPoint { s, rgba });
+        at
+    }
+
+    /// Moves point `i` to `s` (kept between its neighbours, so the order holds) and opacity
+    /// `alpha` (clamped to [0, 1]); an index out of range changes nothing.
+    pub fn move_point(&mut self, i: usize, s: f32, alpha: f32) {
+        if i >= self.points.len() {
+            return;
+        }
+        let lo = if i == 0 { 0.0 } else { self.points[i - 1].s };
+        let hi = self.points.get(i + 1).map_or(1.0, |p| p.s);
+        self.points[i].s = s.clamp(lo, hi);
+        self.points[i].rgba[3] = alpha.clamp(0.0, 1.0);
+    }
+
+    /// Sets the colour of point `i` (components clamped to [0, 1]).
+    pub fn set_colour(&mut self, i: usize, rgb: [f32; 3]) {
+        if let Some(p) = self.points.get_mut(i) {
+            for (c, v) in p.rgba.iter_mut().zip(rgb) {
+                *c = v.clamp(0.0, 1.0);
+            }
+        }
+    }
+
+    /// Removes point `i`; the last point stays (a TF has at least one).
+    pub fn remove_point(&mut self, i: usize) {
+        if self.points.len() > 1 && i < self.points.len() {
+            self.points.remove(i);
+        }
+    }
+
     // ANCHOR: classify
     /// Evaluates the TF at s: clamps s to [0, 1], holds the end values outside the control
     /// points, interpolates linearly between neighbours, and at a step (two points with equal
@@ -497,6 +536,28 @@ mod tests {
         assert_eq!(tf.eval(0.5), Vec4::new(1.0, 1.0, 1.0, 0.5));
         assert_eq!(tf.eval(0.4999), Vec4::ZERO);
         assert_eq!(tf.eval(f32::NAN), Vec4::ZERO);
+    }
+
+    #[test]
+    fn editing_keeps_the_rules() {
+        let mut tf = preset("ramp").unwrap();
+        let i = tf.add_point(0.5, 0.9);
+        assert_eq!(tf.points()[i].s, 0.5);
+        assert!((tf.eval(0.5).w - 0.9).abs() < 1e-6);
+        // Moving past a neighbour stops at it; the points stay sorted and valid.
+        tf.move_point(i, 2.0, -1.0);
+        assert_eq!(tf.points()[i].s, tf.points()[i + 1].s);
+        assert_eq!(tf.points()[i].rgba[3], 0.0);
+        assert!(TransferFunction::new(tf.points().to_vec()).is_ok());
+        tf.set_colour(i, [2.0, 0.5, -1.0]);
+        assert_eq!(tf.points()[i].rgba[..3], [1.0, 0.5, 0.0]);
+        let n = tf.points().len();
+        tf.remove_point(i);
+        assert_eq!(tf.points().len(), n - 1);
+        let mut one = preset("step").unwrap();
+        one.remove_point(0);
+        one.remove_point(0);
+        assert_eq!(one.points().len(), 1);
     }
 
     #[test]

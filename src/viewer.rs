@@ -3,7 +3,7 @@
 //! writes the lesson gallery instead, so `cargo run --release` is never a dead end.
 
 use crate::camera::{AxisView, Camera, Projection, View};
-use crate::classification::{DEFAULT_PRESET, Lut, PRESETS, preset};
+use crate::classification::{DEFAULT_PRESET, Lut, PRESETS, TransferFunction, preset};
 use crate::gradient::Estimator;
 use crate::illumination::{Light, Phong};
 use crate::integral::Rule;
@@ -41,8 +41,10 @@ pub enum Sampling {
 pub struct ViewState {
     /// The `--volume` spec of the loaded volume.
     pub volume_spec: String,
-    /// The transfer function's preset name.
+    /// The transfer function's preset name, or "custom" once edited.
     pub tf_name: String,
+    /// The transfer function.
+    pub tf: TransferFunction,
     /// Sampling, classification, shading and traversal.
     pub settings: RenderSettings,
     /// Orbit azimuth in degrees (when no axis view).
@@ -67,6 +69,7 @@ impl Default for ViewState {
         ViewState {
             volume_spec: "marschner-lobb:41".into(),
             tf_name: DEFAULT_PRESET.into(),
+            tf: preset(DEFAULT_PRESET).expect("the default preset exists"),
             settings: RenderSettings::default(),
             azimuth: 30.0,
             elevation: 20.0,
@@ -113,7 +116,10 @@ impl ViewState {
             a.push(value);
         };
         if s.mode == Mode::Composite || s.scalar_colour == ScalarColour::Tf {
-            push("--tf", self.tf_name.clone());
+            match self.tf_export(out) {
+                Some((path, _)) => push("--tf", path.display().to_string()),
+                None => push("--tf", self.tf_name.clone()),
+            }
         }
         match self.axis {
             Some(axis) => push("--view", axis.name().into()),
@@ -210,6 +216,16 @@ impl ViewState {
         a
     }
 
+    /// Where an edited TF goes beside the exported image `out` (`OUT.tf.json`) and its file
+    /// text; `None` while the TF is an unedited preset, which `--tf NAME` names.
+    pub fn tf_export(&self, out: &str) -> Option<(PathBuf, String)> {
+        if preset(&self.tf_name).is_some_and(|p| p == self.tf) {
+            return None;
+        }
+        let path = Path::new(out).with_extension("tf.json");
+        Some((path, self.tf.to_json()))
+    }
+
     /// Makes the settings agree with the CLI's rules: gradients use the render's filter, and
     /// pre-classification reconstructs trilinearly unless the filter is nearest.
     pub fn normalize(&mut self) {
@@ -260,6 +276,8 @@ pub struct Loaded {
     pub field: Arc<ScalarField>,
     /// Dims, type, spacing, value range, NaN count.
     pub summary: String,
+    /// Counts of s in 64 equal bins over [0, 1], for the TF editor.
+    pub histogram: Vec<usize>,
 }
 
 /// Loads a `--volume` spec for the viewer.
@@ -281,9 +299,14 @@ pub fn load(spec: &str) -> Result<Loaded, String> {
         st.max,
         st.non_finite
     );
+    let mut histogram = vec![0usize; 64];
+    for &s in field.values().iter().filter(|s| !s.is_nan()) {
+        histogram[((s * 64.0) as usize).min(63)] += 1;
+    }
     Ok(Loaded {
         field: Arc::new(field),
         summary,
+        histogram,
     })
 }
 
@@ -333,6 +356,7 @@ pub struct Viewer {
     pub state: ViewState,
     loaded: Loaded,
     lut: Arc<Lut>,
+    lut_of: TransferFunction,
     /// The last load error, shown in the window.
     pub error: Option<String>,
     path_input: String,
@@ -367,7 +391,7 @@ impl Viewer {
             volume_spec: spec.to_string(),
             ..ViewState::default()
         };
-        let lut = Arc::new(preset(&state.tf_name).expect("default preset").lut(1024));
+        let lut = Arc::new(state.tf.lut(1024));
         let (jobs, frames) = if threaded {
             let (job_tx, job_rx) = channel::<Job>();
             let (frame_tx, frame_rx) = channel::<Frame>();
@@ -393,6 +417,11 @@ impl Viewer {
             state,
             loaded,
             lut,
+            lut_of: TransferFunction::new(vec![crate::classification::ControlPoint {
+                s: 0.0,
+                rgba: [0.0; 4],
+            }])
+            .expect("one valid point"),
             error: None,
             path_input: String::new(),
             frame: None,
@@ -434,7 +463,7 @@ impl Viewer {
     pub fn select_tf(&mut self, name: &str) {
         if let Some(tf) = preset(name) {
             self.state.tf_name = name.to_string();
-            self.lut = Arc::new(tf.lut(1024));
+            self.state.tf = tf;
         }
     }
 
@@ -442,6 +471,10 @@ impl Viewer {
     /// finished frames.
     pub fn update_frames(&mut self) {
         self.state.normalize();
+        if self.lut_of != self.state.tf {
+            self.lut = Arc::new(self.state.tf.lut(1024));
+            self.lut_of = self.state.tf.clone();
+        }
         let coarse = self.dragging;
         if self.requested.as_ref() != Some(&(self.state.clone(), coarse)) {
             self.generation += 1;
@@ -551,6 +584,7 @@ impl Viewer {
                 *s = ViewState {
                     volume_spec: spec,
                     tf_name: s.tf_name.clone(),
+                    tf: s.tf.clone(),
                     ..ViewState::default()
                 };
             }
