@@ -29,6 +29,11 @@ fn main() -> anyhow::Result<()> {
         print!(" {}", planes.polygon(k, g.box_max()).len());
     }
     println!("\n");
+    println!(
+        "2-D slicing reads the one 3-D texture at integer depth along the stack's axis: the \
+         texels a stack of 2-D textures would hold (hardware without 3-D textures keeps three \
+         such stacks, one per axis; every wgpu device has 3-D textures).\n"
+    );
     #[cfg(feature = "gpu")]
     gpu_tables(&field, &cam);
     let dir = output_dir(this);
@@ -64,7 +69,7 @@ fn gpu_tables(field: &dvrlab::volume::ScalarField, cam: &Camera) {
     .0;
     println!(
         "{:>7}  {:>22}  {:>26}",
-        "slices", "max |GPU − CPU planes|", "mean |GPU − ray reference|"
+        "slices", "mean |GPU − CPU planes|", "mean |GPU − ray reference|"
     );
     for n in [16u32, 32, 64, 128, 256] {
         let s = SliceSettings {
@@ -76,8 +81,12 @@ fn gpu_tables(field: &dvrlab::volume::ScalarField, cam: &Camera) {
             background: glam::Vec3::ZERO,
             target: dvrlab::gpu::Target::Float,
         };
-        let Ok((img, _)) = render_slices(&gpu, field, &lut, cam, &s) else {
-            continue;
+        let img = match render_slices(&gpu, field, &lut, cam, &s) {
+            Ok((img, _)) => img,
+            Err(e) => {
+                println!("{n:>7}  GPU error: {e}");
+                continue;
+            }
         };
         let g = field.grid();
         let planes = SlicePlanes::new(Slicing::ViewAligned, cam, g.box_max(), g.dims(), n);
@@ -105,9 +114,10 @@ fn gpu_tables(field: &dvrlab::volume::ScalarField, cam: &Camera) {
                 d.iter().sum::<f32>() / d.len() as f32,
             )
         };
+        let (max, mean) = diff(&img, &cpu);
+        let planes_col = format!("{mean:.1e} (max {max:.1e})");
         println!(
-            "{n:>7}  {:>22.2e}  {:>26.2e}",
-            diff(&img, &cpu).0,
+            "{n:>7}  {planes_col:>22}  {:>26.2e}",
             diff(&img, &reference).1
         );
     }

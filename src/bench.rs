@@ -20,6 +20,8 @@ pub struct BenchRow {
     pub samples_per_s: f64,
     /// What `samples_per_s` counts: "samples" or "slices".
     pub unit: &'static str,
+    /// Where it ran: "cpu", or the GPU adapter's name, driver and backend.
+    pub device: String,
     /// Counts of one frame.
     pub stats: RenderStats,
     /// Worker threads.
@@ -88,6 +90,7 @@ pub fn marschner_lobb(n: usize, size: u32, frames: usize) -> Vec<BenchRow> {
                 median_ms,
                 samples_per_s: stats.samples as f64 / (median_ms / 1e3),
                 unit: "samples",
+                device: "cpu".into(),
                 stats,
                 threads: rayon::current_num_threads(),
             }
@@ -140,13 +143,11 @@ pub fn gpu_slicing(
     }
     let median_ms = median(&mut times);
     Ok(BenchRow {
-        workload: format!(
-            "marschner-lobb:{n} {size}x{size} gpu-3d, {slices} slices ({})",
-            gpu.info
-        ),
+        workload: format!("marschner-lobb:{n} {size}x{size} gpu-3d, {slices} slices"),
         median_ms,
         samples_per_s: slices as f64 / (median_ms / 1e3),
         unit: "slices",
+        device: gpu.info.clone(),
         stats: RenderStats {
             rays: size as u64 * size as u64,
             samples: slices as u64,

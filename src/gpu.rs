@@ -13,6 +13,18 @@ use crate::volume::ScalarField;
 use glam::{Mat4, Vec3, Vec4};
 use thiserror::Error;
 
+/// The largest single texture or buffer the slicer allocates (1 GiB), whatever the device
+/// reports: software drivers report more than the host can back.
+pub const MAX_ALLOCATION: u64 = 1 << 30;
+
+fn check_bytes(gpu: &Gpu, what: &'static str, bytes: u64) -> Result<(), GpuError> {
+    let limit = gpu.device.limits().max_buffer_size.min(MAX_ALLOCATION);
+    if bytes > limit {
+        return Err(GpuError::TooManyBytes { what, bytes, limit });
+    }
+    Ok(())
+}
+
 /// The slicing shader, compiled into the crate.
 pub const SLICING_WGSL: &str = include_str!("../shaders/slicing.wgsl");
 
@@ -47,6 +59,18 @@ pub enum GpuError {
         size: u32,
         /// The device's `max_texture_dimension_2d`.
         limit: u32,
+    },
+    /// A texture or buffer larger than this device, or this crate's upload cap, allows.
+    #[error(
+        "{what} needs {bytes} bytes, more than the {limit} bytes this device allows in one allocation"
+    )]
+    TooManyBytes {
+        /// What would be allocated.
+        what: &'static str,
+        /// Its size.
+        bytes: u64,
+        /// The limit: the device's `max_buffer_size`, at most [`MAX_ALLOCATION`].
+        limit: u64,
     },
     /// A setting the slicer does not implement.
     #[error("the GPU slicer does not support {0}")]
@@ -299,15 +323,16 @@ impl<'g> SliceRenderer<'g> {
                 limit,
             });
         }
-        let settings_pre = classification == Classification::Pre;
+        let pre = classification == Classification::Pre;
+        let voxels = (dims[0] * dims[1] * dims[2]) as u64;
+        check_bytes(gpu, "the volume texture", voxels * if pre { 16 } else { 4 })?;
         // The volume: s (empty voxels as −1), or premultiplied RGBA classified at the nodes.
-        let pre = settings_pre;
         let extent = wgpu::Extent3d {
             width: dims[0] as u32,
             height: dims[1] as u32,
             depth_or_array_layers: dims[2] as u32,
         };
-        let (format, texel, bytes): (_, u32, Vec<u8>) = if pre {
+        let (format, texel, texels): (_, u32, Vec<f32>) = if pre {
             let rgba: Vec<f32> = field
                 .values()
                 .iter()
@@ -316,26 +341,19 @@ impl<'g> SliceRenderer<'g> {
                     [v.x * v.w, v.y * v.w, v.z * v.w, v.w]
                 })
                 .collect();
-            (
-                wgpu::TextureFormat::Rgba32Float,
-                16,
-                bytemuck::cast_slice(&rgba).to_vec(),
-            )
+            (wgpu::TextureFormat::Rgba32Float, 16, rgba)
         } else {
             let s: Vec<f32> = field
                 .values()
                 .iter()
                 .map(|&s| if s.is_nan() { -1.0 } else { s })
                 .collect();
-            (
-                wgpu::TextureFormat::R32Float,
-                4,
-                bytemuck::cast_slice(&s).to_vec(),
-            )
+            (wgpu::TextureFormat::R32Float, 4, s)
         };
         let usage = wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST;
         let volume = texture(gpu, extent, wgpu::TextureDimension::D3, format, usage);
-        upload(gpu, &volume, &bytes, texel);
+        upload(gpu, &volume, bytemuck::cast_slice(&texels), texel);
+        drop(texels);
         let lut_size = wgpu::Extent3d {
             width: lut.len() as u32,
             height: 1,
@@ -562,7 +580,9 @@ impl<'g> SliceRenderer<'g> {
             Order::BackToFront => (0..planes.count).rev().collect(),
         };
         for k in order {
-            let poly = planes.polygon(k, box_max);
+            // Grown by FACE_MARGIN so that pixel centres exactly on a face are covered.
+            let eps = glam::Vec3::splat(crate::slicing::FACE_MARGIN * grid.delta0());
+            let poly = planes.polygon_in(k, -eps, box_max + eps);
             for i in 1..poly.len().saturating_sub(1) {
                 for p in [poly[0], poly[i], poly[i + 1]] {
                     vertices.extend(p.to_array());
@@ -590,14 +610,6 @@ impl<'g> SliceRenderer<'g> {
             height: h,
             depth_or_array_layers: 1,
         };
-        let target = texture(
-            gpu,
-            target_size,
-            wgpu::TextureDimension::D2,
-            format,
-            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-        );
-        let target_view = target.create_view(&Default::default());
         let texel_bytes = match format {
             wgpu::TextureFormat::Rgba32Float => 16,
             wgpu::TextureFormat::Rgba16Float => 8,
@@ -606,6 +618,16 @@ impl<'g> SliceRenderer<'g> {
         // copy_texture_to_buffer needs rows padded to a multiple of 256 bytes.
         let row_bytes = (w * texel_bytes).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
             * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        check_bytes(gpu, "the image", (w * h) as u64 * texel_bytes as u64)?;
+        check_bytes(gpu, "the readback buffer", row_bytes as u64 * h as u64)?;
+        let target = texture(
+            gpu,
+            target_size,
+            wgpu::TextureDimension::D2,
+            format,
+            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+        );
+        let target_view = target.create_view(&Default::default());
         let readback = gpu.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("readback"),
             size: (row_bytes * h) as u64,
@@ -722,7 +744,7 @@ mod tests {
             wgpu::naga::front::wgsl::parse_str(SLICING_WGSL).expect("slicing.wgsl parses");
         wgpu::naga::valid::Validator::new(
             wgpu::naga::valid::ValidationFlags::all(),
-            wgpu::naga::valid::Capabilities::all(),
+            wgpu::naga::valid::Capabilities::default(),
         )
         .validate(&module)
         .expect("slicing.wgsl validates");

@@ -709,8 +709,8 @@ fn hardware_figures() -> Vec<image::RgbImage> {
     let (v3, by3) = slice_render(&field, &tf, &cam(30.0), Slicing::ViewAligned, 120, post);
     let (v2, by2) = slice_render(&field, &tf, &cam(30.0), Slicing::AxisAligned, 41, post);
     // Across the x = y diagonal the 2-D slicer switches from the x stack to the y stack.
-    let (a44, _) = slice_render(&field, &tf, &cam(44.0), Slicing::AxisAligned, 41, post);
-    let (a46, _) = slice_render(&field, &tf, &cam(46.0), Slicing::AxisAligned, 41, post);
+    let (a44, by44) = slice_render(&field, &tf, &cam(44.0), Slicing::AxisAligned, 41, post);
+    let (a46, by46) = slice_render(&field, &tf, &cam(46.0), Slicing::AxisAligned, 41, post);
     let backends = vec![
         (
             "CPU ray caster".to_string(),
@@ -718,8 +718,8 @@ fn hardware_figures() -> Vec<image::RgbImage> {
         ),
         (format!("3-D slices ({by3})"), v3),
         (format!("2-D slices ({by2})"), v2),
-        ("2-D, azimuth 44".to_string(), a44),
-        ("2-D, azimuth 46".to_string(), a46),
+        (format!("2-D, azimuth 44 ({by44})"), a44),
+        (format!("2-D, azimuth 46 ({by46})"), a46),
     ];
     let peak = preset("peak").expect("exists");
     let mut classification = Vec::new();

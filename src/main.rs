@@ -49,8 +49,9 @@ enum Command {
         #[command(flatten)]
         load: LoadArgs,
     },
-    /// Time the CPU ray caster on Marschner–Lobb N³ at 512×512, step 0.5: composite,
-    /// Phong-shaded composite and MIP (median ms per frame, samples per second).
+    /// Time Marschner–Lobb N³ at 512×512, step 0.5: the CPU ray caster in composite,
+    /// Phong-shaded composite and MIP, and GPU 3-D slicing where an adapter exists (median ms
+    /// per frame, samples or slices per second).
     Bench {
         /// Marschner–Lobb resolution.
         #[arg(long, default_value_t = 256)]
@@ -422,9 +423,10 @@ fn run_render(args: &RenderArgs) -> Result<()> {
         if settings.mode != Mode::Composite
             || settings.shading.is_some()
             || settings.jitter.is_some()
+            || settings.gradient_opacity.is_some()
         {
             bail!(
-                "--backend {} renders composite mode only, without --shading or --jitter",
+                "--backend {} renders composite mode only, without --shading, --jitter or --gradient-opacity",
                 args.backend
             );
         }
@@ -441,6 +443,12 @@ fn run_render(args: &RenderArgs) -> Result<()> {
     if let (Some(sl), Some(n)) = (slicing, slices) {
         if settings.mode != Mode::Composite {
             bail!("--sampling {} needs --mode composite", args.sampling);
+        }
+        if args.jitter.is_some() || args.rule != "left" || args.early_termination.is_some() {
+            bail!(
+                "--sampling {} samples the slicer's planes: --jitter, --rule and --early-termination do not apply",
+                args.sampling
+            );
         }
         settings.planes = Some(SlicePlanes::new(sl, &camera, g.box_max(), g.dims(), n));
     }
@@ -700,11 +708,14 @@ fn run(cli: Cli) -> Result<()> {
                 Ok(row) => rows.push(row),
                 Err(e) => eprintln!("gpu-3d row skipped: {e}"),
             }
-            for row in rows {
+            for row in &rows {
                 println!(
                     "{:<52} {:>10.1} {:>12} {:>10.3e} {}/s",
                     row.workload, row.median_ms, row.stats.samples, row.samples_per_s, row.unit
                 );
+            }
+            for row in rows.iter().filter(|r| r.device != "cpu") {
+                println!("{} ran on {}", row.workload, row.device);
             }
             Ok(())
         }

@@ -9,7 +9,7 @@ use crate::gradient::{GradientSettings, gradient, normal};
 use crate::illumination::{Light, Phong};
 use crate::integral::Rule;
 use crate::reconstruction::{Filter, cell_corners, trilinear};
-use crate::slicing::SlicePlanes;
+use crate::slicing::{FACE_MARGIN, SlicePlanes};
 use crate::traversal::{Mode, Order, Segments, jitter_offset};
 use crate::volume::ScalarField;
 use glam::{Vec3, Vec4};
@@ -296,7 +296,13 @@ pub fn cast_ray(
     let grid = field.grid();
     let (lo, hi) = (Vec3::ZERO, grid.box_max());
     let background = settings.background;
-    let Some((t_entry, t_exit)) = ray.box_interval(lo, hi) else {
+    // Plane sampling sees the box grown as the slicer's proxy polygons are.
+    let grow = if settings.planes.is_some() {
+        Vec3::splat(FACE_MARGIN * grid.delta0())
+    } else {
+        Vec3::ZERO
+    };
+    let Some((t_entry, t_exit)) = ray.box_interval(lo - grow, hi + grow) else {
         return RayResult {
             colour: background,
             samples: 0,

@@ -5,6 +5,12 @@
 use crate::camera::Camera;
 use glam::Vec3;
 
+/// The proxy polygons are cut from the box grown by this fraction of Δ₀ on every side, so that
+/// pixel centres exactly on a face (axis views at one pixel per node) are covered despite the
+/// rasterizer's top-left rule; samples there clamp to the face. The CPU's plane sampling uses
+/// the same grown box, so both renderers see the same crossings.
+pub const FACE_MARGIN: f32 = 0.01;
+
 /// How the slice planes are oriented.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Slicing {
@@ -30,6 +36,9 @@ pub struct SlicePlanes {
     pub count: u32,
     /// For axis-aligned slicing: the stack's axis (samples snap to its nearest data slice).
     pub snap_axis: Option<usize>,
+    /// For axis-aligned slicing: the node spacing along the stack's axis; each plane is moved
+    /// onto its nearest data slice, so both renderers sample exactly there.
+    pub node_spacing: f32,
 }
 
 /// Projects the box corners on `n`: the interval of n·x over [0, box_max].
@@ -75,6 +84,7 @@ impl SlicePlanes {
                     spacing,
                     count,
                     snap_axis: None,
+                    node_spacing: 0.0,
                 }
             }
             Slicing::AxisAligned => {
@@ -88,12 +98,18 @@ impl SlicePlanes {
                 // Front to back: from the face nearest the eye.
                 let first = if sign > 0.0 { 0.0 } else { -extent };
                 let count = if dims[axis] == 1 { 1 } else { count };
+                let node_spacing = if dims[axis] > 1 {
+                    extent / (dims[axis] - 1) as f32
+                } else {
+                    1.0
+                };
                 SlicePlanes {
                     normal,
                     first,
                     spacing,
                     count,
                     snap_axis: Some(axis),
+                    node_spacing,
                 }
             }
         }
@@ -119,21 +135,33 @@ impl SlicePlanes {
         }
     }
 
-    /// Offset dₖ of plane k.
+    /// Offset dₖ of plane k (for an axis-aligned stack, moved onto the nearest data slice).
     #[inline]
     pub fn offset(&self, k: u32) -> f32 {
-        self.first + k as f32 * self.spacing
+        let d = self.first + k as f32 * self.spacing;
+        match self.snap_axis {
+            Some(axis) => {
+                let sign = self.normal[axis];
+                sign * ((sign * d) / self.node_spacing).round() * self.node_spacing
+            }
+            None => d,
+        }
     }
 
     /// The proxy polygon of plane k: its intersection with the box [0, `box_max`], 3 to 6
     /// vertices in order around the polygon, or none if the plane misses the box.
     pub fn polygon(&self, k: u32, box_max: Vec3) -> Vec<Vec3> {
+        self.polygon_in(k, Vec3::ZERO, box_max)
+    }
+
+    /// As [`SlicePlanes::polygon`] for the box [lo, hi].
+    pub fn polygon_in(&self, k: u32, lo: Vec3, hi: Vec3) -> Vec<Vec3> {
         let (n, d) = (self.normal, self.offset(k));
         let corner = |c: usize| {
             Vec3::new(
-                if c & 1 == 1 { box_max.x } else { 0.0 },
-                if c & 2 == 2 { box_max.y } else { 0.0 },
-                if c & 4 == 4 { box_max.z } else { 0.0 },
+                if c & 1 == 1 { hi.x } else { lo.x },
+                if c & 2 == 2 { hi.y } else { lo.y },
+                if c & 4 == 4 { hi.z } else { lo.z },
             )
         };
         // The 12 edges join corners that differ in one bit.
@@ -202,8 +230,61 @@ mod tests {
             }
         }
         assert_eq!(max_vertices, 6, "a diagonal view cuts hexagons");
+        // Each polygon lies on the box's surface, and its vertices run around it in order:
+        // consecutive edges turn the same way about the normal (a convex polygon).
+        for k in 0..planes.count {
+            let poly = planes.polygon(k, box_max);
+            for p in &poly {
+                let on_face =
+                    (0..3).any(|a| p[a].abs() < 1e-4 || (p[a] - box_max[a]).abs() < 1e-4);
+                let inside = p.cmpge(Vec3::splat(-1e-4)).all() && p.cmple(box_max + 1e-4).all();
+                assert!(on_face && inside);
+            }
+            let turns: Vec<f32> = (0..poly.len())
+                .map(|i| {
+                    let (a, b, c) = (
+                        poly[i],
+                        poly[(i + 1) % poly.len()],
+                        poly[(i + 2) % poly.len()],
+                    );
+                    (b - a).cross(c - b).dot(planes.normal)
+                })
+                .collect();
+            assert!(
+                turns.iter().all(|t| *t > 0.0) || turns.iter().all(|t| *t < 0.0),
+                "plane {k}"
+            );
+        }
         // Front to back: offsets grow along the view direction.
         assert!(planes.normal.dot(cam.forward) > 0.0);
+    }
+
+    #[test]
+    fn the_two_d_stack_switches_at_the_diagonal() {
+        let box_max = Vec3::splat(40.0);
+        let stack = |azimuth| {
+            let view = View::Orbit {
+                azimuth,
+                elevation: 20.0,
+            };
+            let cam = Camera::fit(view, Projection::Perspective, box_max, Vec3::ONE, 8, 8);
+            SlicePlanes::new(Slicing::AxisAligned, &cam, box_max, [41, 41, 41], 41).snap_axis
+        };
+        assert_eq!(stack(44.0), Some(0));
+        assert_eq!(stack(46.0), Some(1));
+    }
+
+    #[test]
+    fn axis_aligned_planes_snap_onto_data_slices() {
+        let box_max = Vec3::new(4.0, 3.0, 2.0);
+        let view = View::Axis(AxisView::PosX);
+        let cam = Camera::fit(view, Projection::Orthographic, box_max, Vec3::ONE, 8, 8);
+        // 7 planes across 5 nodes: each one lands on a node, some twice.
+        let planes = SlicePlanes::new(Slicing::AxisAligned, &cam, box_max, [5, 4, 3], 7);
+        for k in 0..planes.count {
+            let x = -planes.offset(k);
+            assert_eq!(x, x.round(), "plane {k} at x = {x}");
+        }
     }
 
     #[test]

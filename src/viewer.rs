@@ -143,21 +143,26 @@ impl ViewState {
         }
         push("--step", format!("{}", s.step));
         push("--filter", s.filter.name().into());
-        push("--rule", s.rule.name().into());
+        // Plane sampling has no segments: no rule, jitter or early termination.
+        let planes = matches!(self.sampling, Sampling::Planes(_)) && s.mode == Mode::Composite;
+        if !planes {
+            push("--rule", s.rule.name().into());
+        }
         push("--mode", s.mode.name().into());
         if let Mode::Threshold { iso } | Mode::ThresholdAccumulate { iso } = s.mode {
             push("--iso", format!("{iso}"));
         } else if s.order == Order::BackToFront {
             push("--order", "back-to-front".into());
         }
-        let early = matches!(s.mode, Mode::Composite | Mode::ThresholdAccumulate { .. });
+        let early =
+            !planes && matches!(s.mode, Mode::Composite | Mode::ThresholdAccumulate { .. });
         if early
             && s.order == Order::FrontToBack
             && s.early_termination != crate::render::DEFAULT_EARLY_TERMINATION
         {
             push("--early-termination", format!("{}", s.early_termination));
         }
-        if let Some(seed) = s.jitter.filter(|_| !s.mode.is_threshold()) {
+        if let Some(seed) = s.jitter.filter(|_| !s.mode.is_threshold() && !planes) {
             push("--jitter", format!("{seed}"));
         }
         if s.background != glam::Vec3::ZERO {

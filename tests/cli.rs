@@ -716,3 +716,56 @@ fn slicing_flags_are_checked() {
         );
     }
 }
+
+/// Each GPU backend and target renders a PNG from the command line (where an adapter is).
+#[cfg(feature = "gpu")]
+#[test]
+fn gpu_backends_render_from_the_command_line() {
+    if dvrlab::gpu::Gpu::new().is_err()
+        && std::env::var_os("DVRLAB_REQUIRE_GPU").is_none_or(|v| v != "1")
+    {
+        return eprintln!("skipped: no GPU adapter");
+    }
+    let d = temp();
+    for extra in [
+        &["--backend", "gpu-3d"][..],
+        &["--backend", "gpu-2d", "--slices", "30"],
+        &[
+            "--backend",
+            "gpu-3d",
+            "--gpu-target",
+            "8bit",
+            "--classification",
+            "pre",
+        ],
+    ] {
+        let mut args = vec!["--size", "16x16"];
+        args.extend_from_slice(extra);
+        let out = render_to(d.path(), "marschner-lobb:21", &args);
+        assert!(
+            out.status.success(),
+            "{extra:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let img = image::open(d.path().join("out.png")).unwrap().to_rgb8();
+        assert!(
+            img.pixels().any(|p| p.0.iter().any(|&c| c > 32)),
+            "{extra:?}: black"
+        );
+    }
+    fails_with(
+        &["render", "--backend", "gpu-3d", "--gradient-opacity", "0.1"],
+        1,
+        "composite mode only",
+    );
+    fails_with(
+        &["render", "--sampling", "view-planes", "--jitter", "2"],
+        1,
+        "do not apply",
+    );
+    fails_with(
+        &["render", "--backend", "gpu-3d", "--size", "16384x16384"],
+        1,
+        "bytes",
+    );
+}

@@ -131,9 +131,11 @@ fn settings(slicing: Slicing, slices: u32) -> SliceSettings {
 /// GPU 3-D slicing matches the CPU renderer on the same planes. Tolerances, per channel in
 /// 1/255: mean ≤ 0.25 — both sides compute the same trilinear taps, LUT lerp and
 /// 1 − (1 − α)^(Δ/Δ₀) in f32, and differ by the GPU's pow (exp2·log2, a few ulps) and by
-/// the blender's rounding in the float target; p99 ≤ 1.5 — the rasterizer's top-left rule
-/// drops or keeps the pixels whose centres fall exactly on a polygon edge (the box's
-/// silhouette), where the CPU counts the grazing crossing.
+/// the blender's rounding in the float target; p99 ≤ 1.5 — where a slice polygon's edge
+/// (its cut with a box face) passes within rounding of a pixel centre, the rasterizer's
+/// top-left rule keeps or drops the fragment while the CPU's crossing test may decide the
+/// other way: such pixels are few (well under 1 %) but can differ by tens of 1/255.
+/// Measured on lavapipe: mean ≈ 0.002/255, p99 = 0.
 #[test]
 fn slicing_3d_matches_cpu_planes() {
     let Some(gpu) = gpu() else { return };
@@ -193,19 +195,65 @@ fn slicing_3d_matches_cpu_planes() {
 fn slicing_2d_matches_cpu_planes() {
     let Some(gpu) = gpu() else { return };
     let field = ml();
-    for projection in [Projection::Orthographic, Projection::Perspective] {
+    // 41 planes on the 41 data slices, and 60 or 81 planes (several on one slice).
+    for (projection, slices) in [
+        (Projection::Orthographic, 41),
+        (Projection::Perspective, 41),
+        (Projection::Perspective, 60),
+        (Projection::Orthographic, 81),
+    ] {
         let cam = camera(&field, projection);
-        let s = settings(Slicing::AxisAligned, 41);
+        let s = settings(Slicing::AxisAligned, slices);
         let (g, c) = (
             gpu_image(&gpu, &field, &cam, &s),
             cpu_planes(&field, &cam, &s),
         );
         let (mean, p99) = error_stats(&g, &c);
-        let name = format!("2d-{projection:?}");
+        let name = format!("2d-{projection:?}-{slices}");
         println!("{name}: mean {mean:.3}/255, p99 {p99:.3}/255");
         if mean > 0.25 || p99 > 1.5 {
             save_mismatch(&name, &g, &c);
             panic!("{name}: mean {mean}/255, p99 {p99}/255");
+        }
+        assert!(
+            c.pixels.iter().filter(|p| p.max_element() > 0.3).count() > 500,
+            "a blank image proves nothing"
+        );
+    }
+}
+
+/// Axis views at one pixel per node put the outer pixel centres exactly on the box's faces:
+/// the slicer's grown proxy polygons cover them as the CPU's grazing rays do (same
+/// tolerances as above; measured max 1/255).
+#[test]
+fn faces_are_covered_in_voxel_views() {
+    let Some(gpu) = gpu() else { return };
+    let field = ml();
+    let g = field.grid();
+    for axis in [
+        dvrlab::camera::AxisView::PosX,
+        dvrlab::camera::AxisView::NegY,
+        dvrlab::camera::AxisView::PosZ,
+    ] {
+        let cam = Camera::voxel_columns(axis, g.dims(), g.spacing());
+        for slicing in [Slicing::ViewAligned, Slicing::AxisAligned] {
+            let s = settings(slicing, 41);
+            let (gi, c) = (
+                gpu_image(&gpu, &field, &cam, &s),
+                cpu_planes(&field, &cam, &s),
+            );
+            let worst = gi
+                .pixels
+                .iter()
+                .zip(&c.pixels)
+                .map(|(a, b)| (*a - *b).abs().max_element())
+                .fold(0.0, f32::max);
+            assert!(
+                worst * 255.0 <= 1.5,
+                "{} {slicing:?}: {}/255",
+                axis.name(),
+                worst * 255.0
+            );
         }
     }
 }
@@ -310,8 +358,10 @@ fn oversized_volumes_are_refused() {
 }
 
 /// The 8-bit target quantizes every blend to 1/255: its image strays from the float target's
-/// by far more than float rounding (mean > 0.5/255 with 120 faint slices), yet stays a
-/// recognisable image (mean < 24/255).
+/// by far more than float rounding (mean > 0.5/255 with 120 faint slices: each blend rounds
+/// by up to ½/255, and 120 of them drift), yet stays the same picture: mean < 24/255, a
+/// tenth of the range, where a blank or garbled target would be off by about 100/255
+/// (the image's own mean level).
 #[test]
 fn eight_bit_target_quantizes() {
     let Some(gpu) = gpu() else { return };
