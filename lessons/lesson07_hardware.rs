@@ -30,9 +30,9 @@ fn main() -> anyhow::Result<()> {
     }
     println!("\n");
     println!(
-        "2-D slicing reads the one 3-D texture at integer depth along the stack's axis: the \
-         texels a stack of 2-D textures would hold (hardware without 3-D textures keeps three \
-         such stacks, one per axis; every wgpu device has 3-D textures).\n"
+        "2-D slicing draws the stack of 2-D slices along the axis nearest the view (a 2-D array \
+         texture per axis, built on first use) with bilinear reconstruction in each slice; \
+         3-D slicing samples the 3-D texture trilinearly on view-aligned planes.\n"
     );
     #[cfg(feature = "gpu")]
     gpu_tables(&field, &cam);

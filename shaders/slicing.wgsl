@@ -29,6 +29,9 @@ struct Params {
 @group(0) @binding(1) var volume: texture_3d<f32>;
 // One row of LUT entries at s = i/(n−1), non-premultiplied RGBA.
 @group(0) @binding(2) var lut: texture_2d<f32>;
+// 2-D slicing: the stack of 2-D slices along `options.z` (layer k = data slice k; texel
+// (x, y) = the node at the two other axes in increasing order). A 1×1×1 dummy otherwise.
+@group(0) @binding(3) var stack: texture_2d_array<f32>;
 
 struct VertexOut {
     @builtin(position) clip: vec4<f32>,
@@ -85,6 +88,35 @@ fn reconstruct(p: vec3<f32>) -> vec4<f32> {
     return c0 + f.z * (c1 - c0);
 }
 
+fn stack_texel(i: vec2<i32>, layer: i32) -> vec4<f32> {
+    let size = vec2<i32>(textureDimensions(stack));
+    return textureLoad(stack, clamp(i, vec2<i32>(0), size - vec2<i32>(1)), layer, 0);
+}
+
+// Nearest or bilinear reconstruction inside data slice `layer` of the 2-D stack at in-slice
+// coordinates `q` (clamp-to-edge; an empty tap makes the result empty).
+fn reconstruct_2d(q: vec2<f32>, layer: i32) -> vec4<f32> {
+    let top = vec2<f32>(textureDimensions(stack)) - vec2<f32>(1.0);
+    if params.options.x == 0u {
+        return stack_texel(vec2<i32>(floor(clamp(q, vec2<f32>(0.0), top) + vec2<f32>(0.5))), layer);
+    }
+    let cell_top = max(top - vec2<f32>(1.0), vec2<f32>(0.0));
+    let i0 = min(floor(max(q, vec2<f32>(0.0))), cell_top);
+    let f = clamp(q - i0, vec2<f32>(0.0), vec2<f32>(1.0));
+    let i = vec2<i32>(i0);
+    let one = vec2<i32>(select(vec2<f32>(1.0), vec2<f32>(0.0), top < vec2<f32>(0.5)));
+    let c00 = stack_texel(i, layer);
+    let c10 = stack_texel(i + vec2<i32>(one.x, 0), layer);
+    let c01 = stack_texel(i + vec2<i32>(0, one.y), layer);
+    let c11 = stack_texel(i + one, layer);
+    if params.options.y == 0u && min(min(c00.r, c10.r), min(c01.r, c11.r)) < 0.0 {
+        return vec4<f32>(-1.0);
+    }
+    let c0 = c00 + f.x * (c10 - c00);
+    let c1 = c01 + f.x * (c11 - c01);
+    return c0 + f.y * (c1 - c0);
+}
+
 // The LUT read back by linear interpolation between entries, as `Lut::classify` does.
 fn classify(s: f32) -> vec4<f32> {
     if s < 0.0 {
@@ -101,19 +133,29 @@ fn classify(s: f32) -> vec4<f32> {
 // ANCHOR: fragment
 @fragment
 fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
-    var p = in.world / params.spacing.xyz;
+    let p = in.world / params.spacing.xyz;
+    var c: vec4<f32>;
     if params.spacing.w > 0.5 {
-        // 2-D slicing: the polygon lies on a data slice; snap onto it exactly.
+        // 2-D slicing: the polygon lies on data slice `layer` of the stack along axis a;
+        // reconstruct bilinearly within that 2-D slice.
         let a = params.options.z;
-        p[a] = floor(p[a] + 0.5);
+        let layer = i32(floor(p[a] + 0.5));
+        var q = vec2<f32>(p.y, p.z);
+        if a == 1u {
+            q = vec2<f32>(p.x, p.z);
+        } else if a == 2u {
+            q = vec2<f32>(p.x, p.y);
+        }
+        c = reconstruct_2d(q, layer);
+    } else {
+        c = reconstruct(p);
     }
     var rgba: vec4<f32>;
     if params.options.y == 1u {
         // Pre-classified: interpolated (α·rgb, α); un-premultiply for the shared path below.
-        let c = reconstruct(p);
         rgba = vec4<f32>(select(vec3<f32>(0.0), c.rgb / c.a, c.a > 0.0), c.a);
     } else {
-        rgba = classify(reconstruct(p).r);
+        rgba = classify(c.r);
     }
     // The segment this slice stands for: the plane spacing along this fragment's ray.
     var dir = params.forward.xyz;

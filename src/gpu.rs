@@ -290,6 +290,14 @@ pub struct SliceRenderer<'g> {
     classification: Classification,
     uniforms: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
+    layout: wgpu::BindGroupLayout,
+    volume_view: wgpu::TextureView,
+    lut_view: wgpu::TextureView,
+    /// The volume's texels (s, or premultiplied RGBA), kept to build the 2-D stacks.
+    texels: Vec<f32>,
+    format: wgpu::TextureFormat,
+    /// Bind groups with the 2-D stack along x, y or z, built when first drawn.
+    stacks: [std::sync::OnceLock<wgpu::BindGroup>; 3],
     /// Indexed by `[Target as usize][Order as usize]`.
     pipelines: [[wgpu::RenderPipeline; 2]; 2],
 }
@@ -353,7 +361,6 @@ impl<'g> SliceRenderer<'g> {
         let usage = wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST;
         let volume = texture(gpu, extent, wgpu::TextureDimension::D3, format, usage);
         upload(gpu, &volume, bytemuck::cast_slice(&texels), texel);
-        drop(texels);
         let lut_size = wgpu::Extent3d {
             width: lut.len() as u32,
             height: 1,
@@ -413,28 +420,30 @@ impl<'g> SliceRenderer<'g> {
                     ),
                     tex_entry(1, wgpu::TextureViewDimension::D3),
                     tex_entry(2, wgpu::TextureViewDimension::D2),
+                    tex_entry(3, wgpu::TextureViewDimension::D2Array),
                 ],
             });
         let volume_view = volume.create_view(&Default::default());
         let lut_view = lut_tex.create_view(&Default::default());
-        let bind_group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: None,
-            layout: &layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: uniforms.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: wgpu::BindingResource::TextureView(&volume_view),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: wgpu::BindingResource::TextureView(&lut_view),
-                },
-            ],
+        // 3-D slicing binds a 1×1×1 stand-in for the 2-D stack.
+        let one = wgpu::Extent3d {
+            width: 1,
+            height: 1,
+            depth_or_array_layers: 1,
+        };
+        let dummy = texture(gpu, one, wgpu::TextureDimension::D2, format, usage);
+        let dummy_view = dummy.create_view(&wgpu::TextureViewDescriptor {
+            dimension: Some(wgpu::TextureViewDimension::D2Array),
+            ..Default::default()
         });
+        let bind_group = bind(
+            gpu,
+            &layout,
+            &uniforms,
+            &volume_view,
+            &lut_view,
+            &dummy_view,
+        );
         let pipeline_layout =
             gpu.device
                 .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -491,6 +500,12 @@ impl<'g> SliceRenderer<'g> {
             classification,
             uniforms,
             bind_group,
+            layout,
+            volume_view,
+            lut_view,
+            texels,
+            format,
+            stacks: Default::default(),
             pipelines,
         })
     }
@@ -655,7 +670,11 @@ impl<'g> SliceRenderer<'g> {
             pass.set_pipeline(
                 &self.pipelines[settings.target as usize][settings.order as usize],
             );
-            pass.set_bind_group(0, &self.bind_group, &[]);
+            let group = match planes.snap_axis {
+                Some(axis) => self.stack(axis),
+                None => &self.bind_group,
+            };
+            pass.set_bind_group(0, group, &[]);
             pass.set_vertex_buffer(0, vertex_buffer.slice(..));
             pass.draw(0..vertex_count, 0..1);
         }
@@ -720,6 +739,94 @@ impl<'g> SliceRenderer<'g> {
             planes.count,
         ))
     }
+}
+
+fn bind(
+    gpu: &Gpu,
+    layout: &wgpu::BindGroupLayout,
+    uniforms: &wgpu::Buffer,
+    volume: &wgpu::TextureView,
+    lut: &wgpu::TextureView,
+    stack: &wgpu::TextureView,
+) -> wgpu::BindGroup {
+    let view = |binding, v| wgpu::BindGroupEntry {
+        binding,
+        resource: wgpu::BindingResource::TextureView(v),
+    };
+    gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: None,
+        layout,
+        entries: &[
+            wgpu::BindGroupEntry {
+                binding: 0,
+                resource: uniforms.as_entire_binding(),
+            },
+            view(1, volume),
+            view(2, lut),
+            view(3, stack),
+        ],
+    })
+}
+
+impl SliceRenderer<'_> {
+    // ANCHOR: stack
+    /// The bind group with the stack of 2-D slices along `axis`: a 2-D array texture whose
+    /// layer k is data slice k, its texel (x, y) the node at the other two axes in
+    /// increasing order — the three stacks 2-D texture slicing keeps, built on first use.
+    fn stack(&self, axis: usize) -> &wgpu::BindGroup {
+        self.stacks[axis].get_or_init(|| {
+            let dims = self.grid.dims();
+            let (r, u) = [(1, 2), (0, 2), (0, 1)][axis];
+            let comps = if self.format == wgpu::TextureFormat::Rgba32Float {
+                4
+            } else {
+                1
+            };
+            let mut layers = Vec::with_capacity(self.texels.len());
+            for k in 0..dims[axis] {
+                for y in 0..dims[u] {
+                    for x in 0..dims[r] {
+                        let mut node = [0; 3];
+                        (node[axis], node[r], node[u]) = (k, x, y);
+                        let i = self.grid.index(node[0], node[1], node[2]) * comps;
+                        layers.extend_from_slice(&self.texels[i..i + comps]);
+                    }
+                }
+            }
+            let size = wgpu::Extent3d {
+                width: dims[r] as u32,
+                height: dims[u] as u32,
+                depth_or_array_layers: dims[axis] as u32,
+            };
+            let usage = wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST;
+            let tex = texture(
+                self.gpu,
+                size,
+                wgpu::TextureDimension::D2,
+                self.format,
+                usage,
+            );
+            upload(
+                self.gpu,
+                &tex,
+                bytemuck::cast_slice(&layers),
+                4 * comps as u32,
+            );
+            let view = tex.create_view(&wgpu::TextureViewDescriptor {
+                dimension: Some(wgpu::TextureViewDimension::D2Array),
+                ..Default::default()
+            });
+            bind(
+                self.gpu,
+                &self.layout,
+                &self.uniforms,
+                &self.volume_view,
+                &self.lut_view,
+                &view,
+            )
+        })
+    }
+    // ANCHOR_END: stack
 }
 
 /// Uploads and renders once: [`SliceRenderer::new`] then [`SliceRenderer::render`].
