@@ -362,6 +362,10 @@ pub struct Viewer {
     loaded: Loaded,
     lut: Arc<Lut>,
     lut_of: TransferFunction,
+    tf_selected: usize,
+    tf_dragging: Option<usize>,
+    tf_log: bool,
+    tf_path: String,
     /// The last load error, shown in the window.
     pub error: Option<String>,
     path_input: String,
@@ -422,6 +426,10 @@ impl Viewer {
             state,
             loaded,
             lut,
+            tf_selected: 0,
+            tf_dragging: None,
+            tf_log: true,
+            tf_path: "transfer-function.json".into(),
             lut_of: TransferFunction::new(vec![crate::classification::ControlPoint {
                 s: 0.0,
                 rgba: [0.0; 4],
@@ -609,6 +617,170 @@ impl Viewer {
         }
     }
 
+    /// The transfer-function editor: the opacity curve and control points over the data's
+    /// histogram. Drag a point to move it, click elsewhere to add one, right-click to delete one;
+    /// the selected point's colour below; a colour legend with ticks in data units; save and
+    /// load the TF file format.
+    fn tf_editor(&mut self, ui: &mut egui::Ui) {
+        let size = egui::vec2(300.0, 120.0);
+        let (rect, response) = ui.allocate_exact_size(size, egui::Sense::click_and_drag());
+        response.widget_info(|| {
+            egui::WidgetInfo::labeled(egui::Role::Canvas, true, "transfer function editor")
+        });
+        let painter = ui.painter_at(rect);
+        painter.rect_filled(rect, 0.0, egui::Color32::from_gray(24));
+        let hist = &self.loaded.histogram;
+        let max = hist.iter().copied().max().unwrap_or(1).max(1) as f32;
+        let bar_w = size.x / hist.len() as f32;
+        for (i, &c) in hist.iter().enumerate() {
+            let f = if self.tf_log {
+                (c as f32).ln_1p() / max.ln_1p()
+            } else {
+                c as f32 / max
+            };
+            let x = rect.left() + i as f32 * bar_w;
+            let bar = egui::Rect::from_min_max(
+                egui::pos2(x, rect.bottom() - f * size.y),
+                egui::pos2(x + bar_w, rect.bottom()),
+            );
+            painter.rect_filled(bar, 0.0, egui::Color32::from_gray(70));
+        }
+        let to_screen =
+            |s: f32, a: f32| egui::pos2(rect.left() + s * size.x, rect.bottom() - a * size.y);
+        let from_screen =
+            |p: egui::Pos2| ((p.x - rect.left()) / size.x, (rect.bottom() - p.y) / size.y);
+        let tf = &self.state.tf;
+        let curve: Vec<egui::Pos2> = (0..=200)
+            .map(|i| i as f32 / 200.0)
+            .map(|s| to_screen(s, tf.eval(s).w))
+            .collect();
+        painter.add(egui::Shape::line(
+            curve,
+            egui::Stroke::new(2.0, egui::Color32::from_rgb(230, 120, 60)),
+        ));
+        for (i, c) in tf.points().iter().enumerate() {
+            let q = |v: f32| (v * 255.0).round() as u8;
+            let fill = egui::Color32::from_rgb(q(c.rgba[0]), q(c.rgba[1]), q(c.rgba[2]));
+            let stroke = if i == self.tf_selected {
+                egui::Color32::WHITE
+            } else {
+                egui::Color32::GRAY
+            };
+            painter.circle(
+                to_screen(c.s, c.rgba[3]),
+                5.0,
+                fill,
+                egui::Stroke::new(1.5, stroke),
+            );
+        }
+        // The point under the pointer, if any (within 8 pixels), on this frame's points.
+        let points = tf.points().to_vec();
+        let nearest = |pos: egui::Pos2| {
+            points
+                .iter()
+                .enumerate()
+                .map(|(i, c)| (i, to_screen(c.s, c.rgba[3]).distance(pos)))
+                .filter(|(_, d)| *d < 8.0)
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .map(|(i, _)| i)
+        };
+        let pointer = response.interact_pointer_pos().or(response.hover_pos());
+        let mut edited = false;
+        if response.drag_started() {
+            // The point under the press, not under the pointer once the drag is detected.
+            let origin = ui.input(|i| i.pointer.press_origin()).or(pointer);
+            self.tf_dragging = origin.and_then(nearest);
+        }
+        if let (Some(i), Some(pos)) = (self.tf_dragging, pointer)
+            && response.dragged()
+        {
+            let (s, a) = from_screen(pos);
+            self.state.tf.move_point(i, s, a);
+            self.tf_selected = i;
+            edited = true;
+        }
+        if response.drag_stopped() {
+            self.tf_dragging = None;
+        }
+        if let Some(pos) = pointer {
+            if response.secondary_clicked() {
+                if let Some(i) = nearest(pos) {
+                    self.state.tf.remove_point(i);
+                    self.tf_selected = 0;
+                    edited = true;
+                }
+            } else if response.clicked() {
+                // A click on a point selects it; elsewhere it adds one there.
+                match nearest(pos) {
+                    Some(i) => self.tf_selected = i,
+                    None => {
+                        let (s, a) = from_screen(pos);
+                        self.tf_selected = self.state.tf.add_point(s, a);
+                        edited = true;
+                    }
+                }
+            }
+        }
+        ui.horizontal(|ui| {
+            if let Some(c) = self.state.tf.points().get(self.tf_selected) {
+                let mut rgb = [c.rgba[0], c.rgba[1], c.rgba[2]];
+                ui.label(format!(
+                    "point {} (s = {:.3}, α = {:.3})",
+                    self.tf_selected, c.s, c.rgba[3]
+                ));
+                if ui.color_edit_button_rgb(&mut rgb).changed() {
+                    self.state.tf.set_colour(self.tf_selected, rgb);
+                    edited = true;
+                }
+            }
+            ui.checkbox(&mut self.tf_log, "log histogram");
+        });
+        if edited {
+            self.state.tf_name = "custom".into();
+        }
+        // The colour legend, with ticks in data units.
+        let (bar, _) = ui.allocate_exact_size(egui::vec2(size.x, 14.0), egui::Sense::hover());
+        for x in 0..size.x as usize {
+            let v = self.state.tf.eval(x as f32 / (size.x - 1.0));
+            let q = |c: f32| (c.clamp(0.0, 1.0) * 255.0).round() as u8;
+            let px = egui::Rect::from_min_size(
+                egui::pos2(bar.left() + x as f32, bar.top()),
+                egui::vec2(1.0, bar.height()),
+            );
+            ui.painter()
+                .rect_filled(px, 0.0, egui::Color32::from_rgb(q(v.x), q(v.y), q(v.z)));
+        }
+        let (lo, hi) = self.loaded.field.range();
+        ui.horizontal(|ui| {
+            for t in [0.0, 0.25, 0.5, 0.75, 1.0] {
+                ui.small(format!("{:.4}", lo + t * (hi - lo)));
+            }
+        });
+        ui.horizontal(|ui| {
+            ui.add(
+                egui::TextEdit::singleline(&mut self.tf_path)
+                    .hint_text("TF file")
+                    .desired_width(160.0),
+            );
+            if ui.button("Save TF").clicked() {
+                self.error = std::fs::write(&self.tf_path, self.state.tf.to_json())
+                    .err()
+                    .map(|e| format!("cannot write {}: {e}", self.tf_path));
+            }
+            if ui.button("Load TF").clicked() {
+                match TransferFunction::load(Path::new(&self.tf_path)) {
+                    Ok(tf) => {
+                        self.state.tf = tf;
+                        self.state.tf_name = "custom".into();
+                        self.tf_selected = 0;
+                        self.error = None;
+                    }
+                    Err(e) => self.error = Some(e.to_string()),
+                }
+            }
+        });
+    }
+
     /// Export: the current full frame as a PNG, and the `dvrlab render` command that
     /// reproduces it.
     fn export(&mut self, ui: &mut egui::Ui) {
@@ -669,6 +841,7 @@ impl Viewer {
                 if chosen != tf_name {
                     self.select_tf(&chosen);
                 }
+                self.tf_editor(ui);
             }
             Stage::Reconstruction => {
                 egui::ComboBox::from_label("filter")

@@ -168,3 +168,66 @@ fn exported_command_line_reproduces_the_frame() {
         assert!(worst <= 1, "state {i}: {worst}/255 apart; {args:?}");
     }
 }
+
+/// The TF editor: a click off the points adds a control point there and makes the TF
+/// "custom" (so the exported command writes it to a file); a right-click on it deletes it.
+#[test]
+fn the_tf_editor_adds_and_deletes_points() {
+    let mut h = harness(viewer());
+    h.run();
+    h.get_by_label("2. Classification").click();
+    h.run();
+    let before = h.state().state.tf.points().len();
+    // A click in the middle: a new point at s = 0.5, α = 0.5.
+    h.get_by_label("transfer function editor").click();
+    h.run();
+    let tf = &h.state().state.tf;
+    assert_eq!(tf.points().len(), before + 1, "no point added");
+    assert!(
+        (tf.eval(0.5).w - 0.5).abs() < 0.05,
+        "α at 0.5 is {}",
+        tf.eval(0.5).w
+    );
+    assert_eq!(h.state().state.tf_name, "custom");
+    assert!(h.state().state.tf_export("x.png").is_some());
+    // A right-click on it removes it again.
+    h.get_by_label("transfer function editor").click_secondary();
+    h.run();
+    assert_eq!(
+        h.state().state.tf.points().len(),
+        before,
+        "the point was not deleted"
+    );
+}
+
+/// Dragging a control point moves it: the first point (s = 0, α = 0, the editor's
+/// bottom-left corner) dragged up by about half the editor's height gets α near 0.5 (within
+/// 0.15: the drag is detected a few pixels after the press, and the accessible rect the test
+/// aims with need not match the painted one to the pixel) and stays at s ≈ 0.
+#[test]
+fn the_tf_editor_moves_points() {
+    let mut h = harness(viewer());
+    h.run();
+    h.get_by_label("2. Classification").click();
+    h.run();
+    let rect = h.get_by_label("transfer function editor").rect();
+    let corner = egui::pos2(rect.left() + 1.0, rect.bottom() - 1.0);
+    h.hover_at(corner);
+    h.run();
+    h.drag_at(corner);
+    h.run();
+    for k in 1..=6 {
+        h.hover_at(corner - egui::vec2(0.0, rect.height() / 2.0 * k as f32 / 6.0));
+        h.run();
+    }
+    h.drop_at(corner - egui::vec2(0.0, rect.height() / 2.0));
+    h.run();
+    let first = h.state().state.tf.points()[0];
+    assert!(
+        (first.rgba[3] - 0.5).abs() < 0.15,
+        "the first point's α is {}",
+        first.rgba[3]
+    );
+    assert!(first.s < 0.01, "s = {}", first.s);
+    assert_eq!(h.state().state.tf_name, "custom");
+}
