@@ -4,26 +4,19 @@
 //! Prints one ray's value under each mode and the cost and error of early termination, and
 //! writes the lesson's figures. `cargo run --release --example lesson06_traversal [DIR]`
 
-use dvrlab::camera::{Camera, DEFAULT_VIEW, Projection};
+use dvrlab::camera::Camera;
 use dvrlab::classification::{DEFAULT_PRESET, preset};
 use dvrlab::lessons::{lesson, output_dir, write_figures};
 use dvrlab::render::{RenderSettings, render};
-use dvrlab::synthetic::marschner_lobb_volume;
+use dvrlab::synthetic::marschner_lobb_field;
 use dvrlab::traversal::{Mode, Order};
 
 fn main() -> anyhow::Result<()> {
     let this = lesson(6).expect("lesson 6 is registered");
     println!("Lesson {}: {}\n", this.number, this.title);
-    let field = marschner_lobb_volume(41).normalized(None)?;
+    let field = marschner_lobb_field(41);
     let g = field.grid();
-    let cam = Camera::fit(
-        DEFAULT_VIEW,
-        Projection::Perspective,
-        g.box_max(),
-        g.spacing(),
-        128,
-        128,
-    );
+    let cam = Camera::default_view(g, 128, 128);
     let tf = preset(DEFAULT_PRESET).expect("default preset").lut(1024);
     let draw = |settings: &RenderSettings| render(&field, &tf, &cam, settings, &|_| {});
     let reference = draw(&RenderSettings {

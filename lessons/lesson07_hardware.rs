@@ -5,24 +5,17 @@
 //! and the error against a fine ray-cast reference as slices are added, and writes the
 //! lesson's figures. `cargo run --release --example lesson07_hardware [DIR]`
 
-use dvrlab::camera::{Camera, DEFAULT_VIEW, Projection};
+use dvrlab::camera::Camera;
 use dvrlab::lessons::{lesson, output_dir, write_figures};
 use dvrlab::slicing::{SlicePlanes, Slicing};
-use dvrlab::synthetic::marschner_lobb_volume;
+use dvrlab::synthetic::marschner_lobb_field;
 
 fn main() -> anyhow::Result<()> {
     let this = lesson(7).expect("lesson 7 is registered");
     println!("Lesson {}: {}\n", this.number, this.title);
-    let field = marschner_lobb_volume(41).normalized(None)?;
+    let field = marschner_lobb_field(41);
     let g = field.grid();
-    let cam = Camera::fit(
-        DEFAULT_VIEW,
-        Projection::Perspective,
-        g.box_max(),
-        g.spacing(),
-        256,
-        256,
-    );
+    let cam = Camera::default_view(g, 256, 256);
     let planes = SlicePlanes::new(Slicing::ViewAligned, &cam, g.box_max(), g.dims(), 16);
     print!("vertices of 16 view-aligned proxy polygons:");
     for k in 0..planes.count {

@@ -1,7 +1,7 @@
 //! `dvrlab bench`: frame times of the CPU ray caster on fixed workloads, reported as medians
 //! (issue "Performance"; book appendix "Performance").
 
-use crate::camera::{Camera, DEFAULT_VIEW, Projection};
+use crate::camera::Camera;
 use crate::classification::{DEFAULT_PRESET, preset};
 use crate::illumination::{Light, Phong};
 use crate::render::{RenderSettings, RenderStats, Shading, render};
@@ -48,19 +48,10 @@ pub const WORKLOADS: [&str; 3] = ["composite", "composite + phong", "mip"];
 /// Renders Marschner–Lobb n³ at `size`², step 0.5, default TF and view, for each of
 /// [`WORKLOADS`]: one warm-up frame, then `frames` timed frames (the median is reported).
 pub fn marschner_lobb(n: usize, size: u32, frames: usize) -> Vec<BenchRow> {
-    let field = synthetic::marschner_lobb_volume(n)
-        .normalized(None)
-        .expect("own range");
+    let field = synthetic::marschner_lobb_field(n);
     let tf = preset(DEFAULT_PRESET).expect("default preset").lut(1024);
     let g = field.grid();
-    let cam = Camera::fit(
-        DEFAULT_VIEW,
-        Projection::Perspective,
-        g.box_max(),
-        g.spacing(),
-        size,
-        size,
-    );
+    let cam = Camera::default_view(g, size, size);
     let base = RenderSettings::default();
     let shaded = RenderSettings {
         shading: Some(Shading {
@@ -108,19 +99,10 @@ pub fn gpu_slicing(
 ) -> Result<BenchRow, crate::gpu::GpuError> {
     use crate::gpu::{Gpu, SliceRenderer, SliceSettings};
     use crate::slicing::{SlicePlanes, Slicing};
-    let field = synthetic::marschner_lobb_volume(n)
-        .normalized(None)
-        .expect("own range");
+    let field = synthetic::marschner_lobb_field(n);
     let lut = preset(DEFAULT_PRESET).expect("default preset").lut(1024);
     let g = field.grid();
-    let cam = Camera::fit(
-        DEFAULT_VIEW,
-        Projection::Perspective,
-        g.box_max(),
-        g.spacing(),
-        size,
-        size,
-    );
+    let cam = Camera::default_view(g, size, size);
     let gpu = Gpu::new()?;
     let renderer = SliceRenderer::new(&gpu, &field, &lut, crate::render::Classification::Post)?;
     let slices =

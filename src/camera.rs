@@ -1,6 +1,7 @@
 //! Cameras and rays: orbit and axis views, orthographic and perspective projection, and the
 //! ray–box slab test (every lesson; book chapter "Conventions"; viewer panel "Camera").
 
+use crate::volume::Grid;
 use glam::Vec3;
 
 /// A coordinate axis with a sign: the side of the volume the camera looks from.
@@ -247,6 +248,19 @@ impl Camera {
             height,
             columns: None,
         }
+    }
+
+    /// The default view of a grid's box: [`DEFAULT_VIEW`], perspective, fitted to a
+    /// `width`×`height` image (what `dvrlab render` shows without view flags).
+    pub fn default_view(grid: &Grid, width: u32, height: u32) -> Camera {
+        Camera::fit(
+            DEFAULT_VIEW,
+            Projection::Perspective,
+            grid.box_max(),
+            grid.spacing(),
+            width,
+            height,
+        )
     }
 
     /// An orthographic axis view with one pixel per voxel column (`--size voxels`): the image

@@ -3,7 +3,7 @@
 //! the viewer's panel and the book) all read this list.
 
 use crate::camera::View;
-use crate::camera::{Camera, DEFAULT_VIEW, Projection};
+use crate::camera::{Camera, Projection};
 use crate::classification::{self, DEFAULT_PRESET, PRESETS, TransferFunction, preset};
 use crate::gradient::{Estimator, GradientSettings};
 use crate::illumination::{Light, Phong};
@@ -311,9 +311,7 @@ fn ml_render_with(
     settings: &RenderSettings,
     size: u32,
 ) -> image::RgbImage {
-    let field = synthetic::marschner_lobb_volume(synthetic::ML_DEFAULT_N)
-        .normalized(None)
-        .expect("the data's own range is valid");
+    let field = synthetic::marschner_lobb_field(synthetic::ML_DEFAULT_N);
     field_render(&field, tf, settings, size)
 }
 
@@ -324,14 +322,7 @@ fn field_render(
     size: u32,
 ) -> image::RgbImage {
     let g = field.grid();
-    let cam = Camera::fit(
-        DEFAULT_VIEW,
-        Projection::Perspective,
-        g.box_max(),
-        g.spacing(),
-        size,
-        size,
-    );
+    let cam = Camera::default_view(g, size, size);
     render(field, &tf.lut(1024), &cam, settings, &|_| {})
         .0
         .to_rgb8()
@@ -686,9 +677,7 @@ fn gpu_device() -> Option<&'static crate::gpu::Gpu> {
 }
 
 fn hardware_figures() -> Vec<image::RgbImage> {
-    let field = synthetic::marschner_lobb_volume(synthetic::ML_DEFAULT_N)
-        .normalized(None)
-        .expect("valid");
+    let field = synthetic::marschner_lobb_field(synthetic::ML_DEFAULT_N);
     let g = field.grid();
     let tf = preset(DEFAULT_PRESET).expect("exists");
     let view = |azimuth| View::Orbit {

@@ -90,6 +90,13 @@ pub fn marschner_lobb_volume(n: usize) -> Volume {
     sample_unit_cube(n, marschner_lobb)
 }
 
+/// [`marschner_lobb_volume`] normalised over its own range, ready to render.
+pub fn marschner_lobb_field(n: usize) -> crate::volume::ScalarField {
+    marschner_lobb_volume(n)
+        .normalized(None)
+        .expect("a sampled volume's own range is valid")
+}
+
 /// The distance from the centre of [−1, 1]³, sampled at n³ points (0 at the centre, √3 at the
 /// corners), voxel spacing 1. `n` must be ≥ 2 (the CLI checks it).
 pub fn sphere_volume(n: usize) -> Volume {

@@ -9,7 +9,7 @@ use dvrlab::gpu::{Gpu, SliceSettings, render_slices};
 use dvrlab::reconstruction::Filter;
 use dvrlab::render::{Classification, Image, RenderSettings, render};
 use dvrlab::slicing::{SlicePlanes, Slicing};
-use dvrlab::synthetic::marschner_lobb_volume;
+use dvrlab::synthetic::marschner_lobb_field;
 use dvrlab::traversal::Order;
 use dvrlab::volume::ScalarField;
 use glam::Vec3;
@@ -29,7 +29,7 @@ fn gpu() -> Option<Gpu> {
 }
 
 fn ml() -> ScalarField {
-    marschner_lobb_volume(41).normalized(None).unwrap()
+    marschner_lobb_field(41)
 }
 
 fn camera(field: &ScalarField, projection: Projection) -> Camera {

@@ -293,14 +293,7 @@ fn ml_field() -> ScalarField {
 fn golden_marschner_lobb_default_view() {
     let field = ml_field();
     let g = field.grid();
-    let cam = Camera::fit(
-        DEFAULT_VIEW,
-        Projection::Perspective,
-        g.box_max(),
-        g.spacing(),
-        128,
-        128,
-    );
+    let cam = Camera::default_view(g, 128, 128);
     let tf = preset(DEFAULT_PRESET).unwrap().lut(1024);
     let img = render(&field, &tf, &cam, &RenderSettings::default(), &|_| {}).0;
     assert_golden("marschner-lobb-default", &img);
@@ -421,14 +414,7 @@ fn shared_data_loads_and_renders() {
         );
         let field = v.normalized(None).unwrap();
         let g = field.grid();
-        let cam = Camera::fit(
-            DEFAULT_VIEW,
-            Projection::Perspective,
-            g.box_max(),
-            g.spacing(),
-            64,
-            64,
-        );
+        let cam = Camera::default_view(g, 64, 64);
         let img = render(
             &field,
             &preset(tf).unwrap().lut(1024),
@@ -566,14 +552,7 @@ fn first_hit_error_shrinks() {
 fn golden_marschner_lobb_threshold_phong() {
     let field = ml_field();
     let g = field.grid();
-    let cam = Camera::fit(
-        DEFAULT_VIEW,
-        Projection::Perspective,
-        g.box_max(),
-        g.spacing(),
-        128,
-        128,
-    );
+    let cam = Camera::default_view(g, 128, 128);
     let settings = RenderSettings {
         mode: Mode::Threshold { iso: 0.5 },
         shading: Some(Shading {
