@@ -420,15 +420,8 @@ fn run_render(args: &RenderArgs) -> Result<()> {
                 "--sampling applies to --backend cpu (the GPU backends sample their own slices)"
             );
         }
-        if settings.mode != Mode::Composite
-            || settings.shading.is_some()
-            || settings.jitter.is_some()
-            || settings.gradient_opacity.is_some()
-        {
-            bail!(
-                "--backend {} renders composite mode only, without --shading, --jitter or --gradient-opacity",
-                args.backend
-            );
+        if let Some(limit) = settings.slicer_limitation() {
+            bail!("--backend {} {limit}", args.backend);
         }
         return render_gpu(
             args,

@@ -123,6 +123,25 @@ impl Default for RenderSettings {
     }
 }
 
+impl RenderSettings {
+    /// Why the GPU texture slicer (lesson 7) cannot draw these settings, or `None` if it can:
+    /// it composites only, without shading, jitter or gradient opacity (the lecture's plain
+    /// slicer), through the nearest or trilinear filter.
+    pub fn slicer_limitation(&self) -> Option<&'static str> {
+        if self.mode != Mode::Composite
+            || self.shading.is_some()
+            || self.jitter.is_some()
+            || self.gradient_opacity.is_some()
+        {
+            Some("renders composite mode only, without shading, jitter or gradient opacity")
+        } else if !matches!(self.filter, Filter::Nearest | Filter::Trilinear) {
+            Some("reconstructs with the nearest or trilinear filter only")
+        } else {
+            None
+        }
+    }
+}
+
 /// A linear-RGB image; row 0 is the top.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Image {
@@ -154,6 +173,55 @@ impl Image {
     pub fn save_png(&self, path: &Path) -> Result<(), image::ImageError> {
         self.to_rgb8()
             .save_with_format(path, image::ImageFormat::Png)
+    }
+
+    /// The mean squared error against `reference` over the RGB channels, each clamped to
+    /// [0, 1] as the PNG shows them; `None` if the sizes differ or the image is empty.
+    pub fn mse(&self, reference: &Image) -> Option<f64> {
+        if (self.width, self.height) != (reference.width, reference.height)
+            || self.pixels.is_empty()
+        {
+            return None;
+        }
+        let sum: f64 = self
+            .pixels
+            .iter()
+            .zip(&reference.pixels)
+            .map(|(a, b)| {
+                let d = a.clamp(Vec3::ZERO, Vec3::ONE) - b.clamp(Vec3::ZERO, Vec3::ONE);
+                d.length_squared() as f64
+            })
+            .sum();
+        Some(sum / (3 * self.pixels.len()) as f64)
+    }
+
+    /// The peak signal-to-noise ratio against `reference` in dB, peak 1:
+    /// PSNR = 10·log₁₀(1 / MSE) ([`Image::mse`]); infinite for identical images, `None` if
+    /// the sizes differ.
+    pub fn psnr(&self, reference: &Image) -> Option<f64> {
+        self.mse(reference).map(|mse| -10.0 * mse.log10())
+    }
+
+    /// |self − other| per channel times `gain` (so small differences show), clamped to
+    /// [0, 1]; `None` if the sizes differ.
+    pub fn difference(&self, other: &Image, gain: f32) -> Option<Image> {
+        if (self.width, self.height) != (other.width, other.height) {
+            return None;
+        }
+        let pixels = self
+            .pixels
+            .iter()
+            .zip(&other.pixels)
+            .map(|(a, b)| {
+                let d = a.clamp(Vec3::ZERO, Vec3::ONE) - b.clamp(Vec3::ZERO, Vec3::ONE);
+                (d.abs() * gain).min(Vec3::ONE)
+            })
+            .collect();
+        Some(Image {
+            width: self.width,
+            height: self.height,
+            pixels,
+        })
     }
 }
 
@@ -504,6 +572,81 @@ pub fn cast_ray(
     }
 }
 // ANCHOR_END: cast_ray
+
+/// One sample of [`probe_ray`]: what the ray saw there and what it had accumulated.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ProbeSample {
+    /// Distance t from the ray's origin, world units.
+    pub t: f32,
+    /// The reconstructed scalar s (NaN in empty voxels).
+    pub s: f32,
+    /// The sample's opacity α_Δ, classified and corrected for its segment's length (0 where
+    /// the sample was dropped).
+    pub alpha: f32,
+    /// The accumulated colour C after this sample (premultiplied, background excluded).
+    pub colour: Vec3,
+    /// The accumulated opacity A after this sample.
+    pub opacity: f32,
+    /// Shading found no normal here and the zero-gradient guard is off.
+    pub no_normal: bool,
+}
+
+/// The composite integral of one ray, sample by sample, for the viewer's ray probe: the
+/// segments of [`cast_ray`] (same rule, offset, classification and shading) composited front
+/// to back without early termination, so the plot shows the whole ray. Its last sample's
+/// C + (1 − A)·I₀ is `cast_ray`'s colour with early termination off. Plane sampling is
+/// ignored (the probe walks segments); an empty list means the ray misses the box.
+pub fn probe_ray(
+    field: &ScalarField,
+    tf: &impl Classify,
+    ray: &Ray,
+    settings: &RenderSettings,
+    offset: f32,
+) -> Vec<ProbeSample> {
+    let grid = field.grid();
+    let (lo, hi) = (Vec3::ZERO, grid.box_max());
+    let Some((t_entry, t_exit)) = ray.box_interval(lo, hi) else {
+        return Vec::new();
+    };
+    let delta0 = grid.delta0();
+    let segments = Segments::new(t_exit - t_entry, settings.step * delta0, offset);
+    let entry = (ray.origin + ray.dir * t_entry).clamp(lo, hi);
+    let settings = RenderSettings {
+        planes: None,
+        ..*settings
+    };
+    let sampler = Sampler {
+        field,
+        tf,
+        settings: &settings,
+        to_eye: -ray.dir,
+        delta0,
+    };
+    let mut acc = Accumulator::default();
+    (0..segments.len())
+        .map(|i| {
+            let (start, len) = segments.get(i);
+            let d = start + settings.rule.offset() * len;
+            let p = entry + ray.dir * d;
+            let (alpha, no_normal) = match sampler.segment(p, len) {
+                Ok(Some((c, alpha))) => {
+                    acc.front_to_back(c, alpha);
+                    (alpha, false)
+                }
+                Ok(None) => (0.0, false),
+                Err(()) => (0.0, true),
+            };
+            ProbeSample {
+                t: t_entry + d,
+                s: sampler.s(p),
+                alpha,
+                colour: acc.c,
+                opacity: acc.a,
+                no_normal,
+            }
+        })
+        .collect()
+}
 
 /// Refines a crossing of `iso` between two bracketing samples (distance, s) by `bisections`
 /// bisection steps on the reconstructed field (each halves the bracket), then interpolates

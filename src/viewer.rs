@@ -11,13 +11,15 @@ use crate::io::{self, LoadOptions, VolumeSpec};
 use crate::lessons::{LESSONS, Stage, write_figures};
 use crate::reconstruction::Filter;
 use crate::render::{
-    Classification, Image, RenderSettings, RenderStats, ScalarColour, Shading, render,
+    Classification, Image, ProbeSample, RenderSettings, RenderStats, ScalarColour, Shading,
+    probe_ray, render,
 };
 use crate::slicing::{SlicePlanes, Slicing};
-use crate::traversal::{Mode, Order};
+use crate::traversal::{Mode, Order, jitter_offset};
 use crate::volume::ScalarField;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc::{Receiver, Sender, channel};
 use std::time::Instant;
 
@@ -27,6 +29,17 @@ pub const FULL_SIZE: u32 = 512;
 /// the step.
 pub const COARSE_FACTOR: u32 = 4;
 
+/// The synthetic volumes the Volume row and the File menu offer.
+pub const SYNTHETIC: [&str; 3] = ["marschner-lobb:41", "marschner-lobb:81", "sphere:64"];
+
+/// Where Save PNG writes (in the current folder); the turntable goes to [`EXPORT_TURNTABLE`].
+pub const EXPORT_PNG: &str = "dvrlab-view.png";
+/// The turntable's folder.
+pub const EXPORT_TURNTABLE: &str = "dvrlab-turntable";
+
+/// The A/B compare mode's difference image shows |A − B| times this gain.
+pub const DIFF_GAIN: f32 = 4.0;
+
 /// How the CPU renderer samples: segments along rays, or a slicer's planes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Sampling {
@@ -34,6 +47,17 @@ pub enum Sampling {
     Segments,
     /// The planes a slicer draws.
     Planes(Slicing),
+}
+
+/// Which renderer draws the frames.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Backend {
+    /// The CPU renderer, sampling as [`ViewState::sampling`] says.
+    Cpu,
+    /// wgpu texture slicing of the sampling's planes (view-aligned: a 3-D texture;
+    /// axis-aligned: 2-D stacks). What the slicer cannot draw, and any GPU failure, falls back
+    /// to the CPU, and the frame says so ([`ViewState::gpu_slicing`]).
+    Gpu,
 }
 
 /// Everything the panels edit: plain data, so tests can drive it.
@@ -61,6 +85,8 @@ pub struct ViewState {
     pub sampling: Sampling,
     /// Slices for plane sampling.
     pub slices: u32,
+    /// The CPU, or the GPU slicer for plane sampling.
+    pub backend: Backend,
 }
 
 impl Default for ViewState {
@@ -78,6 +104,7 @@ impl Default for ViewState {
             zoom: 1.0,
             sampling: Sampling::Segments,
             slices: 128,
+            backend: Backend::Cpu,
         }
     }
 }
@@ -101,9 +128,27 @@ impl ViewState {
         Camera::fit(view, projection, g.box_max(), g.spacing(), size, size).zoomed(self.zoom)
     }
 
+    /// Whether the GPU slicer draws this state: `None` on the CPU backend, the slicing when
+    /// the GPU draws it, or why it falls back to the CPU.
+    pub fn gpu_slicing(&self) -> Option<Result<Slicing, String>> {
+        if self.backend == Backend::Cpu {
+            return None;
+        }
+        if !cfg!(feature = "gpu") {
+            return Some(Err("this build has no GPU support".into()));
+        }
+        Some(match (self.sampling, self.settings.slicer_limitation()) {
+            (_, Some(limit)) => Err(format!("the GPU slicer {limit}")),
+            (Sampling::Segments, None) => {
+                Err("the GPU slicer draws planes: choose view- or axis-aligned planes".into())
+            }
+            (Sampling::Planes(slicing), None) => Ok(slicing),
+        })
+    }
+
     /// The `dvrlab render` arguments (after `render`) that reproduce the full frame of this
-    /// state, every toggle included.
-    pub fn command_line(&self, out: &str) -> Vec<String> {
+    /// state at `size`² pixels, every toggle included.
+    pub fn command_line(&self, out: &str, size: u32) -> Vec<String> {
         let s = &self.settings;
         let mut a: Vec<String> = vec![
             "--volume".into(),
@@ -137,7 +182,7 @@ impl ViewState {
             }
             .into(),
         );
-        push("--size", format!("{FULL_SIZE}x{FULL_SIZE}"));
+        push("--size", format!("{size}x{size}"));
         if self.zoom != 1.0 {
             push("--zoom", format!("{}", self.zoom));
         }
@@ -203,7 +248,19 @@ impl ViewState {
             a.push("--classification".into());
             a.push("pre".into());
         }
-        if let Sampling::Planes(slicing) = self.sampling
+        if let Some(Ok(slicing)) = self.gpu_slicing() {
+            a.push("--backend".into());
+            a.push(
+                if slicing == Slicing::ViewAligned {
+                    "gpu-3d"
+                } else {
+                    "gpu-2d"
+                }
+                .into(),
+            );
+            a.push("--slices".into());
+            a.push(format!("{}", self.slices));
+        } else if let Sampling::Planes(slicing) = self.sampling
             && s.mode == Mode::Composite
         {
             a.push("--sampling".into());
@@ -315,13 +372,54 @@ pub fn load(spec: &str) -> Result<Loaded, String> {
     })
 }
 
+/// One image of a frame: its settings and LUT and, when the GPU slicer draws it, the
+/// slicer's settings (else why a GPU state is drawn on the CPU).
+#[derive(Clone)]
+struct Pass {
+    settings: RenderSettings,
+    lut: Arc<Lut>,
+    gpu: Option<Result<Slicing, String>>,
+    slices: u32,
+}
+
+/// A frame to draw: the current state's pass and, in the A/B compare mode, A's.
 struct Job {
     generation: u64,
     field: Arc<ScalarField>,
-    lut: Arc<Lut>,
     camera: Camera,
-    settings: RenderSettings,
     coarse: bool,
+    main: Pass,
+    a: Option<Pass>,
+}
+
+/// Full-quality images to write: one view, or a turntable's views, each with its command.
+struct Export {
+    field: Arc<ScalarField>,
+    views: Vec<(Camera, Pass, PathBuf, String)>,
+    progress: Arc<AtomicUsize>,
+}
+
+enum Task {
+    Frame(Box<Job>),
+    Export(Export),
+}
+
+/// What comes back to the UI thread.
+enum Reply {
+    Frame(Box<Frame>),
+    Exported(Result<String, String>),
+    Loaded(String, Result<Loaded, String>),
+    Picked(Option<PathBuf>),
+}
+
+/// The A/B compare mode's images: A, and the current state B against it.
+pub struct Compare {
+    /// A's image, same camera.
+    pub a: Image,
+    /// |A − B| · [`DIFF_GAIN`].
+    pub difference: Image,
+    /// PSNR of B against A in dB (infinite when equal).
+    pub psnr: f64,
 }
 
 /// A finished frame.
@@ -329,30 +427,196 @@ pub struct Frame {
     generation: u64,
     /// The image.
     pub image: Image,
-    /// What it took.
+    /// What it took (the GPU counts no samples).
     pub stats: RenderStats,
     /// Milliseconds.
     pub ms: f64,
     /// Whether it was a coarse frame.
     pub coarse: bool,
+    /// Which renderer drew it: "CPU", the GPU adapter and slice count, or why the GPU state
+    /// was drawn on the CPU.
+    pub renderer: String,
+    /// The A/B compare mode's A and difference.
+    pub compare: Option<Compare>,
 }
 
-fn run_job(job: Job) -> Frame {
-    let start = Instant::now();
-    let (image, stats) = render(
-        &job.field,
-        job.lut.as_ref(),
-        &job.camera,
-        &job.settings,
-        &|_| {},
-    );
-    Frame {
-        generation: job.generation,
-        image,
-        stats,
-        ms: start.elapsed().as_secs_f64() * 1e3,
-        coarse: job.coarse,
+/// The render worker: the CPU renderer, and the GPU slicer opened on first use.
+#[derive(Default)]
+struct Worker {
+    #[cfg(feature = "gpu")]
+    gpu: GpuSlot,
+}
+
+/// The GPU device and the slicers of the last two (volume, LUT, classification) uploads.
+#[cfg(feature = "gpu")]
+#[derive(Default)]
+struct GpuSlot {
+    /// Opened on first use. Leaked, so that the cached slicers can borrow it for the worker's
+    /// life (one device per viewer).
+    gpu: Option<Result<&'static crate::gpu::Gpu, String>>,
+    slicers: Vec<(
+        Arc<ScalarField>,
+        Arc<Lut>,
+        Classification,
+        crate::gpu::SliceRenderer<'static>,
+    )>,
+}
+
+#[cfg(feature = "gpu")]
+impl GpuSlot {
+    fn draw(
+        &mut self,
+        field: &Arc<ScalarField>,
+        camera: &Camera,
+        pass: &Pass,
+        slicing: Slicing,
+    ) -> Result<(Image, String), String> {
+        use crate::gpu::{Gpu, SliceRenderer, SliceSettings, Target};
+        let gpu = *self
+            .gpu
+            .get_or_insert_with(|| {
+                Gpu::new()
+                    .map(|g| &*Box::leak(Box::new(g)))
+                    .map_err(|e| e.to_string())
+            })
+            .as_ref()
+            .map_err(|e| e.clone())?;
+        let s = &pass.settings;
+        let index = self.slicers.iter().position(|(f, l, c, _)| {
+            Arc::ptr_eq(f, field) && Arc::ptr_eq(l, &pass.lut) && *c == s.classification
+        });
+        let index = match index {
+            Some(i) => i,
+            None => {
+                let slicer = SliceRenderer::new(gpu, field, &pass.lut, s.classification)
+                    .map_err(|e| e.to_string())?;
+                if self.slicers.len() == 2 {
+                    self.slicers.remove(0);
+                }
+                self.slicers
+                    .push((field.clone(), pass.lut.clone(), s.classification, slicer));
+                self.slicers.len() - 1
+            }
+        };
+        let settings = SliceSettings {
+            slicing,
+            slices: pass.slices,
+            filter: s.filter,
+            classification: s.classification,
+            order: s.order,
+            background: s.background,
+            target: Target::Float,
+        };
+        match self.slicers[index].3.render(camera, &settings) {
+            Ok((image, count)) => Ok((image, format!("GPU: {count} slices on {}", gpu.info))),
+            Err(e) => {
+                // A lost or failing device: drop the slicers so the next frame uploads anew.
+                self.slicers.clear();
+                Err(e.to_string())
+            }
+        }
     }
+}
+
+impl Worker {
+    /// Draws one pass: on the GPU if it asks for it and that works, else on the CPU.
+    fn draw(
+        &mut self,
+        field: &Arc<ScalarField>,
+        camera: &Camera,
+        pass: &Pass,
+    ) -> (Image, RenderStats, String) {
+        let mut renderer = "CPU".to_string();
+        match &pass.gpu {
+            #[cfg(feature = "gpu")]
+            Some(Ok(slicing)) => match self.gpu.draw(field, camera, pass, *slicing) {
+                Ok((image, note)) => {
+                    let rays = camera.width as u64 * camera.height as u64;
+                    return (image, RenderStats { rays, samples: 0 }, note);
+                }
+                Err(e) => renderer = format!("CPU (the GPU failed: {e})"),
+            },
+            Some(Err(why)) => renderer = format!("CPU ({why})"),
+            _ => {}
+        }
+        let (image, stats) = render(field, pass.lut.as_ref(), camera, &pass.settings, &|_| {});
+        (image, stats, renderer)
+    }
+
+    fn run(&mut self, task: Task, reply: &mut dyn FnMut(Reply)) {
+        match task {
+            Task::Frame(job) => {
+                let start = Instant::now();
+                let (image, stats, renderer) = self.draw(&job.field, &job.camera, &job.main);
+                let ms = start.elapsed().as_secs_f64() * 1e3;
+                let compare = job.a.map(|a| {
+                    let (a, _, _) = self.draw(&job.field, &job.camera, &a);
+                    Compare {
+                        difference: image.difference(&a, DIFF_GAIN).expect("same camera"),
+                        psnr: image.psnr(&a).expect("same camera"),
+                        a,
+                    }
+                });
+                reply(Reply::Frame(Box::new(Frame {
+                    generation: job.generation,
+                    image,
+                    stats,
+                    ms,
+                    coarse: job.coarse,
+                    renderer,
+                    compare,
+                })));
+            }
+            Task::Export(export) => {
+                let n = export.views.len();
+                let mut result = Ok(());
+                for (camera, pass, path, command) in &export.views {
+                    let (image, _, _) = self.draw(&export.field, camera, pass);
+                    result = image
+                        .save_png(path)
+                        .map_err(|e| format!("cannot write {}: {e}", path.display()))
+                        .and_then(|()| {
+                            let text = format!("{command}\n");
+                            std::fs::write(path.with_extension("txt"), text)
+                                .map_err(|e| format!("cannot write {}: {e}", path.display()))
+                        });
+                    if result.is_err() {
+                        break;
+                    }
+                    export.progress.fetch_add(1, Ordering::Relaxed);
+                }
+                let first = export.views.first().map(|v| v.2.display().to_string());
+                reply(Reply::Exported(result.map(|()| match n {
+                    1 => format!("wrote {} and its command (.txt)", first.unwrap_or_default()),
+                    _ => format!(
+                        "wrote {n} turntable frames from {}, each with its command (.txt)",
+                        first.unwrap_or_default()
+                    ),
+                })));
+            }
+        }
+    }
+}
+
+/// The volume files of `../shared/data` (the course's data, beside the project), sorted;
+/// empty where there is no such folder.
+pub fn data_sets() -> Vec<PathBuf> {
+    let Ok(entries) = std::fs::read_dir("../shared/data") else {
+        return Vec::new();
+    };
+    let mut files: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            let name = p.file_name().map(|n| n.to_string_lossy().to_lowercase());
+            name.is_some_and(|n| {
+                [".nrrd", ".nhdr", ".nii", ".nii.gz"]
+                    .iter()
+                    .any(|ext| n.ends_with(ext))
+            })
+        })
+        .collect();
+    files.sort();
+    files
 }
 
 /// The viewer's state and its render worker.
@@ -366,29 +630,45 @@ pub struct Viewer {
     tf_dragging: Option<usize>,
     tf_log: bool,
     tf_path: String,
-    /// The last load error, shown in the window.
+    /// The last error (a rejected file, a failed write), shown in the window.
     pub error: Option<String>,
+    /// The last export's or load's outcome, shown in the window.
+    pub status: Option<String>,
     path_input: String,
+    /// The volume being loaded off the UI thread.
+    pub loading: Option<String>,
     /// The newest frame shown.
     pub frame: Option<Frame>,
-    texture: Option<egui::TextureHandle>,
+    textures: Vec<egui::TextureHandle>,
     /// Node index of each orthogonal slice view (x, y, z).
     pub slice_index: [usize; 3],
     slice_textures: [Option<(usize, egui::TextureHandle)>; 3],
     /// What the cursor is over in a slice view: the node and its s and data value.
     pub probe: Option<String>,
+    /// The A/B compare mode: A's state (its camera follows the current one), or `None`.
+    pub compare: Option<ViewState>,
+    compare_lut: Option<(TransferFunction, Arc<Lut>)>,
+    /// The ray probe's pixel (in full-frame pixels) and its samples.
+    pub ray_probe: Option<((u32, u32), Vec<ProbeSample>)>,
+    /// The scale of exported PNGs (× the full frame's side).
+    pub export_scale: u32,
+    /// Frames in an exported turntable.
+    pub turntable_frames: u32,
+    export_progress: Option<(Arc<AtomicUsize>, usize)>,
     generation: u64,
-    requested: Option<(ViewState, bool)>,
-    jobs: Option<Sender<Job>>,
-    frames: Option<Receiver<Frame>>,
+    requested: Option<(ViewState, Option<ViewState>, bool)>,
+    tasks: Option<Sender<Task>>,
+    replies: Option<(Sender<Reply>, Receiver<Reply>)>,
+    inline: Worker,
+    repaint: Option<egui::Context>,
     dragging: bool,
     /// Show the frame time and samples per second (off for reproducible snapshots).
     pub show_timing: bool,
 }
 
 impl Viewer {
-    /// A viewer on `spec`; `threaded` renders off the UI thread (false renders inline, for
-    /// tests).
+    /// A viewer on `spec`; `threaded` renders and loads off the UI thread (false does both
+    /// inline, for tests).
     pub fn new(
         spec: &str,
         threaded: bool,
@@ -401,24 +681,34 @@ impl Viewer {
             ..ViewState::default()
         };
         let lut = Arc::new(state.tf.lut(1024));
-        let (jobs, frames) = if threaded {
-            let (job_tx, job_rx) = channel::<Job>();
-            let (frame_tx, frame_rx) = channel::<Frame>();
+        let (tasks, replies) = if threaded {
+            let (task_tx, task_rx) = channel::<Task>();
+            let (reply_tx, reply_rx) = channel::<Reply>();
+            let to_ui = reply_tx.clone();
+            let ctx = repaint.clone();
             std::thread::spawn(move || {
-                while let Ok(mut job) = job_rx.recv() {
-                    // Only the newest request matters.
-                    while let Ok(newer) = job_rx.try_recv() {
-                        job = newer;
+                let mut worker = Worker::default();
+                while let Ok(first) = task_rx.recv() {
+                    // Exports run in order; of the frames only the newest matters.
+                    let mut frame = None;
+                    let mut exports = Vec::new();
+                    for task in std::iter::once(first).chain(task_rx.try_iter()) {
+                        match task {
+                            Task::Frame(job) => frame = Some(job),
+                            export => exports.push(export),
+                        }
                     }
-                    if frame_tx.send(run_job(job)).is_err() {
-                        break;
-                    }
-                    if let Some(ctx) = &repaint {
-                        ctx.request_repaint();
+                    for task in exports.into_iter().chain(frame.map(Task::Frame)) {
+                        worker.run(task, &mut |r| {
+                            let _ = to_ui.send(r);
+                        });
+                        if let Some(ctx) = &ctx {
+                            ctx.request_repaint();
+                        }
                     }
                 }
             });
-            (Some(job_tx), Some(frame_rx))
+            (Some(task_tx), Some((reply_tx, reply_rx)))
         } else {
             (None, None)
         };
@@ -436,16 +726,26 @@ impl Viewer {
             }])
             .expect("one valid point"),
             error: None,
+            status: None,
             path_input: String::new(),
+            loading: None,
             frame: None,
-            texture: None,
+            textures: Vec::new(),
             slice_index,
             slice_textures: [None, None, None],
             probe: None,
+            compare: None,
+            compare_lut: None,
+            ray_probe: None,
+            export_scale: 1,
+            turntable_frames: 36,
+            export_progress: None,
             generation: 0,
             requested: None,
-            jobs,
-            frames,
+            tasks,
+            replies,
+            inline: Worker::default(),
+            repaint,
             dragging: false,
             show_timing: true,
         })
@@ -456,18 +756,108 @@ impl Viewer {
         &self.loaded.summary
     }
 
-    /// Loads another volume; on failure the previous one stays and the error is shown.
+    /// Loads another volume (off the UI thread when threaded); on failure the previous one
+    /// stays and the loader's message is shown.
     pub fn open(&mut self, spec: &str) {
-        match load(spec) {
-            Ok(l) => {
-                self.loaded = l;
-                self.slice_textures = [None, None, None];
-                self.slice_index = self.loaded.field.grid().dims().map(|n| n / 2);
-                self.probe = None;
-                self.state.volume_spec = spec.to_string();
-                self.error = None;
+        match &self.replies {
+            Some((tx, _)) => {
+                let (tx, spec) = (tx.clone(), spec.to_string());
+                let ctx = self.repaint.clone();
+                self.loading = Some(spec.clone());
+                std::thread::spawn(move || {
+                    let loaded = load(&spec);
+                    let _ = tx.send(Reply::Loaded(spec, loaded));
+                    if let Some(ctx) = ctx {
+                        ctx.request_repaint();
+                    }
+                });
             }
-            Err(e) => self.error = Some(e),
+            None => {
+                let loaded = load(spec);
+                self.take(Reply::Loaded(spec.to_string(), loaded));
+            }
+        }
+    }
+
+    /// Asks for a file with the system's dialog (off the UI thread), then opens it.
+    fn pick_file(&mut self) {
+        let Some((tx, _)) = &self.replies else {
+            return;
+        };
+        let tx = tx.clone();
+        let ctx = self.repaint.clone();
+        std::thread::spawn(move || {
+            let picked = rfd::FileDialog::new()
+                .set_title("Open a volume")
+                .add_filter("volumes", &["nrrd", "nhdr", "nii", "gz"])
+                .pick_file();
+            let _ = tx.send(Reply::Picked(picked));
+            if let Some(ctx) = ctx {
+                ctx.request_repaint();
+            }
+        });
+    }
+
+    /// Takes in one reply from the worker or a loader.
+    fn take(&mut self, reply: Reply) {
+        match reply {
+            Reply::Frame(f) => {
+                if self
+                    .frame
+                    .as_ref()
+                    .is_none_or(|old| f.generation >= old.generation)
+                {
+                    self.frame = Some(*f);
+                    self.textures.clear();
+                }
+            }
+            Reply::Exported(result) => {
+                self.export_progress = None;
+                match result {
+                    Ok(message) => self.status = Some(message),
+                    Err(e) => self.error = Some(e),
+                }
+            }
+            Reply::Loaded(spec, result) => {
+                if self.loading.as_ref() == Some(&spec) {
+                    self.loading = None;
+                }
+                match result {
+                    Ok(l) => {
+                        self.loaded = l;
+                        self.slice_textures = [None, None, None];
+                        self.slice_index = self.loaded.field.grid().dims().map(|n| n / 2);
+                        self.probe = None;
+                        self.ray_probe = None;
+                        self.state.volume_spec = spec;
+                        self.error = None;
+                    }
+                    Err(e) => self.error = Some(e),
+                }
+            }
+            Reply::Picked(Some(path)) => self.open(&path.display().to_string()),
+            Reply::Picked(None) => {
+                self.status = Some(
+                    "no file chosen (where no dialog appears, type the path under Volume)"
+                        .into(),
+                )
+            }
+        }
+    }
+
+    /// Runs a task on the worker, or inline when not threaded.
+    fn submit(&mut self, task: Task) {
+        match &self.tasks {
+            Some(tx) => {
+                let _ = tx.send(task);
+            }
+            None => {
+                let mut replies = Vec::new();
+                self.inline.run(task, &mut |r| replies.push(r));
+                for r in replies {
+                    self.take(r);
+                }
+            }
         }
     }
 
@@ -480,16 +870,52 @@ impl Viewer {
         }
     }
 
+    /// Starts the A/B compare mode with A = the current settings (the camera stays shared).
+    pub fn capture_a(&mut self) {
+        self.compare = Some(self.state.clone());
+    }
+
+    /// A state's pass for `camera`: its settings (coarse or not), LUT and GPU choice.
+    fn pass(&self, state: &ViewState, lut: Arc<Lut>, camera: &Camera, coarse: bool) -> Pass {
+        let settings = state.frame_settings(&self.loaded.field, camera, coarse);
+        Pass {
+            settings,
+            lut,
+            gpu: state.gpu_slicing(),
+            slices: settings.planes.map_or(state.slices, |p| p.count),
+        }
+    }
+
+    /// A's state with the current camera and volume.
+    fn a_state(&self) -> Option<ViewState> {
+        self.compare.as_ref().map(|a| ViewState {
+            volume_spec: self.state.volume_spec.clone(),
+            azimuth: self.state.azimuth,
+            elevation: self.state.elevation,
+            axis: self.state.axis,
+            perspective: self.state.perspective,
+            zoom: self.state.zoom,
+            ..a.clone()
+        })
+    }
+
     /// Requests a frame if the state changed (coarse while the camera moves), and takes in
-    /// finished frames.
+    /// finished frames, loads and exports.
     pub fn update_frames(&mut self) {
         self.state.normalize();
         if self.lut_of != self.state.tf {
             self.lut = Arc::new(self.state.tf.lut(1024));
             self.lut_of = self.state.tf.clone();
         }
+        let a_state = self.a_state();
+        if let Some(a) = &a_state
+            && self.compare_lut.as_ref().is_none_or(|(tf, _)| *tf != a.tf)
+        {
+            self.compare_lut = Some((a.tf.clone(), Arc::new(a.tf.lut(1024))));
+        }
         let coarse = self.dragging;
-        if self.requested.as_ref() != Some(&(self.state.clone(), coarse)) {
+        let key = (self.state.clone(), a_state.clone(), coarse);
+        if self.requested.as_ref() != Some(&key) {
             self.generation += 1;
             let size = if coarse {
                 FULL_SIZE / COARSE_FACTOR
@@ -498,40 +924,109 @@ impl Viewer {
             };
             let field = self.loaded.field.clone();
             let camera = self.state.camera(&field, size);
-            let settings = self.state.frame_settings(&field, &camera, coarse);
+            let main = self.pass(&self.state, self.lut.clone(), &camera, coarse);
+            let a = a_state.as_ref().map(|a| {
+                let lut = self.compare_lut.as_ref().expect("made above").1.clone();
+                self.pass(a, lut, &camera, coarse)
+            });
             let job = Job {
                 generation: self.generation,
                 field,
-                lut: self.lut.clone(),
                 camera,
-                settings,
                 coarse,
+                main,
+                a,
             };
-            match &self.jobs {
-                Some(tx) => {
-                    let _ = tx.send(job);
-                }
-                None => self.frame = Some(run_job(job)),
-            }
-            self.requested = Some((self.state.clone(), coarse));
+            self.submit(Task::Frame(Box::new(job)));
+            self.requested = Some(key);
         }
-        if let Some(rx) = &self.frames {
-            while let Ok(f) = rx.try_recv() {
-                if self
-                    .frame
-                    .as_ref()
-                    .is_none_or(|old| f.generation >= old.generation)
-                {
-                    self.frame = Some(f);
-                    self.texture = None;
-                }
-            }
+        let replies: Vec<Reply> = match &self.replies {
+            Some((_, rx)) => rx.try_iter().collect(),
+            None => Vec::new(),
+        };
+        for r in replies {
+            self.take(r);
         }
+        // The ray probe follows the state: one ray, cheap enough for every update.
+        if let Some(((x, y), _)) = self.ray_probe.take() {
+            self.ray_probe = Some(((x, y), self.probe_samples(x, y)));
+        }
+    }
+
+    /// The samples along the full frame's ray through pixel (x, y).
+    fn probe_samples(&self, x: u32, y: u32) -> Vec<ProbeSample> {
+        let field = &self.loaded.field;
+        let camera = self.state.camera(field, FULL_SIZE);
+        let s = &self.state.settings;
+        let offset = s.jitter.map_or(1.0, |seed| jitter_offset(seed, x, y));
+        probe_ray(field, self.lut.as_ref(), &camera.ray(x, y), s, offset)
+    }
+
+    /// Probes the ray through full-frame pixel (x, y) (what a click on the image does).
+    pub fn probe_pixel(&mut self, x: u32, y: u32) {
+        let (x, y) = (x.min(FULL_SIZE - 1), y.min(FULL_SIZE - 1));
+        self.ray_probe = Some(((x, y), self.probe_samples(x, y)));
+    }
+
+    /// Writes the current view at `export_scale` × the full frame's side to `out`, with the
+    /// TF file an edited TF needs and the command that reproduces it (`out` with `.txt`).
+    pub fn export_png(&mut self, out: &str) {
+        let size = FULL_SIZE * self.export_scale.max(1);
+        let state = self.state.clone();
+        self.export(vec![(state, PathBuf::from(out))], size);
+    }
+
+    /// Writes a turntable: `turntable_frames` views orbiting the azimuth from the current
+    /// one, as `dir/frame_000.png`, … with a command per frame.
+    pub fn export_turntable(&mut self, dir: &str) {
+        if let Err(e) = std::fs::create_dir_all(dir) {
+            self.error = Some(format!("cannot create {dir}: {e}"));
+            return;
+        }
+        let n = self.turntable_frames.max(1);
+        let views = (0..n)
+            .map(|i| {
+                let mut state = self.state.clone();
+                state.axis = None;
+                state.azimuth = (self.state.azimuth + 360.0 * i as f32 / n as f32 + 180.0)
+                    .rem_euclid(360.0)
+                    - 180.0;
+                (state, Path::new(dir).join(format!("frame_{i:03}.png")))
+            })
+            .collect();
+        self.export(views, FULL_SIZE * self.export_scale.max(1));
+    }
+
+    fn export(&mut self, states: Vec<(ViewState, PathBuf)>, size: u32) {
+        let field = self.loaded.field.clone();
+        let mut views = Vec::new();
+        for (state, path) in states {
+            let out = path.display().to_string();
+            if let Some((tf_path, text)) = state.tf_export(&out)
+                && let Err(e) = std::fs::write(&tf_path, text)
+            {
+                self.error = Some(format!("cannot write {}: {e}", tf_path.display()));
+                return;
+            }
+            let camera = state.camera(&field, size);
+            let pass = self.pass(&state, self.lut.clone(), &camera, false);
+            let command = format!("dvrlab render {}", state.command_line(&out, size).join(" "));
+            views.push((camera, pass, path, command));
+        }
+        let progress = Arc::new(AtomicUsize::new(0));
+        self.export_progress = Some((progress.clone(), views.len()));
+        self.status = None;
+        self.submit(Task::Export(Export {
+            field,
+            views,
+            progress,
+        }));
     }
 
     /// The whole window: the lesson panel on the left, the rendering in the middle.
     pub fn ui(&mut self, ui: &mut egui::Ui) {
         self.update_frames();
+        egui::Panel::top("menu").show(ui, |ui| self.menu(ui));
         egui::Panel::left("lessons")
             .resizable(true)
             .default_size(340.0)
@@ -543,13 +1038,61 @@ impl Viewer {
             .default_size(200.0)
             .show(ui, |ui| self.slice_views(ui));
         egui::CentralPanel::default().show(ui, |ui| self.view(ui));
+        let ctx = ui.ctx().clone();
+        self.ray_probe_window(&ctx);
+    }
+
+    /// The menu bar: File → Open… (the system's dialog), the course's data sets, the
+    /// synthetic volumes, Save PNG and Quit; a spinner while a volume loads.
+    fn menu(&mut self, ui: &mut egui::Ui) {
+        egui::MenuBar::new().ui(ui, |ui| {
+            ui.menu_button("File", |ui| {
+                if ui.button("Open…").clicked() {
+                    self.pick_file();
+                    ui.close();
+                }
+                ui.menu_button("Data sets (../shared/data)", |ui| {
+                    let sets = data_sets();
+                    if sets.is_empty() {
+                        ui.label("no ../shared/data folder beside this one");
+                    }
+                    for path in sets {
+                        let name = path.file_name().unwrap_or_default().to_string_lossy();
+                        if ui.button(name).clicked() {
+                            self.open(&path.display().to_string());
+                            ui.close();
+                        }
+                    }
+                });
+                ui.menu_button("Synthetic", |ui| {
+                    for spec in SYNTHETIC {
+                        if ui.button(spec).clicked() {
+                            self.open(spec);
+                            ui.close();
+                        }
+                    }
+                });
+                ui.separator();
+                if ui.button("Save PNG").clicked() {
+                    self.export_png(EXPORT_PNG);
+                    ui.close();
+                }
+                if ui.button("Quit").clicked() {
+                    ui.send_viewport_cmd(egui::ViewportCommand::Close);
+                }
+            });
+            if let Some(spec) = &self.loading {
+                ui.spinner();
+                ui.label(format!("loading {spec}…"));
+            }
+        });
     }
 
     fn panel(&mut self, ui: &mut egui::Ui) {
         ui.heading("dvrlab");
         ui.label("Volume");
         ui.horizontal(|ui| {
-            for spec in ["marschner-lobb:41", "marschner-lobb:81", "sphere:64"] {
+            for spec in SYNTHETIC {
                 if ui
                     .selectable_label(self.state.volume_spec == spec, spec)
                     .clicked()
@@ -603,7 +1146,9 @@ impl Viewer {
             }
         });
         ui.separator();
-        self.export(ui);
+        self.compare_panel(ui);
+        ui.separator();
+        self.export_panel(ui);
         ui.separator();
         for lesson in LESSONS {
             let title = format!("{}. {}", lesson.number, lesson.title);
@@ -781,25 +1326,77 @@ impl Viewer {
         });
     }
 
-    /// Export: the current full frame as a PNG, and the `dvrlab render` command that
-    /// reproduces it.
-    fn export(&mut self, ui: &mut egui::Ui) {
-        let out = "dvrlab-view.png";
-        let command = format!("dvrlab render {}", self.state.command_line(out).join(" "));
+    /// A/B compare: capture the current settings as A, change them (B), and see both with
+    /// the difference image and the PSNR; the camera is shared.
+    fn compare_panel(&mut self, ui: &mut egui::Ui) {
+        ui.label("A/B compare");
         ui.horizontal(|ui| {
-            if ui.button("Save PNG").clicked()
-                && let Some(frame) = self.frame.as_ref().filter(|f| !f.coarse)
-            {
-                self.error = frame
-                    .image
-                    .save_png(Path::new(out))
-                    .err()
-                    .map(|e| format!("cannot write {out}: {e}"));
+            let mut on = self.compare.is_some();
+            if ui.checkbox(&mut on, "compare A/B").changed() {
+                if on {
+                    self.capture_a();
+                } else {
+                    self.compare = None;
+                }
+            }
+            if self.compare.is_some() {
+                if ui.button("set A to current").clicked() {
+                    self.capture_a();
+                }
+                if ui.button("swap A/B").clicked() {
+                    self.swap_ab();
+                }
+            }
+        });
+        if self.compare.is_some() {
+            ui.small("A: the captured settings; B: the current ones; one camera.");
+        }
+    }
+
+    /// Exchanges A and B's settings (the camera stays).
+    pub fn swap_ab(&mut self) {
+        if let Some(a) = self.a_state() {
+            self.compare = Some(self.state.clone());
+            self.state = a;
+        }
+    }
+
+    /// Export: the current view as a PNG (at 1, 2 or 4 times the frame's side), a turntable
+    /// of numbered PNGs, and the `dvrlab render` command that reproduces the PNG.
+    fn export_panel(&mut self, ui: &mut egui::Ui) {
+        let size = FULL_SIZE * self.export_scale;
+        let command = format!(
+            "dvrlab render {}",
+            self.state.command_line(EXPORT_PNG, size).join(" ")
+        );
+        ui.horizontal(|ui| {
+            egui::ComboBox::from_label("size")
+                .selected_text(format!("{size}²"))
+                .show_ui(ui, |ui| {
+                    for k in [1, 2, 4] {
+                        let px = FULL_SIZE * k;
+                        ui.selectable_value(&mut self.export_scale, k, format!("{px}²"));
+                    }
+                });
+            if ui.button("Save PNG").clicked() {
+                self.export_png(EXPORT_PNG);
             }
             if ui.button("Copy command").clicked() {
                 ui.ctx().copy_text(command.clone());
             }
         });
+        ui.horizontal(|ui| {
+            ui.add(egui::Slider::new(&mut self.turntable_frames, 4..=120).text("frames"));
+            if ui.button("Turntable").clicked() {
+                self.export_turntable(EXPORT_TURNTABLE);
+            }
+        });
+        if let Some((done, n)) = &self.export_progress {
+            ui.label(format!("exporting {}/{n}…", done.load(Ordering::Relaxed)));
+        }
+        if let Some(status) = &self.status {
+            ui.small(status.clone());
+        }
         ui.add(egui::Label::new(egui::RichText::new(&command).monospace().small()).wrap());
     }
 
@@ -942,7 +1539,7 @@ impl Viewer {
             }
             Stage::Hardware => {
                 let sampling = &mut self.state.sampling;
-                ui.label("CPU sampling (the GPU backends are in the CLI for now)");
+                ui.label("Sampling");
                 ui.radio_value(sampling, Sampling::Segments, "segments along rays");
                 ui.radio_value(
                     sampling,
@@ -955,6 +1552,17 @@ impl Viewer {
                     "axis-aligned planes (as 2-D slicing)",
                 );
                 ui.add(egui::Slider::new(&mut self.state.slices, 2..=1024).text("slices"));
+                ui.label("Renderer");
+                ui.horizontal(|ui| {
+                    ui.radio_value(&mut self.state.backend, Backend::Cpu, "CPU");
+                    ui.radio_value(&mut self.state.backend, Backend::Gpu, "GPU (wgpu slicing)");
+                });
+                if let Some(Err(why)) = self.state.gpu_slicing() {
+                    ui.colored_label(
+                        egui::Color32::from_rgb(230, 160, 40),
+                        format!("drawn on the CPU: {why}"),
+                    );
+                }
             }
         }
     }
@@ -1096,51 +1704,193 @@ impl Viewer {
         }
     }
 
+    /// The rendering: B (the current state) with its overlay, and in the A/B compare mode A
+    /// beside it and the difference below, with the PSNR. Drag orbits (coarse frames while
+    /// moving), the wheel zooms, a click probes the ray through the pixel.
     fn view(&mut self, ui: &mut egui::Ui) {
-        if let Some(frame) = &self.frame {
-            let rgb = frame.image.to_rgb8();
-            let texture = self.texture.get_or_insert_with(|| {
-                let img = egui::ColorImage::from_rgb(
-                    [rgb.width() as usize, rgb.height() as usize],
-                    rgb.as_raw(),
-                );
-                ui.ctx()
-                    .load_texture("render", img, egui::TextureOptions::LINEAR)
-            });
-            let kind = if frame.coarse { "coarse" } else { "full" };
-            if self.show_timing {
-                ui.label(format!(
-                    "{kind} frame: {:.0} ms, {:.2e} samples/s",
-                    frame.ms,
-                    frame.stats.samples as f64 / (frame.ms / 1e3).max(1e-9)
-                ));
-            } else {
-                ui.label(format!("{kind} frame: {} samples", frame.stats.samples));
-            }
-            let side = ui.available_width().min(ui.available_height()).max(64.0);
-            let response = ui.add(
-                egui::Image::new((texture.id(), egui::vec2(side, side)))
-                    .sense(egui::Sense::drag()),
-            );
-            self.overlay(ui, response.rect);
-            // Drag orbits (a coarse frame while moving), the wheel zooms.
-            self.dragging = response.dragged();
-            if response.dragged() {
-                let d = response.drag_delta();
-                self.state.axis = None;
-                self.state.azimuth =
-                    (self.state.azimuth - d.x * 0.4 + 180.0).rem_euclid(360.0) - 180.0;
-                self.state.elevation = (self.state.elevation + d.y * 0.4).clamp(-90.0, 90.0);
-            }
-            if response.hovered() {
-                let scroll = ui.input(|i| i.smooth_scroll_delta.y);
-                if scroll != 0.0 {
-                    self.state.zoom =
-                        (self.state.zoom * (1.0 + scroll * 0.002)).clamp(1.0, 8.0);
-                }
-            }
-        } else {
+        let Some(frame) = &self.frame else {
             ui.label("rendering…");
+            return;
+        };
+        if self.textures.is_empty() {
+            let mut images = vec![&frame.image];
+            if let Some(c) = &frame.compare {
+                images.extend([&c.a, &c.difference]);
+            }
+            self.textures = images
+                .iter()
+                .enumerate()
+                .map(|(i, image)| {
+                    let rgb = image.to_rgb8();
+                    let img = egui::ColorImage::from_rgb(
+                        [rgb.width() as usize, rgb.height() as usize],
+                        rgb.as_raw(),
+                    );
+                    ui.ctx().load_texture(
+                        format!("render-{i}"),
+                        img,
+                        egui::TextureOptions::LINEAR,
+                    )
+                })
+                .collect();
+        }
+        let kind = if frame.coarse { "coarse" } else { "full" };
+        let gpu = frame.renderer.starts_with("GPU");
+        let speed = if gpu || !self.show_timing {
+            format!("{} samples", frame.stats.samples)
+        } else {
+            let per_s = frame.stats.samples as f64 / (frame.ms / 1e3).max(1e-9);
+            format!("{per_s:.2e} samples/s")
+        };
+        if self.show_timing {
+            ui.label(format!("{kind} frame: {:.0} ms, {speed}", frame.ms));
+        } else {
+            ui.label(format!("{kind} frame: {speed}"));
+        }
+        ui.small(format!("renderer: {}", frame.renderer));
+        let compare = frame.compare.as_ref().map(|c| c.psnr);
+        if let Some(psnr) = compare {
+            ui.label(format!(
+                "PSNR of B against A: {psnr:.2} dB; difference ×{DIFF_GAIN}"
+            ));
+        }
+        let ids: Vec<egui::TextureId> = self.textures.iter().map(|t| t.id()).collect();
+        let avail = ui.available_size();
+        let response = if compare.is_some() {
+            let side = (avail.x / 2.0 - 8.0).min(avail.y / 2.0 - 16.0).max(48.0);
+            let size = egui::vec2(side, side);
+            let b = ui
+                .horizontal(|ui| {
+                    let b = ui.vertical(|ui| {
+                        ui.label("B (current)");
+                        ui.add(
+                            egui::Image::new((ids[0], size))
+                                .sense(egui::Sense::click_and_drag()),
+                        )
+                    });
+                    ui.vertical(|ui| {
+                        ui.label("A (captured)");
+                        ui.add(egui::Image::new((ids[1], size)));
+                    });
+                    b.inner
+                })
+                .inner;
+            ui.label(format!("|A − B| × {DIFF_GAIN}"));
+            ui.add(egui::Image::new((ids[2], size * 0.75)));
+            b
+        } else {
+            let side = avail.x.min(avail.y).max(64.0);
+            ui.add(
+                egui::Image::new((ids[0], egui::vec2(side, side)))
+                    .sense(egui::Sense::click_and_drag()),
+            )
+        };
+        response.widget_info(|| {
+            egui::WidgetInfo::labeled(egui::Role::Image, true, "rendered view")
+        });
+        let rect = response.rect;
+        self.overlay(ui, rect);
+        // Drag orbits (a coarse frame while moving), the wheel zooms, a click probes.
+        self.dragging = response.dragged();
+        if response.dragged() {
+            let d = response.drag_delta();
+            self.state.axis = None;
+            self.state.azimuth =
+                (self.state.azimuth - d.x * 0.4 + 180.0).rem_euclid(360.0) - 180.0;
+            self.state.elevation = (self.state.elevation + d.y * 0.4).clamp(-90.0, 90.0);
+        }
+        if response.clicked()
+            && let Some(pos) = response.interact_pointer_pos()
+        {
+            let to_px = |v: f32| (v * FULL_SIZE as f32).clamp(0.0, FULL_SIZE as f32 - 1.0);
+            let x = to_px((pos.x - rect.left()) / rect.width());
+            let y = to_px((pos.y - rect.top()) / rect.height());
+            self.probe_pixel(x as u32, y as u32);
+        }
+        if let Some(((x, y), _)) = &self.ray_probe {
+            let scale = rect.width() / FULL_SIZE as f32;
+            let p = rect.min + egui::vec2((*x as f32 + 0.5) * scale, (*y as f32 + 0.5) * scale);
+            let stroke = egui::Stroke::new(1.5, egui::Color32::from_rgb(255, 200, 0));
+            ui.painter().circle_stroke(p, 5.0, stroke);
+        }
+        if response.hovered() {
+            let scroll = ui.input(|i| i.smooth_scroll_delta.y);
+            if scroll != 0.0 {
+                self.state.zoom = (self.state.zoom * (1.0 + scroll * 0.002)).clamp(1.0, 8.0);
+            }
+        }
+    }
+
+    /// The ray probe: s(t), each sample's opacity α_Δ, and the accumulated colour C and opacity
+    /// A along the clicked pixel's ray.
+    fn ray_probe_window(&mut self, ctx: &egui::Context) {
+        use egui_plot::{Legend, Line, Plot, PlotPoints};
+        let Some(((x, y), samples)) = &self.ray_probe else {
+            return;
+        };
+        let mut open = true;
+        let background = self.state.settings.background;
+        // Bottom right, over the slice views' corner, clear of the panel and the image's centre.
+        let corner = ctx.content_rect().right_bottom() - egui::vec2(12.0, 12.0);
+        egui::Window::new("ray probe")
+            .open(&mut open)
+            .pivot(egui::Align2::RIGHT_BOTTOM)
+            .default_pos(corner)
+            .default_width(460.0)
+            .show(ctx, |ui| {
+                ui.label(format!(
+                    "pixel ({x}, {y}): {} samples, composited front to back without early termination",
+                    samples.len()
+                ));
+                if self.state.settings.mode != Mode::Composite {
+                    ui.small(format!(
+                        "(the view shows {}; the probe plots the composite integral)",
+                        self.state.settings.mode.name()
+                    ));
+                }
+                let line = |name: &str, f: fn(&ProbeSample) -> f32, colour: egui::Color32| {
+                    let points: PlotPoints = samples
+                        .iter()
+                        .filter(|p| f(p).is_finite())
+                        .map(|p| [p.t as f64, f(p) as f64])
+                        .collect();
+                    Line::new(name.to_string(), points).color(colour)
+                };
+                Plot::new("ray probe plot")
+                    .height(220.0)
+                    .legend(Legend::default())
+                    .x_axis_label("t (world units)")
+                    .show(ui, |plot| {
+                        let grey = egui::Color32::from_gray(200);
+                        plot.line(line("s(t)", |p| p.s, grey));
+                        let orange = egui::Color32::from_rgb(240, 150, 40);
+                        plot.line(line("sample α_Δ", |p| p.alpha, orange));
+                        plot.line(line("accumulated A", |p| p.opacity, egui::Color32::WHITE));
+                        let (r, g, b) = (
+                            egui::Color32::from_rgb(230, 70, 70),
+                            egui::Color32::from_rgb(70, 200, 70),
+                            egui::Color32::from_rgb(80, 120, 240),
+                        );
+                        plot.line(line("accumulated C (r)", |p| p.colour.x, r));
+                        plot.line(line("accumulated C (g)", |p| p.colour.y, g));
+                        plot.line(line("accumulated C (b)", |p| p.colour.z, b));
+                    });
+                if let Some(last) = samples.last() {
+                    let c = last.colour + (1.0 - last.opacity) * background;
+                    ui.label(format!(
+                        "C + (1 − A)·I₀ = ({:.3}, {:.3}, {:.3}), A = {:.3}",
+                        c.x, c.y, c.z, last.opacity
+                    ));
+                }
+                let dropped = samples.iter().filter(|p| p.no_normal).count();
+                if dropped > 0 {
+                    ui.small(format!(
+                        "{dropped} samples had no normal (the zero-gradient guard is off)"
+                    ));
+                }
+            });
+        if !open {
+            self.ray_probe = None;
         }
     }
 }

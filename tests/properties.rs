@@ -654,6 +654,46 @@ proptest! {
     }
 }
 
+proptest! {
+    #![proptest_config(config())]
+
+    /// The viewer's ray probe walks the ray caster's segments: its last sample's
+    /// C + (1 − A)·I₀ is `cast_ray`'s colour without early termination (1e-6: the same f32
+    /// operations in the same order, so only the final sum's rounding may differ), A never
+    /// decreases and stays in [0, 1], and every α_Δ lies in [0, 1].
+    #[test]
+    fn ray_probe_ends_in_the_pixel(field in small_field(), i0 in prop::array::uniform3(0.0f32..=1.0), step in 0.1f32..2.0, px in 0u32..9, py in 0u32..7) {
+        use dvrlab::render::{cast_ray, probe_ray};
+        let g = field.grid();
+        let cam = Camera::fit(
+            View::Orbit { azimuth: 37.0, elevation: 23.0 },
+            Projection::Perspective,
+            g.box_max(),
+            g.spacing(),
+            9,
+            7,
+        );
+        let settings = RenderSettings { background: Vec3::from_array(i0), step, ..mode(Mode::Composite) };
+        let tf = preset("spectrum").unwrap();
+        let ray = cam.ray(px, py);
+        let samples = probe_ray(&field, &tf, &ray, &settings, 1.0);
+        let pixel = cast_ray(&field, &tf, &ray, &settings, 1.0);
+        match samples.last() {
+            None => prop_assert_eq!(pixel.colour, settings.background),
+            Some(last) => {
+                let c = last.colour + (1.0 - last.opacity) * settings.background;
+                prop_assert!((c - pixel.colour).abs().max_element() < 1e-6, "{c} vs {}", pixel.colour);
+                prop_assert_eq!(samples.len() as u32, pixel.samples);
+            }
+        }
+        let mut a = 0.0;
+        for p in &samples {
+            prop_assert!(p.opacity >= a && p.opacity <= 1.0 && (0.0..=1.0).contains(&p.alpha));
+            a = p.opacity;
+        }
+    }
+}
+
 /// Turning the scalar modes' TF colouring on shows the TF's colour at the result.
 #[test]
 fn scalar_modes_colour_by_tf_when_asked() {

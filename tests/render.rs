@@ -600,3 +600,34 @@ fn golden_marschner_lobb_mip_jittered() {
     .0;
     assert_golden("marschner-lobb-mip-jittered", &img);
 }
+
+/// PSNR's closed forms: identical images are infinitely close, a constant offset of 0.1 in
+/// every channel has MSE 0.01 and so 20 dB (1e-5: 0.35 − 0.25 is 0.1 only to f32 precision), values
+/// are clamped to [0, 1] as the PNG shows them, and mismatched sizes are `None`.
+#[test]
+fn psnr_and_difference_images() {
+    let grey = |v: f32, w: u32| Image {
+        width: w,
+        height: 2,
+        pixels: vec![Vec3::splat(v); (w * 2) as usize],
+    };
+    let (a, b) = (grey(0.25, 3), grey(0.35, 3));
+    assert_eq!(a.psnr(&a), Some(f64::INFINITY));
+    let psnr = a.psnr(&b).unwrap();
+    assert!((psnr - 20.0).abs() < 1e-5, "{psnr}");
+    assert_eq!(grey(1.0, 3).psnr(&grey(7.0, 3)), Some(f64::INFINITY));
+    assert_eq!(a.psnr(&grey(0.25, 4)), None);
+    let d = a.difference(&b, 4.0).unwrap();
+    assert!(
+        d.pixels
+            .iter()
+            .all(|p| (*p - Vec3::splat(0.4)).abs().max_element() < 1e-6)
+    );
+    assert!(
+        a.difference(&grey(0.0, 3), 10.0)
+            .unwrap()
+            .pixels
+            .iter()
+            .all(|p| *p == Vec3::ONE)
+    );
+}

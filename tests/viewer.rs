@@ -2,7 +2,7 @@
 //! toggles change the image, a rejected file keeps the previous volume, and a snapshot of the
 //! window on Mesa's lavapipe (the renderer the snapshot was recorded on; other GPUs' text
 //! rasterisation differs, so the snapshot is compared only where lavapipe is the adapter).
-#![cfg(feature = "viewer")]
+#![cfg(all(feature = "viewer", feature = "gpu"))]
 
 use dvrlab::lessons::LESSONS;
 use dvrlab::viewer::Viewer;
@@ -71,22 +71,8 @@ fn a_rejected_file_keeps_the_volume_and_shows_the_error() {
 /// the reason) where the adapter is not lavapipe, unless DVRLAB_REQUIRE_GPU=1 demands one.
 #[test]
 fn snapshot_of_the_main_window() {
-    let gpu = dvrlab::gpu::Gpu::new();
-    let require = std::env::var_os("DVRLAB_REQUIRE_GPU").is_some_and(|v| v == "1");
-    match &gpu {
-        Ok(g) if g.info.contains("llvmpipe") => {}
-        Ok(g) if !require => {
-            return eprintln!(
-                "skipped: snapshots are recorded on lavapipe, not {}",
-                g.info
-            );
-        }
-        Err(e) if !require => return eprintln!("skipped: {e}"),
-        Ok(g) => panic!(
-            "DVRLAB_REQUIRE_GPU=1 but the adapter is {}, not lavapipe",
-            g.info
-        ),
-        Err(e) => panic!("DVRLAB_REQUIRE_GPU=1 but {e}"),
+    if !lavapipe_or_skip() {
+        return;
     }
     let mut h = Harness::builder()
         .with_size(egui::vec2(1100.0, 760.0))
@@ -94,6 +80,39 @@ fn snapshot_of_the_main_window() {
         .build_ui_state(|ui, v: &mut Viewer| v.ui(ui), viewer());
     h.run();
     h.snapshot("viewer-main");
+    // The A/B compare mode with a 16× coarser B, and the ray probe of a click on B.
+    h.state_mut().capture_a();
+    h.state_mut().state.settings.step = 8.0;
+    h.run();
+    h.get_by_label("rendered view").click();
+    h.run();
+    h.snapshot("viewer-compare-probe");
+}
+
+/// Whether the adapter is lavapipe, the renderer the snapshots were recorded on; prints why
+/// not and returns false, or panics where DVRLAB_REQUIRE_GPU=1 demands lavapipe.
+fn lavapipe_or_skip() -> bool {
+    let gpu = dvrlab::gpu::Gpu::new();
+    let require = std::env::var_os("DVRLAB_REQUIRE_GPU").is_some_and(|v| v == "1");
+    match &gpu {
+        Ok(g) if g.info.contains("llvmpipe") => true,
+        Ok(g) if !require => {
+            eprintln!(
+                "skipped: snapshots are recorded on lavapipe, not {}",
+                g.info
+            );
+            false
+        }
+        Err(e) if !require => {
+            eprintln!("skipped: {e}");
+            false
+        }
+        Ok(g) => panic!(
+            "DVRLAB_REQUIRE_GPU=1 but the adapter is {}, not lavapipe",
+            g.info
+        ),
+        Err(e) => panic!("DVRLAB_REQUIRE_GPU=1 but {e}"),
+    }
 }
 
 /// The exported command line reproduces the viewer's full frame exactly (±1/255 for the PNG
@@ -147,7 +166,10 @@ fn exported_command_line_reproduces_the_frame() {
         let frame = v.frame.as_ref().unwrap().image.to_rgb8();
         let out = dir.path().join(format!("cli{i}.png"));
         let mut args = vec!["render".to_string(), "--quiet".to_string()];
-        args.extend(v.state.command_line(out.to_str().unwrap()));
+        args.extend(
+            v.state
+                .command_line(out.to_str().unwrap(), dvrlab::viewer::FULL_SIZE),
+        );
         let run = std::process::Command::new(env!("CARGO_BIN_EXE_dvrlab"))
             .args(&args)
             .output()
@@ -230,4 +252,195 @@ fn the_tf_editor_moves_points() {
     );
     assert!(first.s < 0.01, "s = {}", first.s);
     assert_eq!(h.state().state.tf_name, "custom");
+}
+
+/// Each lesson's panel opened, as recorded on lavapipe (see `snapshot_of_the_main_window`).
+#[test]
+fn snapshots_of_each_lesson_panel() {
+    if !lavapipe_or_skip() {
+        return;
+    }
+    let mut results = egui_kittest::SnapshotResults::new();
+    for l in LESSONS {
+        let mut h = Harness::builder()
+            .with_size(egui::vec2(1100.0, 900.0))
+            .wgpu()
+            .build_ui_state(|ui, v: &mut Viewer| v.ui(ui), viewer());
+        h.run();
+        if l.number != 1 {
+            // Lesson 1 starts open; close it so that the lesson shown has the room.
+            let first = &LESSONS[0];
+            h.get_by_label(&format!("{}. {}", first.number, first.title))
+                .click();
+            h.run();
+            h.get_by_label(&format!("{}. {}", l.number, l.title))
+                .click();
+            h.run();
+        }
+        h.snapshot(format!("viewer-lesson{:02}", l.number));
+        results.extend_harness(&mut h);
+    }
+    results.unwrap();
+}
+
+/// The A/B compare mode: identical settings are infinitely close; a 20× coarser step in B
+/// lowers the PSNR to a finite value and lights the difference image; swapping exchanges the
+/// settings.
+#[test]
+fn compare_mode_shows_the_difference_and_psnr() {
+    let mut v = viewer();
+    v.capture_a();
+    v.update_frames();
+    let c = v
+        .frame
+        .as_ref()
+        .unwrap()
+        .compare
+        .as_ref()
+        .expect("compare frame");
+    assert_eq!(c.psnr, f64::INFINITY);
+    assert!(c.difference.pixels.iter().all(|p| *p == glam::Vec3::ZERO));
+    v.state.settings.step = 8.0;
+    v.update_frames();
+    let c = v.frame.as_ref().unwrap().compare.as_ref().unwrap();
+    assert!(c.psnr.is_finite() && c.psnr < 40.0, "PSNR {}", c.psnr);
+    let lit = c
+        .difference
+        .pixels
+        .iter()
+        .filter(|p| p.max_element() > 0.05)
+        .count();
+    assert!(lit > 500, "{lit} difference pixels");
+    v.swap_ab();
+    assert_eq!(v.state.settings.step, 0.5);
+    assert_eq!(v.compare.as_ref().unwrap().settings.step, 8.0);
+    let mut h = harness(v);
+    h.run();
+    assert!(h.query_by_label_contains("PSNR of B against A").is_some());
+}
+
+/// A click on the rendered view probes the ray through that pixel and opens the plot window;
+/// its last sample composes to the pixel the frame shows (the frame uses early termination at
+/// 0.99, so within 0.01 + 1/255 per channel).
+#[test]
+fn clicking_the_view_probes_the_ray() {
+    let mut h = harness(viewer());
+    h.run();
+    h.get_by_label("rendered view").click();
+    h.run();
+    let ((x, y), samples) = h.state().ray_probe.clone().expect("a probe");
+    assert!(samples.len() > 10, "{} samples", samples.len());
+    assert!(h.query_by_label("ray probe").is_some(), "no probe window");
+    let last = samples.last().unwrap();
+    let pixel = h.state().frame.as_ref().unwrap().image.get(x, y);
+    let c = last.colour; // black background
+    assert!(
+        (c - pixel).abs().max_element() < 0.01 + 1.0 / 255.0,
+        "{c} vs {pixel}"
+    );
+    assert!(
+        last.opacity > 0.1,
+        "the centre ray sees the volume (A = {})",
+        last.opacity
+    );
+}
+
+/// Export writes the PNG at 1× and 2× the frame's side, with the command that reproduces it;
+/// a turntable writes numbered frames that differ.
+#[test]
+fn export_writes_pngs_commands_and_turntables() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut v = viewer();
+    v.export_scale = 2;
+    let out = dir.path().join("view.png");
+    v.export_png(out.to_str().unwrap());
+    assert_eq!(v.error, None);
+    let png = image::open(&out).unwrap().to_rgb8();
+    assert_eq!(png.dimensions(), (1024, 1024));
+    let command = std::fs::read_to_string(dir.path().join("view.txt")).unwrap();
+    assert!(command.contains("--size 1024x1024"), "{command}");
+    v.turntable_frames = 4;
+    let tt = dir.path().join("turntable");
+    v.export_turntable(tt.to_str().unwrap());
+    assert_eq!(v.error, None, "{:?}", v.status);
+    let frames: Vec<_> = (0..4)
+        .map(|i| {
+            image::open(tt.join(format!("frame_{i:03}.png")))
+                .unwrap()
+                .to_rgb8()
+        })
+        .collect();
+    assert!(frames[0] != frames[1] && frames[1] != frames[2]);
+    assert!(tt.join("frame_003.txt").exists());
+}
+
+/// The threaded viewer loads off the UI thread: `open` returns at once with the load pending,
+/// and the volume arrives through the worker's replies (polled here for up to a minute).
+#[test]
+fn loads_run_off_the_ui_thread() {
+    let mut v = Viewer::new("marschner-lobb:21", true, None).unwrap();
+    v.open("sphere:64");
+    assert_eq!(v.loading.as_deref(), Some("sphere:64"));
+    let start = std::time::Instant::now();
+    while v.loading.is_some() && start.elapsed().as_secs() < 60 {
+        v.update_frames();
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    assert_eq!(v.state.volume_spec, "sphere:64");
+    assert!(v.summary().starts_with("64×64×64"), "{}", v.summary());
+}
+
+/// The GPU backend in the viewer: a view-aligned state drawn by the slicer matches the CPU's
+/// plane sampling of the same planes (mean ≤ 0.25/255 and p99 ≤ 1.5/255: tests/gpu.rs's
+/// bounds, the same float paths); a state the slicer cannot draw (shading) falls back to the
+/// CPU and says why. Skipped without an adapter unless DVRLAB_REQUIRE_GPU=1.
+#[test]
+fn gpu_backend_in_the_viewer() {
+    use dvrlab::viewer::{Backend, Sampling};
+    if let Err(e) = dvrlab::gpu::Gpu::new() {
+        if std::env::var_os("DVRLAB_REQUIRE_GPU").is_some_and(|v| v == "1") {
+            panic!("DVRLAB_REQUIRE_GPU=1 but {e}");
+        }
+        return eprintln!("skipped: {e}");
+    }
+    let mut v = viewer();
+    v.state.sampling = Sampling::Planes(dvrlab::slicing::Slicing::ViewAligned);
+    v.state.slices = 64;
+    v.update_frames();
+    let cpu = v.frame.as_ref().unwrap().image.to_rgb8();
+    assert_eq!(v.frame.as_ref().unwrap().renderer, "CPU");
+    v.state.backend = Backend::Gpu;
+    v.update_frames();
+    let frame = v.frame.as_ref().unwrap();
+    assert!(
+        frame.renderer.starts_with("GPU: 64 slices"),
+        "{}",
+        frame.renderer
+    );
+    let gpu = frame.image.to_rgb8();
+    let mut d: Vec<u8> = cpu
+        .pixels()
+        .zip(gpu.pixels())
+        .flat_map(|(a, b)| (0..3).map(move |c| a[c].abs_diff(b[c])))
+        .collect();
+    let mean = d.iter().map(|&x| x as f64).sum::<f64>() / d.len() as f64;
+    d.sort_unstable();
+    let p99 = d[d.len() * 99 / 100];
+    assert!(mean <= 0.25 && p99 <= 1, "mean {mean}, p99 {p99}");
+    assert!(cpu.pixels().any(|p| p[0] > 32), "a black frame");
+    let command = v.state.command_line("x.png", 512).join(" ");
+    assert!(
+        command.contains("--backend gpu-3d --slices 64"),
+        "{command}"
+    );
+    v.state.settings.shading = Some(dvrlab::render::Shading {
+        phong: dvrlab::illumination::Phong::default(),
+        light: dvrlab::illumination::Light::Headlight,
+    });
+    v.update_frames();
+    let renderer = &v.frame.as_ref().unwrap().renderer;
+    assert!(
+        renderer.starts_with("CPU (the GPU slicer renders composite"),
+        "{renderer}"
+    );
 }
