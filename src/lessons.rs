@@ -175,6 +175,10 @@ pub const LESSONS: &[Lesson] = &[
                 label: "Zero-gradient guard",
                 flag: "--no-gradient-guard",
             },
+            Toggle {
+                label: "Highlight the pixels the guard saved",
+                flag: "--highlight-guarded",
+            },
         ],
     },
     Lesson {

@@ -196,6 +196,9 @@ struct RenderArgs {
     /// painted magenta (what the guard prevents; never NaN).
     #[arg(long)]
     no_gradient_guard: bool,
+    /// With the guard on, tint the pixels it saved halfway to magenta (where it acted).
+    #[arg(long)]
+    highlight_guarded: bool,
     /// Scale opacity by min(1, ‖∇s‖·Δ₀ / G): boundaries stand out, plateaus fade (off by default).
     #[arg(long)]
     gradient_opacity: Option<f32>,
@@ -561,6 +564,9 @@ fn traversal_settings(args: &RenderArgs, filter: Filter, rule: Rule) -> Result<R
             mode.name()
         );
     }
+    if args.highlight_guarded && (args.no_gradient_guard || shading.is_none()) {
+        bail!("--highlight-guarded needs --shading phong with the guard on");
+    }
     if args.no_gradient_guard && shading.is_none() {
         bail!("--no-gradient-guard needs --shading phong (the guard only matters for normals)");
     }
@@ -587,6 +593,7 @@ fn traversal_settings(args: &RenderArgs, filter: Filter, rule: Rule) -> Result<R
         shading,
         gradient,
         gradient_guard: !args.no_gradient_guard,
+        highlight_guarded: args.highlight_guarded,
         gradient_opacity: args.gradient_opacity,
         scalar_colour: if args.tf.is_some() {
             ScalarColour::Tf

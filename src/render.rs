@@ -68,6 +68,9 @@ pub struct RenderSettings {
     /// The zero-gradient guard: without a normal, a sample keeps its unshaded colour. Off, the
     /// sample is dropped and its pixel painted [`GUARD_WARNING`] (never NaN).
     pub gradient_guard: bool,
+    /// With the guard on, tint the pixels it saved (a sample met a zero gradient and kept its
+    /// unshaded colour) halfway to [`GUARD_WARNING`], to show where it acted.
+    pub highlight_guarded: bool,
     /// Gradient-magnitude opacity modulation: α ← α·min(1, ‖∇s‖·Δ₀/G) with this G; `None` off.
     pub gradient_opacity: Option<f32>,
     /// Colouring of the scalar modes.
@@ -114,6 +117,7 @@ impl Default for RenderSettings {
             shading: None,
             gradient: GradientSettings::default(),
             gradient_guard: true,
+            highlight_guarded: false,
             gradient_opacity: None,
             scalar_colour: ScalarColour::Grey,
             bisections: 12,
@@ -252,6 +256,8 @@ struct Sampler<'a, C: Classify> {
     settings: &'a RenderSettings,
     to_eye: Vec3,
     delta0: f32,
+    /// Set when the zero-gradient guard kept a sample's unshaded colour.
+    guarded: std::cell::Cell<bool>,
 }
 
 impl<C: Classify> Sampler<'_, C> {
@@ -321,7 +327,10 @@ impl<C: Classify> Sampler<'_, C> {
                 shading.light.to_light(self.to_eye),
                 self.to_eye,
             )),
-            None if self.settings.gradient_guard => Ok(rgb),
+            None if self.settings.gradient_guard => {
+                self.guarded.set(true);
+                Ok(rgb)
+            }
             None => Err(()),
         }
     }
@@ -387,6 +396,17 @@ pub fn cast_ray(
         settings,
         to_eye: -ray.dir,
         delta0,
+        guarded: Default::default(),
+    };
+    // The pixel: magenta where the guard was off and needed, tinted where it acted if asked.
+    let pixel = |colour: Vec3, guard_hit: bool| {
+        if guard_hit {
+            GUARD_WARNING
+        } else if settings.highlight_guarded && sampler.guarded.get() {
+            colour.lerp(GUARD_WARNING, 0.5)
+        } else {
+            colour
+        }
     };
     let at = |i: u32| {
         let (start, len) = segments.get(i);
@@ -555,18 +575,14 @@ pub fn cast_ray(
                 prev = Some((d, s));
             }
             return RayResult {
-                colour: if guard_hit {
-                    GUARD_WARNING
-                } else {
-                    acc.finish(background)
-                },
+                colour: pixel(acc.finish(background), guard_hit),
                 samples: taken,
                 hit: first_hit,
             };
         }
     };
     RayResult {
-        colour: if guard_hit { GUARD_WARNING } else { colour },
+        colour: pixel(colour, guard_hit),
         samples: taken,
         hit: None,
     }
@@ -621,6 +637,7 @@ pub fn probe_ray(
         settings: &settings,
         to_eye: -ray.dir,
         delta0,
+        guarded: Default::default(),
     };
     let mut acc = Accumulator::default();
     (0..segments.len())

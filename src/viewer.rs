@@ -234,6 +234,8 @@ impl ViewState {
             }
             if !s.gradient_guard {
                 a.push("--no-gradient-guard".into());
+            } else if s.highlight_guarded {
+                a.push("--highlight-guarded".into());
             }
         }
         if shaded {
@@ -1464,6 +1466,16 @@ impl Viewer {
                     &mut s.gradient_guard,
                     "zero-gradient guard (off: magenta where no normal)",
                 );
+                ui.add_enabled(
+                    s.gradient_guard,
+                    egui::Checkbox::new(
+                        &mut s.highlight_guarded,
+                        "highlight the pixels the guard saved",
+                    ),
+                );
+                if s.shading.is_none() {
+                    ui.small("(normals matter once Phong shading is on, lesson 5)");
+                }
             }
             Stage::Illumination => {
                 let mut on = s.shading.is_some();
@@ -1736,7 +1748,9 @@ impl Viewer {
         }
         let kind = if frame.coarse { "coarse" } else { "full" };
         let gpu = frame.renderer.starts_with("GPU");
-        let speed = if gpu || !self.show_timing {
+        let speed = if gpu {
+            "the GPU counts no samples".to_string()
+        } else if !self.show_timing {
             format!("{} samples", frame.stats.samples)
         } else {
             let per_s = frame.stats.samples as f64 / (frame.ms / 1e3).max(1e-9);

@@ -490,6 +490,49 @@ fn zero_gradient_guard() {
     assert!(off.pixels.iter().all(|p| *p == GUARD_WARNING));
 }
 
+/// Highlighting shows exactly where the guard acted: on a sphere quantized to 4 levels, whose
+/// plateaus have zero gradients, the pixels the highlight changes are exactly the pixels the
+/// guard-off render paints magenta (before a ray's first zero-gradient sample both renders do
+/// the same work, so they reach it alike), and each is tinted halfway to magenta.
+#[test]
+fn highlight_marks_the_pixels_the_guard_saved() {
+    let n = 24;
+    let c = (n - 1) as f32 / 2.0;
+    let field = ScalarField::from_fn([n, n, n], Vec3::ONE, |i, j, k| {
+        let d = (Vec3::new(i as f32, j as f32, k as f32) - Vec3::splat(c)).length() / c;
+        ((1.0 - d).clamp(0.0, 1.0) * 3.0).round() / 3.0
+    })
+    .unwrap();
+    let tf = preset(DEFAULT_PRESET).unwrap();
+    let cam = Camera::default_view(field.grid(), 64, 64);
+    let shaded = |guard, highlight_guarded| RenderSettings {
+        shading: Some(Shading {
+            phong: Phong::default(),
+            light: Light::Headlight,
+        }),
+        gradient_guard: guard,
+        highlight_guarded,
+        ..RenderSettings::default()
+    };
+    let on = draw(&field, &tf, &cam, &shaded(true, false));
+    let lit = draw(&field, &tf, &cam, &shaded(true, true));
+    let off = draw(&field, &tf, &cam, &shaded(false, false));
+    let mut saved = 0;
+    for i in 0..on.pixels.len() {
+        let changed = lit.pixels[i] != on.pixels[i];
+        assert_eq!(changed, off.pixels[i] == GUARD_WARNING, "pixel {i}");
+        if changed {
+            saved += 1;
+            let want = on.pixels[i].lerp(GUARD_WARNING, 0.5);
+            assert!((lit.pixels[i] - want).abs().max_element() < 1e-6);
+        }
+    }
+    assert!(
+        saved > 20 && saved < on.pixels.len() / 2,
+        "{saved} pixels saved"
+    );
+}
+
 /// A distance field s = |p − c|/(n − 1) and its iso-sphere of radius S·(n − 1): the error of
 /// the first hit along the +z rays of one voxel column each, averaged over the hits.
 fn first_hit_error(n: usize, step: f32, bisections: u32) -> f64 {

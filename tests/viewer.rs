@@ -79,14 +79,23 @@ fn snapshot_of_the_main_window() {
         .wgpu()
         .build_ui_state(|ui, v: &mut Viewer| v.ui(ui), viewer());
     h.run();
-    h.snapshot("viewer-main");
+    h.snapshot_options("viewer-main", &snapshot_options());
     // The A/B compare mode with a 16× coarser B, and the ray probe of a click on B.
     h.state_mut().capture_a();
     h.state_mut().state.settings.step = 8.0;
     h.run();
     h.get_by_label("rendered view").click();
     h.run();
-    h.snapshot("viewer-compare-probe");
+    h.snapshot_options("viewer-compare-probe", &snapshot_options());
+}
+
+/// The snapshots were recorded on Mesa's lavapipe (llvmpipe, Vulkan) and are compared only
+/// there: per pixel, kittest's YIQ distance threshold 0.6 (its default, which absorbs
+/// anti-aliasing differences between Mesa builds), and no failing pixel allowed.
+fn snapshot_options() -> egui_kittest::SnapshotOptions {
+    egui_kittest::SnapshotOptions::new()
+        .threshold(0.6)
+        .max_failed_pixels(0)
 }
 
 /// Whether the adapter is lavapipe, the renderer the snapshots were recorded on; prints why
@@ -115,6 +124,30 @@ fn lavapipe_or_skip() -> bool {
     }
 }
 
+/// A malformed file (a NRRD header that lies about its size) shows the loader's message in
+/// the window and keeps the previous volume.
+#[test]
+fn a_malformed_file_keeps_the_volume_and_shows_the_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.nrrd");
+    std::fs::write(
+        &bad,
+        "NRRD0004\ntype: float\ndimension: 3\nsizes: 64 64 64\nencoding: raw\nendian: little\n\n0123",
+    )
+    .unwrap();
+    let mut v = viewer();
+    let before = v.summary().to_string();
+    v.open(bad.to_str().unwrap());
+    let error = v.error.clone().expect("an error");
+    let mut h = harness(v);
+    h.run();
+    assert_eq!(h.state().summary(), before);
+    assert!(
+        h.query_by_label_contains(&error).is_some(),
+        "the loader's message {error:?} is not shown"
+    );
+}
+
 /// The exported command line reproduces the viewer's full frame exactly (±1/255 for the PNG
 /// round trip, which is exact here: the same code renders both).
 #[test]
@@ -140,6 +173,7 @@ fn exported_command_line_reproduces_the_frame() {
         light: Light::Directional(glam::Vec3::new(1.0, 0.0, 1.0)),
     });
     v.state.settings.filter = dvrlab::reconstruction::Filter::CatmullRom;
+    v.state.settings.highlight_guarded = true;
     states.push(v.state.clone());
     v.state.settings.mode = Mode::Threshold { iso: 0.45 };
     v.state.settings.scalar_colour = ScalarColour::Tf;
@@ -277,7 +311,7 @@ fn snapshots_of_each_lesson_panel() {
                 .click();
             h.run();
         }
-        h.snapshot(format!("viewer-lesson{:02}", l.number));
+        h.snapshot_options(format!("viewer-lesson{:02}", l.number), &snapshot_options());
         results.extend_harness(&mut h);
     }
     results.unwrap();
