@@ -19,15 +19,18 @@ struct Params {
     spacing: vec4<f32>,
     // xyz: nodes per axis; w: LUT entries.
     dims: vec4<u32>,
-    // x: filter (0 nearest, 1 trilinear); y: 1 if the volume is pre-classified; z: the 2-D
-    // stack's axis.
+    // x: filter (0 nearest, 1 trilinear); y: classification (0 post, 1 pre-classified
+    // volume, 2 pre-integrated); z: the 2-D stack's axis.
     options: vec4<u32>,
+    // x: pre-integrated: the table's segment length d, world units.
+    table: vec4<f32>,
 };
 
 @group(0) @binding(0) var<uniform> params: Params;
 // r: s ∈ [0,1] (negative marks an empty voxel), or premultiplied (α·rgb, α) if pre-classified.
 @group(0) @binding(1) var volume: texture_3d<f32>;
-// One row of LUT entries at s = i/(n−1), non-premultiplied RGBA.
+// One row of LUT entries at s = i/(n−1), non-premultiplied RGBA; pre-integrated: the n×n
+// table, texel (i, j) = premultiplied (C, α) of a segment from s = i/(n−1) to s = j/(n−1).
 @group(0) @binding(2) var lut: texture_2d<f32>;
 // 2-D slicing: the stack of 2-D slices along `options.z` (layer k = data slice k; texel
 // (x, y) = the node at the two other axes in increasing order). A 1×1×1 dummy otherwise.
@@ -130,10 +133,50 @@ fn classify(s: f32) -> vec4<f32> {
     return a + (x - f32(i)) * (b - a);
 }
 
+// ANCHOR: preintegrated
+// The table entry of the segment from s_front to s_back, bilinear between entries (along
+// s_front first, as `PreIntegrated::lookup`); empty if either end is empty.
+fn preintegrated(s_front: f32, s_back: f32) -> vec4<f32> {
+    if s_front < 0.0 || s_back < 0.0 {
+        return vec4<f32>(0.0);
+    }
+    let n = params.dims.w;
+    let x = clamp(s_front, 0.0, 1.0) * f32(n - 1u);
+    let y = clamp(s_back, 0.0, 1.0) * f32(n - 1u);
+    let i = min(u32(x), n - 2u);
+    let j = min(u32(y), n - 2u);
+    let fx = x - f32(i);
+    let r0 = textureLoad(lut, vec2<u32>(i, j), 0);
+    let r0b = textureLoad(lut, vec2<u32>(i + 1u, j), 0);
+    let r1 = textureLoad(lut, vec2<u32>(i, j + 1u), 0);
+    let r1b = textureLoad(lut, vec2<u32>(i + 1u, j + 1u), 0);
+    let a = r0 + fx * (r0b - r0);
+    let b = r1 + fx * (r1b - r1);
+    return a + (y - f32(j)) * (b - a);
+}
+// ANCHOR_END: preintegrated
+
 // ANCHOR: fragment
 @fragment
 fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
     let p = in.world / params.spacing.xyz;
+    // The segment this slice stands for: the plane spacing along this fragment's ray.
+    var dir = params.forward.xyz;
+    if params.eye.w > 0.5 {
+        dir = normalize(in.world - params.eye.xyz);
+    }
+    let seg_len = params.forward.w / abs(dot(dir, params.normal.xyz));
+    if params.options.y == 2u {
+        // Pre-integrated: s here and where the ray meets the next slice, the table's (C, α)
+        // for that pair, corrected from the table's length d to this segment's.
+        let back = (in.world + dir * seg_len) / params.spacing.xyz;
+        let v = preintegrated(reconstruct(p).r, reconstruct(back).r);
+        if v.a <= 0.0 {
+            return vec4<f32>(0.0);
+        }
+        let alpha = 1.0 - pow(1.0 - min(v.a, 1.0), seg_len / params.table.x);
+        return vec4<f32>(v.rgb * (alpha / v.a), alpha);
+    }
     var c: vec4<f32>;
     if params.spacing.w > 0.5 {
         // 2-D slicing: the polygon lies on data slice `layer` of the stack along axis a;
@@ -157,12 +200,6 @@ fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
     } else {
         rgba = classify(c.r);
     }
-    // The segment this slice stands for: the plane spacing along this fragment's ray.
-    var dir = params.forward.xyz;
-    if params.eye.w > 0.5 {
-        dir = normalize(in.world - params.eye.xyz);
-    }
-    let seg_len = params.forward.w / abs(dot(dir, params.normal.xyz));
     // Opacity correction α_Δ = 1 − (1 − α)^(Δ/Δ₀); the output is premultiplied for blending.
     let alpha = 1.0 - pow(1.0 - rgba.a, seg_len / params.normal.w);
     return vec4<f32>(rgba.rgb * alpha, alpha);

@@ -296,6 +296,21 @@ impl Camera {
         self
     }
 
+    /// The same view with `width`×`height` pixels over the same image plane (more or fewer
+    /// rays per pixel, lesson 8); voxel-column cameras become ordinary ones. `None` for a zero
+    /// size.
+    pub fn with_resolution(mut self, width: u32, height: u32) -> Option<Camera> {
+        if width == 0 || height == 0 {
+            return None;
+        }
+        // A voxel-column camera's image plane spans the node footprint, so the ordinary
+        // mapping over the same half extents keeps the view.
+        self.columns = None;
+        self.width = width;
+        self.height = height;
+        Some(self)
+    }
+
     /// The image position (x right, y down, in pixels; pixel centres at k + ½) where the world
     /// point `p` appears, or `None` behind a perspective eye. The inverse of [`Camera::ray`]:
     /// a point on the ray through pixel (px, py) projects to (px + ½, py + ½).

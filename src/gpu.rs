@@ -278,8 +278,16 @@ pub fn blend_state(order: Order) -> wgpu::BlendState {
 }
 // ANCHOR_END: blend
 
-/// Size of the shader's `Params` uniform: a 4×4 matrix, four vec4<f32> and two vec4<u32>.
-const PARAMS_BYTES: u64 = 64 + 4 * 16 + 2 * 16;
+/// Size of the shader's `Params` uniform: a 4×4 matrix, four vec4<f32>, two vec4<u32> and
+/// one more vec4<f32>.
+const PARAMS_BYTES: u64 = 64 + 4 * 16 + 2 * 16 + 16;
+
+/// What classifies the fragments: a LUT (post- or pre-classification) or a pre-integration
+/// table, uploaded into the same 2-D texture binding (n×1 or n×n).
+enum Classes<'a> {
+    Lut(&'a Lut),
+    Table(&'a crate::preintegration::PreIntegrated),
+}
 
 /// A volume and LUT uploaded once, with the slicing pipelines for both blending orders;
 /// [`SliceRenderer::render`] then draws any camera and slice count.
@@ -287,6 +295,8 @@ pub struct SliceRenderer<'g> {
     gpu: &'g Gpu,
     grid: crate::volume::Grid,
     lut_len: u32,
+    /// Pre-integrated: the table's segment length in world units.
+    table_length: f32,
     classification: Classification,
     uniforms: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
@@ -303,7 +313,8 @@ pub struct SliceRenderer<'g> {
 }
 
 impl<'g> SliceRenderer<'g> {
-    /// Uploads `field` (as s, or classified at the nodes for pre-classification) and `lut`.
+    /// Uploads `field` (as s, or classified at the nodes for pre-classification) and `lut`
+    /// (post- and pre-classification; [`SliceRenderer::preintegrated`] for pre-integrated).
     /// Sizes are checked against the device's limits before anything is allocated on it.
     pub fn new(
         gpu: &'g Gpu,
@@ -311,6 +322,53 @@ impl<'g> SliceRenderer<'g> {
         lut: &Lut,
         classification: Classification,
     ) -> Result<SliceRenderer<'g>, GpuError> {
+        if classification == Classification::PreIntegrated {
+            return Err(GpuError::Unsupported(
+                "pre-integrated classification without a table (use SliceRenderer::preintegrated)"
+                    .into(),
+            ));
+        }
+        Self::upload(gpu, field, Classes::Lut(lut), classification)
+    }
+
+    /// Uploads `field` as s and the pre-integration `table` (an n×n Rgba32Float texture) for
+    /// pre-integrated classification on the 3-D slicer: each fragment reads s here and where
+    /// its ray meets the next slice, and the table entry of that pair, corrected for the
+    /// segment's length as the CPU does ([`crate::preintegration`]).
+    pub fn preintegrated(
+        gpu: &'g Gpu,
+        field: &ScalarField,
+        table: &crate::preintegration::PreIntegrated,
+    ) -> Result<SliceRenderer<'g>, GpuError> {
+        Self::upload(
+            gpu,
+            field,
+            Classes::Table(table),
+            Classification::PreIntegrated,
+        )
+    }
+
+    fn upload(
+        gpu: &'g Gpu,
+        field: &ScalarField,
+        classes: Classes,
+        classification: Classification,
+    ) -> Result<SliceRenderer<'g>, GpuError> {
+        let (lut_len, lut_rows, lut_data, table_length): (usize, usize, Vec<f32>, f32) =
+            match classes {
+                Classes::Lut(lut) => (
+                    lut.len(),
+                    1,
+                    lut.entries().iter().flat_map(|v| v.to_array()).collect(),
+                    0.0,
+                ),
+                Classes::Table(t) => {
+                    let n = t.side();
+                    check_bytes(gpu, "the pre-integration table", (n * n * 16) as u64)?;
+                    let data = t.entries().iter().flat_map(|v| v.to_array()).collect();
+                    (n, n, data, t.length() * field.grid().delta0())
+                }
+            };
         let grid = *field.grid();
         let dims = grid.dims();
         let limits = gpu.device.limits();
@@ -323,11 +381,11 @@ impl<'g> SliceRenderer<'g> {
                 limit: limits.max_texture_dimension_3d,
             });
         }
-        if lut.len() as u32 > limits.max_texture_dimension_2d {
+        if lut_len as u32 > limits.max_texture_dimension_2d {
             let limit = limits.max_texture_dimension_2d;
             return Err(GpuError::TooWide {
                 what: "the LUT",
-                size: lut.len() as u32,
+                size: lut_len as u32,
                 limit,
             });
         }
@@ -345,6 +403,9 @@ impl<'g> SliceRenderer<'g> {
                 .values()
                 .iter()
                 .flat_map(|&s| {
+                    let Classes::Lut(lut) = classes else {
+                        unreachable!("pre-classification classifies with a LUT")
+                    };
                     let v = lut.classify(s);
                     [v.x * v.w, v.y * v.w, v.z * v.w, v.w]
                 })
@@ -362,8 +423,8 @@ impl<'g> SliceRenderer<'g> {
         let volume = texture(gpu, extent, wgpu::TextureDimension::D3, format, usage);
         upload(gpu, &volume, bytemuck::cast_slice(&texels), texel);
         let lut_size = wgpu::Extent3d {
-            width: lut.len() as u32,
-            height: 1,
+            width: lut_len as u32,
+            height: lut_rows as u32,
             depth_or_array_layers: 1,
         };
         let lut_tex = texture(
@@ -373,7 +434,6 @@ impl<'g> SliceRenderer<'g> {
             wgpu::TextureFormat::Rgba32Float,
             usage,
         );
-        let lut_data: Vec<f32> = lut.entries().iter().flat_map(|v| v.to_array()).collect();
         upload(gpu, &lut_tex, bytemuck::cast_slice(&lut_data), 16);
 
         let uniforms = gpu.device.create_buffer(&wgpu::BufferDescriptor {
@@ -496,7 +556,8 @@ impl<'g> SliceRenderer<'g> {
         Ok(SliceRenderer {
             gpu,
             grid,
-            lut_len: lut.len() as u32,
+            lut_len: lut_len as u32,
+            table_length,
             classification,
             uniforms,
             bind_group,
@@ -542,9 +603,15 @@ impl<'g> SliceRenderer<'g> {
                 "changing the classification of an uploaded volume".into(),
             ));
         }
+        if self.classification == Classification::PreIntegrated
+            && settings.slicing == crate::slicing::Slicing::AxisAligned
+        {
+            return Err(GpuError::Unsupported(
+                "pre-integrated classification on the 2-D slicer (use 3-D slicing)".into(),
+            ));
+        }
         let box_max = grid.box_max();
         let planes = SlicePlanes::new(settings.slicing, camera, box_max, dims, settings.slices);
-        let pre = self.classification == Classification::Pre;
         let lut_len = self.lut_len;
         // Uniforms, laid out as `Params` in the shader.
         let sp = grid.spacing();
@@ -581,11 +648,16 @@ impl<'g> SliceRenderer<'g> {
             dims[2] as u32,
             lut_len,
             (settings.filter == Filter::Trilinear) as u32,
-            pre as u32,
+            match self.classification {
+                Classification::Post => 0,
+                Classification::Pre => 1,
+                Classification::PreIntegrated => 2,
+            },
             planes.snap_axis.unwrap_or(0) as u32,
             0,
         ];
         bytes.extend_from_slice(bytemuck::cast_slice(&uints));
+        bytes.extend_from_slice(bytemuck::cast_slice(&[self.table_length, 0.0, 0.0, 0.0]));
         gpu.queue.write_buffer(&self.uniforms, 0, &bytes);
 
         // Proxy geometry: each plane's polygon as a triangle fan, in blending order.

@@ -23,11 +23,13 @@ pub mod integral;
 pub mod io;
 pub mod lessons;
 pub mod plot;
+pub mod preintegration;
 pub mod reconstruction;
 pub mod render;
 pub mod slicing;
 pub mod synthetic;
 pub mod traversal;
+pub mod view;
 #[cfg(feature = "viewer")]
 pub mod viewer;
 pub mod volume;

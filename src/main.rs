@@ -10,9 +10,10 @@ use dvrlab::gradient::{Estimator, GradientSettings};
 use dvrlab::illumination::{Light, Phong};
 use dvrlab::integral::Rule;
 use dvrlab::io::{self, DEFAULT_MAX_VOXELS, Endian, LoadOptions, RawLayout, VolumeSpec};
+use dvrlab::preintegration::{self, Classifier};
 use dvrlab::reconstruction::Filter;
-use dvrlab::render::Classification;
-use dvrlab::render::{RenderSettings, ScalarColour, Shading, render};
+use dvrlab::render::{Buffer, Classification, RaySampling, render_sampled};
+use dvrlab::render::{RenderSettings, ScalarColour, Shading};
 use dvrlab::slicing::{SlicePlanes, Slicing};
 use dvrlab::traversal::{Mode, Order};
 use dvrlab::volume::{Volume, VoxelType};
@@ -215,10 +216,33 @@ struct RenderArgs {
     /// gpu-3d, axis-planes as gpu-2d), for exact parity in method.
     #[arg(long, default_value = "segments", value_parser = ["segments", "view-planes", "axis-planes"])]
     sampling: String,
-    /// Classify after reconstruction (post) or at the nodes before it (pre; nearest and
-    /// trilinear only).
-    #[arg(long, default_value = "post", value_parser = ["post", "pre"])]
+    /// Classify after reconstruction (post), at the nodes before it (pre; nearest and
+    /// trilinear only), or per segment from a pre-integration table over (s_front, s_back)
+    /// (preintegrated; composite mode, CPU or gpu-3d).
+    #[arg(long, default_value = "post", value_parser = Classification::NAMES)]
     classification: String,
+    /// Pre-integration table side n (n×n entries; the TF is integrated at this resolution)
+    /// [default: 256].
+    #[arg(long)]
+    table: Option<usize>,
+    /// Quantize the volume to this many bits (1–16) before rendering, as an integer
+    /// texture stores it (lesson 8).
+    #[arg(long)]
+    quantize: Option<u32>,
+    /// CPU compositing buffer: f32, or u8 (C and A rounded to 1/255 after every step, as an
+    /// 8-bit framebuffer does).
+    #[arg(long, default_value = "f32", value_parser = ["f32", "u8"])]
+    buffer: String,
+    /// Use each sample's opacity as is, whatever the step (no α_Δ = 1 − (1 − α)^(Δ/Δ₀)).
+    #[arg(long)]
+    no_opacity_correction: bool,
+    /// K×K rays per pixel, box-filtered (supersampling) [default: 1].
+    #[arg(long, default_value_t = 1)]
+    supersample: u32,
+    /// Rays on a grid F ∈ (0, 1] times the image's, each pixel showing its nearest ray
+    /// (fewer rays than pixels) [default: 1].
+    #[arg(long, default_value_t = 1.0)]
+    image_scale: f32,
     /// GPU accumulation target: float (Rgba32Float, or Rgba16Float without float32
     /// blending) or 8bit (Rgba8Unorm: every blend rounds to 1/255).
     #[arg(long, default_value = "float", value_parser = ["float", "8bit"])]
@@ -368,8 +392,34 @@ fn run_render(args: &RenderArgs) -> Result<()> {
         _ => Projection::Perspective,
     };
     let settings = traversal_settings(args, filter, rule)?;
+    let rays = RaySampling::from_flags(args.supersample, args.image_scale).with_context(|| {
+        format!(
+            "--supersample K needs K ≥ 1 and --image-scale F needs F in (0, 1], not both changed; got {} and {}",
+            args.supersample, args.image_scale
+        )
+    })?;
+    if let Some(bits) = args.quantize
+        && !(1..=16).contains(&bits)
+    {
+        bail!("--quantize must be 1 to 16 bits, got {bits}");
+    }
+    let preintegrated = settings.classification == Classification::PreIntegrated;
+    if args.table.is_some() && !preintegrated {
+        bail!("--table applies to --classification preintegrated");
+    }
+    let table_side = args.table.unwrap_or(preintegration::DEFAULT_SIDE);
+    if !(2..=preintegration::MAX_SIDE).contains(&table_side) {
+        bail!(
+            "--table must be 2 to {} entries per side, got {table_side}",
+            preintegration::MAX_SIDE
+        );
+    }
     let (volume, _) = args.load.load(&args.volume)?;
     let field = volume.normalized(args.range)?;
+    let field = match args.quantize {
+        Some(bits) => field.quantized(bits).expect("bits checked"),
+        None => field,
+    };
     if field.non_finite() > 0 {
         eprintln!(
             "warning: {} NaN or infinite voxels are rendered as empty",
@@ -396,6 +446,11 @@ fn run_render(args: &RenderArgs) -> Result<()> {
         Some(z) => bail!("--zoom must lie in (0, 100], got {z}"),
     };
     let (width, height) = (camera.width, camera.height);
+    if let RaySampling::Supersample(k) = rays
+        && width.max(height) as u64 * k as u64 > 16384
+    {
+        bail!("--supersample {k}: the rays' image would exceed 16384 pixels on a side");
+    }
     let slicing = match (args.backend.as_str(), args.sampling.as_str()) {
         ("gpu-3d", _) | (_, "view-planes") => Some(Slicing::ViewAligned),
         ("gpu-2d", _) | (_, "axis-planes") => Some(Slicing::AxisAligned),
@@ -426,13 +481,20 @@ fn run_render(args: &RenderArgs) -> Result<()> {
         if let Some(limit) = settings.slicer_limitation() {
             bail!("--backend {} {limit}", args.backend);
         }
+        if preintegrated && args.backend == "gpu-2d" {
+            bail!("--classification preintegrated runs on --backend gpu-3d or the CPU");
+        }
+        let (slicing, slices) = slicing.zip(slices).expect("gpu backends slice");
+        let planes = SlicePlanes::new(slicing, &camera, g.box_max(), g.dims(), slices);
+        let classifier = classifier(&tf, args, &settings, Some(planes.spacing / g.delta0()))?;
         return render_gpu(
             args,
             &field,
-            &tf,
+            &classifier,
             &camera,
             &settings,
-            slicing.zip(slices).expect("gpu backends slice"),
+            (slicing, slices),
+            rays,
         );
     }
     let mut settings = settings;
@@ -457,9 +519,12 @@ fn run_render(args: &RenderArgs) -> Result<()> {
         ProgressStyle::with_template("{spinner} rendering {bar:40} {percent}% {elapsed}")
             .expect("valid template"),
     );
-    let (image, stats) = render(&field, &tf.lut(args.lut), &camera, &settings, &|done| {
-        bar.set_position(done)
-    });
+    let plane_length = settings.planes.map(|p| p.spacing / g.delta0());
+    let classifier = classifier(&tf, args, &settings, plane_length)?;
+    let (image, stats) =
+        render_sampled(&field, &classifier, &camera, &settings, rays, &|done| {
+            bar.set_position(done)
+        });
     bar.finish_and_clear();
     image
         .save_png(&args.out)
@@ -470,6 +535,24 @@ fn run_render(args: &RenderArgs) -> Result<()> {
         stats.samples
     );
     Ok(())
+}
+
+/// The LUT and, for pre-integrated classification, the table for segments of the render's
+/// step (or, for plane sampling, the plane spacing `plane_length` in units of Δ₀).
+fn classifier(
+    tf: &TransferFunction,
+    args: &RenderArgs,
+    settings: &RenderSettings,
+    plane_length: Option<f32>,
+) -> Result<Classifier> {
+    let lut = tf.lut(args.lut);
+    if settings.classification != Classification::PreIntegrated {
+        return Ok(Classifier::new(lut));
+    }
+    let d = plane_length.unwrap_or(settings.step);
+    let side = args.table.unwrap_or(preintegration::DEFAULT_SIDE);
+    Classifier::preintegrated(lut, side, d)
+        .with_context(|| format!("cannot pre-integrate a {side}² table for segments of {d}"))
 }
 
 /// Checks the lesson 4–6 flags against each other and builds the settings.
@@ -600,13 +683,23 @@ fn traversal_settings(args: &RenderArgs, filter: Filter, rule: Rule) -> Result<R
         } else {
             ScalarColour::Grey
         },
-        classification: if args.classification == "pre" {
-            if !matches!(filter, Filter::Nearest | Filter::Trilinear) {
+        classification: match Classification::from_name(&args.classification) {
+            Some(Classification::Pre)
+                if !matches!(filter, Filter::Nearest | Filter::Trilinear) =>
+            {
                 bail!("--classification pre needs --filter nearest or trilinear");
             }
-            Classification::Pre
+            Some(Classification::PreIntegrated) if mode != Mode::Composite => {
+                bail!("--classification preintegrated needs --mode composite");
+            }
+            Some(c) => c,
+            None => unreachable!("clap checked the name"),
+        },
+        opacity_correction: !args.no_opacity_correction,
+        buffer: if args.buffer == "u8" {
+            Buffer::U8
         } else {
-            Classification::Post
+            Buffer::F32
         },
         ..RenderSettings::default()
     })
@@ -617,12 +710,13 @@ fn traversal_settings(args: &RenderArgs, filter: Filter, rule: Rule) -> Result<R
 fn render_gpu(
     args: &RenderArgs,
     field: &dvrlab::volume::ScalarField,
-    tf: &TransferFunction,
+    classifier: &Classifier,
     camera: &Camera,
     settings: &RenderSettings,
     (slicing, slices): (Slicing, u32),
+    rays: RaySampling,
 ) -> Result<()> {
-    use dvrlab::gpu::{Gpu, SliceSettings, Target, render_slices};
+    use dvrlab::gpu::{Gpu, SliceRenderer, SliceSettings, Target};
     let gpu = Gpu::new()?;
     let slice_settings = SliceSettings {
         slicing,
@@ -638,8 +732,12 @@ fn render_gpu(
         },
     };
     let start = std::time::Instant::now();
-    let (image, count) =
-        render_slices(&gpu, field, &tf.lut(args.lut), camera, &slice_settings)?;
+    let renderer = match &classifier.table {
+        Some(table) => SliceRenderer::preintegrated(&gpu, field, table)?,
+        None => SliceRenderer::new(&gpu, field, &classifier.lut, settings.classification)?,
+    };
+    let (image, count) = renderer.render(&rays.ray_camera(camera), &slice_settings)?;
+    let image = rays.resolve(&image, camera.width, camera.height);
     let ms = start.elapsed().as_secs_f64() * 1e3;
     image
         .save_png(&args.out)
@@ -658,10 +756,11 @@ fn render_gpu(
 fn render_gpu(
     args: &RenderArgs,
     _: &dvrlab::volume::ScalarField,
-    _: &TransferFunction,
+    _: &Classifier,
     _: &Camera,
     _: &RenderSettings,
     _: (Slicing, u32),
+    _: RaySampling,
 ) -> Result<()> {
     bail!(
         "--backend {}: this build has no GPU support (build with the `gpu` feature)",

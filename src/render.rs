@@ -80,6 +80,11 @@ pub struct RenderSettings {
     pub bisections: u32,
     /// Classify after reconstruction (post) or before it, at the nodes (pre).
     pub classification: Classification,
+    /// Correct each sample's opacity for its segment length (α_Δ = 1 − (1 − α)^(Δ/Δ₀)); off,
+    /// α is used as is whatever the step, so the image changes with the step (lesson 8).
+    pub opacity_correction: bool,
+    /// The compositing buffer's precision (composite mode).
+    pub buffer: Buffer,
     /// Composite mode only: sample where the ray crosses these planes (the texture slicer's
     /// proxy geometry) instead of at segments; each sample stands for the plane spacing along
     /// the ray.
@@ -94,6 +99,50 @@ pub enum Classification {
     /// Classify every node, then reconstruct the premultiplied (α·rgb, α); nearest and
     /// trilinear only (cubic filters reconstruct trilinearly here).
     Pre,
+    /// Composite mode: each segment's colour and opacity from the classifier's
+    /// pre-integration table at (s_front, s_back), the reconstructed s at the segment's two
+    /// ends ([`crate::preintegration`]). A classifier without a table classifies as `Post`.
+    PreIntegrated,
+}
+
+impl Classification {
+    /// The CLI names, in order: post, pre, preintegrated.
+    pub const NAMES: [&'static str; 3] = ["post", "pre", "preintegrated"];
+
+    /// The CLI name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Classification::Post => "post",
+            Classification::Pre => "pre",
+            Classification::PreIntegrated => "preintegrated",
+        }
+    }
+
+    /// Parses a CLI name.
+    pub fn from_name(name: &str) -> Option<Classification> {
+        match name {
+            "post" => Some(Classification::Post),
+            "pre" => Some(Classification::Pre),
+            "preintegrated" => Some(Classification::PreIntegrated),
+            _ => None,
+        }
+    }
+}
+
+/// The precision of the compositing buffer (C and A between composite steps).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Buffer {
+    /// f32: no rounding between steps.
+    F32,
+    /// 8 bits per channel: C and A are rounded to multiples of 1/255 after every step, as an
+    /// Rgba8Unorm framebuffer does, so low opacities accumulate error (lesson 8).
+    U8,
+}
+
+/// Rounds to the nearest multiple of 1/255 (an 8-bit channel), clamped to [0, 1].
+#[inline]
+pub fn round_u8(v: f32) -> f32 {
+    (v.clamp(0.0, 1.0) * 255.0).round() / 255.0
 }
 
 /// Early termination's default A_max: a pixel then differs from the full integral by at most
@@ -122,6 +171,8 @@ impl Default for RenderSettings {
             scalar_colour: ScalarColour::Grey,
             bisections: 12,
             classification: Classification::Post,
+            opacity_correction: true,
+            buffer: Buffer::F32,
             planes: None,
         }
     }
@@ -138,6 +189,10 @@ impl RenderSettings {
             || self.gradient_opacity.is_some()
         {
             Some("renders composite mode only, without shading, jitter or gradient opacity")
+        } else if self.buffer != Buffer::F32 || !self.opacity_correction {
+            Some(
+                "composites with opacity correction into a float target (its 8-bit target is --gpu-target 8bit)",
+            )
         } else if !matches!(self.filter, Filter::Nearest | Filter::Trilinear) {
             Some("reconstructs with the nearest or trilinear filter only")
         } else {
@@ -285,7 +340,9 @@ impl<C: Classify> Sampler<'_, C> {
     fn rgba(&self, p_world: Vec3) -> Vec4 {
         let p = self.voxel(p_world);
         match (self.settings.classification, self.settings.filter) {
-            (Classification::Post, filter) => self.tf.classify(filter.sample(self.field, p)),
+            (Classification::Post | Classification::PreIntegrated, filter) => {
+                self.tf.classify(filter.sample(self.field, p))
+            }
             (Classification::Pre, Filter::Nearest) => {
                 self.tf.classify(Filter::Nearest.sample(self.field, p))
             }
@@ -353,8 +410,84 @@ impl<C: Classify> Sampler<'_, C> {
             alpha *= (grad.length() * self.delta0 / g_ref).min(1.0);
         }
         let rgb = self.shade(rgba.truncate(), p_world)?;
-        let alpha = opacity_correction(alpha, seg_len, self.delta0);
+        let alpha = if self.settings.opacity_correction {
+            opacity_correction(alpha, seg_len, self.delta0)
+        } else {
+            alpha
+        };
         Ok(Some((rgb * alpha, alpha)))
+    }
+
+    /// The pre-integrated segment from `front` to `back` (world points, `seg_len` apart):
+    /// the table's (C, α) at the reconstructed s of both ends, corrected for the length
+    /// (unless opacity correction is off); shading, if on, shades C/α with the normal at the
+    /// segment's middle. `Err(())` as for [`Sampler::shade`].
+    #[inline]
+    fn preintegrated(
+        &self,
+        table: &crate::preintegration::PreIntegrated,
+        front: Vec3,
+        back: Vec3,
+        seg_len: f32,
+    ) -> Result<Option<(Vec3, f32)>, ()> {
+        let len = if self.settings.opacity_correction {
+            seg_len / self.delta0
+        } else {
+            table.length()
+        };
+        let s_at = |p: Vec3| self.settings.filter.sample(self.field, self.voxel(p));
+        let (c, alpha) = table.segment(s_at(front), s_at(back), len);
+        if alpha <= 0.0 {
+            return Ok(None);
+        }
+        if self.settings.shading.is_none() {
+            return Ok(Some((c, alpha)));
+        }
+        let rgb = self.shade(c / alpha, 0.5 * (front + back))?;
+        Ok(Some((rgb * alpha, alpha)))
+    }
+
+    /// The composite sample of the segment starting `start` from `entry` along `dir`, `len`
+    /// long: pre-integrated over the whole segment when a table is given, else one sample
+    /// where the rule says.
+    #[inline]
+    fn composite_segment(
+        &self,
+        table: Option<&crate::preintegration::PreIntegrated>,
+        entry: Vec3,
+        dir: Vec3,
+        start: f32,
+        len: f32,
+    ) -> Result<Option<(Vec3, f32)>, ()> {
+        match table {
+            Some(t) => {
+                self.preintegrated(t, entry + dir * start, entry + dir * (start + len), len)
+            }
+            None => self.segment(
+                entry + dir * (start + self.settings.rule.offset() * len),
+                len,
+            ),
+        }
+    }
+
+    /// One front-to-back step into `acc`, rounded to 8 bits if the buffer is.
+    #[inline]
+    fn blend(&self, acc: &mut Accumulator, c: Vec3, alpha: f32) {
+        acc.front_to_back(c, alpha);
+        if self.settings.buffer == Buffer::U8 {
+            acc.c = acc.c.map(round_u8);
+            acc.a = round_u8(acc.a);
+        }
+    }
+
+    /// One back-to-front step over `behind`, rounded to 8 bits if the buffer is.
+    #[inline]
+    fn blend_over(&self, behind: Vec3, c: Vec3, alpha: f32) -> Vec3 {
+        let out = back_to_front(behind, c, alpha);
+        match self.settings.buffer {
+            Buffer::U8 => out.map(round_u8),
+            Buffer::F32 => out,
+        }
     }
 }
 
@@ -418,6 +551,9 @@ pub fn cast_ray(
     let n = segments.len();
     let mut taken = n;
     let mut guard_hit = false;
+    let table = tf
+        .preintegrated()
+        .filter(|_| settings.classification == Classification::PreIntegrated);
     let colour = match settings.mode {
         Mode::Composite if settings.planes.is_some() => {
             let planes = settings.planes.expect("checked");
@@ -440,10 +576,11 @@ pub fn cast_ray(
             let mut acc = Accumulator::default();
             let mut c_dst = background;
             for (p, seg_len) in hits {
-                match sampler.segment(p, seg_len) {
+                // Pre-integrated: the slab from this plane to the next along the ray.
+                match sampler.composite_segment(table, p, ray.dir, 0.0, seg_len) {
                     Ok(Some((c, alpha))) => match settings.order {
-                        Order::FrontToBack => acc.front_to_back(c, alpha),
-                        Order::BackToFront => c_dst = back_to_front(c_dst, c, alpha),
+                        Order::FrontToBack => sampler.blend(&mut acc, c, alpha),
+                        Order::BackToFront => c_dst = sampler.blend_over(c_dst, c, alpha),
                     },
                     Ok(None) => {}
                     Err(()) => guard_hit = true,
@@ -458,9 +595,9 @@ pub fn cast_ray(
             Order::FrontToBack => {
                 let mut acc = Accumulator::default();
                 for i in 0..n {
-                    let (p, len) = at(i);
-                    match sampler.segment(p, len) {
-                        Ok(Some((c, alpha))) => acc.front_to_back(c, alpha),
+                    let (start, len) = segments.get(i);
+                    match sampler.composite_segment(table, entry, ray.dir, start, len) {
+                        Ok(Some((c, alpha))) => sampler.blend(&mut acc, c, alpha),
                         Ok(None) => {}
                         Err(()) => guard_hit = true,
                     }
@@ -474,9 +611,9 @@ pub fn cast_ray(
             Order::BackToFront => {
                 let mut c_dst = background;
                 for i in (0..n).rev() {
-                    let (p, len) = at(i);
-                    match sampler.segment(p, len) {
-                        Ok(Some((c, alpha))) => c_dst = back_to_front(c_dst, c, alpha),
+                    let (start, len) = segments.get(i);
+                    match sampler.composite_segment(table, entry, ray.dir, start, len) {
+                        Ok(Some((c, alpha))) => c_dst = sampler.blend_over(c_dst, c, alpha),
                         Ok(None) => {}
                         Err(()) => guard_hit = true,
                     }
@@ -639,20 +776,24 @@ pub fn probe_ray(
         delta0,
         guarded: Default::default(),
     };
+    let table = tf
+        .preintegrated()
+        .filter(|_| settings.classification == Classification::PreIntegrated);
     let mut acc = Accumulator::default();
     (0..segments.len())
         .map(|i| {
             let (start, len) = segments.get(i);
             let d = start + settings.rule.offset() * len;
             let p = entry + ray.dir * d;
-            let (alpha, no_normal) = match sampler.segment(p, len) {
-                Ok(Some((c, alpha))) => {
-                    acc.front_to_back(c, alpha);
-                    (alpha, false)
-                }
-                Ok(None) => (0.0, false),
-                Err(()) => (0.0, true),
-            };
+            let (alpha, no_normal) =
+                match sampler.composite_segment(table, entry, ray.dir, start, len) {
+                    Ok(Some((c, alpha))) => {
+                        sampler.blend(&mut acc, c, alpha);
+                        (alpha, false)
+                    }
+                    Ok(None) => (0.0, false),
+                    Err(()) => (0.0, true),
+                };
             ProbeSample {
                 t: t_entry + d,
                 s: sampler.s(p),
@@ -698,6 +839,105 @@ pub fn refine_crossing(
         0.5
     };
     a.0 + t * (b.0 - a.0)
+}
+
+/// How many rays an image takes per pixel (lesson 8, "insufficient number of rays").
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum RaySampling {
+    /// One ray through each pixel centre.
+    PerPixel,
+    /// k×k rays per pixel (k ≥ 2) at the sub-pixel centres, averaged (a box filter):
+    /// supersampling.
+    Supersample(u32),
+    /// Fewer rays than pixels: a ray grid `scale` ∈ (0, 1) times the image's (at least 1×1),
+    /// each pixel showing its nearest ray, so the missing rays show as blocks.
+    Scale(f32),
+}
+
+impl RaySampling {
+    /// From the CLI's `--supersample K` and `--image-scale F`; `None` if both change the
+    /// sampling, K is 0, or F is outside (0, 1].
+    pub fn from_flags(supersample: u32, image_scale: f32) -> Option<RaySampling> {
+        match (supersample, image_scale) {
+            (0, _) => None,
+            (_, f) if !(f > 0.0 && f <= 1.0) => None,
+            (1, 1.0) => Some(RaySampling::PerPixel),
+            (1, f) => Some(RaySampling::Scale(f)),
+            (k, 1.0) => Some(RaySampling::Supersample(k)),
+            _ => None,
+        }
+    }
+}
+
+impl RaySampling {
+    /// The camera of the rays for the image of `camera`: the same view with k× the pixels
+    /// (supersampling) or `scale`× (rounded, at least one).
+    pub fn ray_camera(self, camera: &Camera) -> Camera {
+        let (w, h) = (camera.width, camera.height);
+        let (rw, rh) = match self {
+            RaySampling::PerPixel | RaySampling::Supersample(0 | 1) => (w, h),
+            RaySampling::Supersample(k) => (w * k, h * k),
+            RaySampling::Scale(f) => (
+                ((w as f32 * f).round() as u32).max(1),
+                ((h as f32 * f).round() as u32).max(1),
+            ),
+        };
+        camera.with_resolution(rw, rh).expect("a non-empty image")
+    }
+
+    /// The `width`×`height` image from the rays' image `rays` (made with
+    /// [`RaySampling::ray_camera`]): k×k blocks averaged (a box filter), or each pixel the
+    /// ray whose coarse pixel covers its centre.
+    pub fn resolve(self, rays: &Image, width: u32, height: u32) -> Image {
+        let (rw, rh) = (rays.width, rays.height);
+        let mut pixels = Vec::with_capacity((width * height) as usize);
+        for y in 0..height {
+            for x in 0..width {
+                pixels.push(match self {
+                    RaySampling::Supersample(k) if k > 1 => {
+                        let mut sum = Vec3::ZERO;
+                        for dy in 0..k {
+                            for dx in 0..k {
+                                sum += rays.get(x * k + dx, y * k + dy);
+                            }
+                        }
+                        sum / (k * k) as f32
+                    }
+                    _ => {
+                        let cx =
+                            (((x as f32 + 0.5) * rw as f32 / width as f32) as u32).min(rw - 1);
+                        let cy =
+                            (((y as f32 + 0.5) * rh as f32 / height as f32) as u32).min(rh - 1);
+                        rays.get(cx, cy)
+                    }
+                });
+            }
+        }
+        Image {
+            width,
+            height,
+            pixels,
+        }
+    }
+}
+
+/// Renders with `rays` rays per pixel ([`RaySampling`]) into `camera`'s image: the rays'
+/// camera has the same view at another resolution, and its image is box-filtered down or
+/// shown by nearest ray. Stats count the rays actually cast.
+pub fn render_sampled(
+    field: &ScalarField,
+    tf: &impl Classify,
+    camera: &Camera,
+    settings: &RenderSettings,
+    rays: RaySampling,
+    progress: &(dyn Fn(u64) + Sync),
+) -> (Image, RenderStats) {
+    if rays == RaySampling::PerPixel {
+        return render(field, tf, camera, settings, progress);
+    }
+    let ray_camera = rays.ray_camera(camera);
+    let (img, stats) = render(field, tf, &ray_camera, settings, progress);
+    (rays.resolve(&img, camera.width, camera.height), stats)
 }
 
 /// Renders the field through `camera`, in parallel over [`TILE`]² tiles. `progress` is called

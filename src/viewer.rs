@@ -2,19 +2,20 @@
 //! live CPU rendering (issue "The viewer"; book appendix "The viewer"). Without a display it
 //! writes the lesson gallery instead, so `cargo run --release` is never a dead end.
 
-use crate::camera::{AxisView, Camera, Projection, View};
-use crate::classification::{DEFAULT_PRESET, Lut, PRESETS, TransferFunction, preset};
+use crate::camera::{AxisView, Camera};
+use crate::classification::{PRESETS, TransferFunction, preset};
 use crate::gradient::Estimator;
 use crate::illumination::{Light, Phong};
 use crate::integral::Rule;
 use crate::io::{self, LoadOptions, VolumeSpec};
 use crate::lessons::{LESSONS, Stage, write_figures};
+use crate::preintegration::Classifier;
 use crate::reconstruction::Filter;
 use crate::render::{
-    Classification, Image, ProbeSample, RenderSettings, RenderStats, ScalarColour, Shading,
-    probe_ray, render,
+    Classification, Image, ProbeSample, RaySampling, RenderSettings, RenderStats, ScalarColour,
+    Shading, probe_ray, render_sampled,
 };
-use crate::slicing::{SlicePlanes, Slicing};
+use crate::slicing::Slicing;
 use crate::traversal::{Mode, Order, jitter_offset};
 use crate::volume::ScalarField;
 use std::path::{Path, PathBuf};
@@ -23,11 +24,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc::{Receiver, Sender, channel};
 use std::time::Instant;
 
-/// The image side of a full-quality frame.
-pub const FULL_SIZE: u32 = 512;
-/// Coarse frames (while the camera moves) are this many times smaller, with this many times
-/// the step.
-pub const COARSE_FACTOR: u32 = 4;
+pub use crate::view::{Backend, COARSE_FACTOR, FULL_SIZE, Sampling, ViewState};
 
 /// The synthetic volumes the Volume row and the File menu offer.
 pub const SYNTHETIC: [&str; 3] = ["marschner-lobb:41", "marschner-lobb:81", "sphere:64"];
@@ -39,300 +36,6 @@ pub const EXPORT_TURNTABLE: &str = "dvrlab-turntable";
 
 /// The A/B compare mode's difference image shows |A − B| times this gain.
 pub const DIFF_GAIN: f32 = 4.0;
-
-/// How the CPU renderer samples: segments along rays, or a slicer's planes.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Sampling {
-    /// Segments along each ray (the ray caster).
-    Segments,
-    /// The planes a slicer draws.
-    Planes(Slicing),
-}
-
-/// Which renderer draws the frames.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Backend {
-    /// The CPU renderer, sampling as [`ViewState::sampling`] says.
-    Cpu,
-    /// wgpu texture slicing of the sampling's planes (view-aligned: a 3-D texture;
-    /// axis-aligned: 2-D stacks). What the slicer cannot draw, and any GPU failure, falls back
-    /// to the CPU, and the frame says so ([`ViewState::gpu_slicing`]).
-    Gpu,
-}
-
-/// Everything the panels edit: plain data, so tests can drive it.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ViewState {
-    /// The `--volume` spec of the loaded volume.
-    pub volume_spec: String,
-    /// The transfer function's preset name, or "custom" once edited.
-    pub tf_name: String,
-    /// The transfer function.
-    pub tf: TransferFunction,
-    /// Sampling, classification, shading and traversal.
-    pub settings: RenderSettings,
-    /// Orbit azimuth in degrees (when no axis view).
-    pub azimuth: f32,
-    /// Orbit elevation in degrees.
-    pub elevation: f32,
-    /// An axis preset, or `None` for the orbit.
-    pub axis: Option<AxisView>,
-    /// Perspective (true) or orthographic projection.
-    pub perspective: bool,
-    /// Zoom factor ≥ 1 narrows the view.
-    pub zoom: f32,
-    /// CPU sampling and the slice count for plane sampling.
-    pub sampling: Sampling,
-    /// Slices for plane sampling.
-    pub slices: u32,
-    /// The CPU, or the GPU slicer for plane sampling.
-    pub backend: Backend,
-}
-
-impl Default for ViewState {
-    /// Marschner–Lobb 41³ with the CLI's defaults.
-    fn default() -> ViewState {
-        ViewState {
-            volume_spec: "marschner-lobb:41".into(),
-            tf_name: DEFAULT_PRESET.into(),
-            tf: preset(DEFAULT_PRESET).expect("the default preset exists"),
-            settings: RenderSettings::default(),
-            azimuth: 30.0,
-            elevation: 20.0,
-            axis: None,
-            perspective: true,
-            zoom: 1.0,
-            sampling: Sampling::Segments,
-            slices: 128,
-            backend: Backend::Cpu,
-        }
-    }
-}
-
-impl ViewState {
-    /// The camera for an image of `size`².
-    pub fn camera(&self, field: &ScalarField, size: u32) -> Camera {
-        let g = field.grid();
-        let view = match self.axis {
-            Some(a) => View::Axis(a),
-            None => View::Orbit {
-                azimuth: self.azimuth,
-                elevation: self.elevation,
-            },
-        };
-        let projection = if self.perspective {
-            Projection::Perspective
-        } else {
-            Projection::Orthographic
-        };
-        Camera::fit(view, projection, g.box_max(), g.spacing(), size, size).zoomed(self.zoom)
-    }
-
-    /// Whether the GPU slicer draws this state: `None` on the CPU backend, the slicing when
-    /// the GPU draws it, or why it falls back to the CPU.
-    pub fn gpu_slicing(&self) -> Option<Result<Slicing, String>> {
-        if self.backend == Backend::Cpu {
-            return None;
-        }
-        if !cfg!(feature = "gpu") {
-            return Some(Err("this build has no GPU support".into()));
-        }
-        Some(match (self.sampling, self.settings.slicer_limitation()) {
-            (_, Some(limit)) => Err(format!("the GPU slicer {limit}")),
-            (Sampling::Segments, None) => {
-                Err("the GPU slicer draws planes: choose view- or axis-aligned planes".into())
-            }
-            (Sampling::Planes(slicing), None) => Ok(slicing),
-        })
-    }
-
-    /// The `dvrlab render` arguments (after `render`) that reproduce the full frame of this
-    /// state at `size`² pixels, every toggle included.
-    pub fn command_line(&self, out: &str, size: u32) -> Vec<String> {
-        let s = &self.settings;
-        let mut a: Vec<String> = vec![
-            "--volume".into(),
-            self.volume_spec.clone(),
-            "--out".into(),
-            out.into(),
-        ];
-        let mut push = |flag: &str, value: String| {
-            a.push(flag.into());
-            a.push(value);
-        };
-        if s.mode == Mode::Composite || s.scalar_colour == ScalarColour::Tf {
-            match self.tf_export(out) {
-                Some((path, _)) => push("--tf", path.display().to_string()),
-                None => push("--tf", self.tf_name.clone()),
-            }
-        }
-        match self.axis {
-            Some(axis) => push("--view", axis.name().into()),
-            None => {
-                push("--azimuth", format!("{}", self.azimuth));
-                push("--elevation", format!("{}", self.elevation));
-            }
-        }
-        push(
-            "--projection",
-            if self.perspective {
-                "perspective"
-            } else {
-                "ortho"
-            }
-            .into(),
-        );
-        push("--size", format!("{size}x{size}"));
-        if self.zoom != 1.0 {
-            push("--zoom", format!("{}", self.zoom));
-        }
-        push("--step", format!("{}", s.step));
-        push("--filter", s.filter.name().into());
-        // Plane sampling has no segments: no rule, jitter or early termination.
-        let planes = matches!(self.sampling, Sampling::Planes(_)) && s.mode == Mode::Composite;
-        if !planes {
-            push("--rule", s.rule.name().into());
-        }
-        push("--mode", s.mode.name().into());
-        if let Mode::Threshold { iso } | Mode::ThresholdAccumulate { iso } = s.mode {
-            push("--iso", format!("{iso}"));
-        } else if s.order == Order::BackToFront {
-            push("--order", "back-to-front".into());
-        }
-        let early =
-            !planes && matches!(s.mode, Mode::Composite | Mode::ThresholdAccumulate { .. });
-        if early
-            && s.order == Order::FrontToBack
-            && s.early_termination != crate::render::DEFAULT_EARLY_TERMINATION
-        {
-            push("--early-termination", format!("{}", s.early_termination));
-        }
-        if let Some(seed) = s.jitter.filter(|_| !s.mode.is_threshold() && !planes) {
-            push("--jitter", format!("{seed}"));
-        }
-        if s.background != glam::Vec3::ZERO {
-            let b = s.background;
-            push("--background", format!("{},{},{}", b.x, b.y, b.z));
-        }
-        let shaded = !s.mode.is_scalar();
-        if let Some(sh) = s.shading.filter(|_| shaded) {
-            let p = sh.phong;
-            push("--shading", "phong".into());
-            push("--ambient", format!("{}", p.i_a));
-            push("--diffuse", format!("{}", p.k_d));
-            push("--specular", format!("{}", p.k_s));
-            push("--shininess", format!("{}", p.n));
-            push(
-                "--light",
-                match sh.light {
-                    Light::Headlight => "head".into(),
-                    Light::Directional(d) => format!("{},{},{}", d.x, d.y, d.z),
-                },
-            );
-            if !p.two_sided {
-                a.push("--one-sided".into());
-            }
-            if !s.gradient_guard {
-                a.push("--no-gradient-guard".into());
-            } else if s.highlight_guarded {
-                a.push("--highlight-guarded".into());
-            }
-        }
-        if shaded {
-            let mut push = |flag: &str, value: String| {
-                a.push(flag.into());
-                a.push(value);
-            };
-            push("--gradient", s.gradient.estimator.name().into());
-            push("--gradient-step", format!("{}", s.gradient.h));
-        }
-        if s.classification == Classification::Pre {
-            a.push("--classification".into());
-            a.push("pre".into());
-        }
-        if let Some(Ok(slicing)) = self.gpu_slicing() {
-            a.push("--backend".into());
-            a.push(
-                if slicing == Slicing::ViewAligned {
-                    "gpu-3d"
-                } else {
-                    "gpu-2d"
-                }
-                .into(),
-            );
-            a.push("--slices".into());
-            a.push(format!("{}", self.slices));
-        } else if let Sampling::Planes(slicing) = self.sampling
-            && s.mode == Mode::Composite
-        {
-            a.push("--sampling".into());
-            a.push(
-                if slicing == Slicing::ViewAligned {
-                    "view-planes"
-                } else {
-                    "axis-planes"
-                }
-                .into(),
-            );
-            a.push("--slices".into());
-            a.push(format!("{}", self.slices));
-        }
-        a
-    }
-
-    /// Where an edited TF goes beside the exported image `out` (`OUT.tf.json`) and its file
-    /// text; `None` while the TF is an unedited preset, which `--tf NAME` names.
-    pub fn tf_export(&self, out: &str) -> Option<(PathBuf, String)> {
-        if preset(&self.tf_name).is_some_and(|p| p == self.tf) {
-            return None;
-        }
-        let path = Path::new(out).with_extension("tf.json");
-        Some((path, self.tf.to_json()))
-    }
-
-    /// Makes the settings agree with the CLI's rules: gradients use the render's filter, and
-    /// pre-classification reconstructs trilinearly unless the filter is nearest.
-    pub fn normalize(&mut self) {
-        let s = &mut self.settings;
-        if s.classification == Classification::Pre
-            && !matches!(s.filter, Filter::Nearest | Filter::Trilinear)
-        {
-            s.filter = Filter::Trilinear;
-        }
-        s.gradient.filter = s.filter;
-    }
-
-    /// The settings of a frame: coarse frames take `COARSE_FACTOR` times the step.
-    pub fn frame_settings(
-        &self,
-        field: &ScalarField,
-        cam: &Camera,
-        coarse: bool,
-    ) -> RenderSettings {
-        let mut s = self.settings;
-        if coarse {
-            s.step *= COARSE_FACTOR as f32;
-        }
-        if let Sampling::Planes(slicing) = self.sampling
-            && s.mode == Mode::Composite
-        {
-            let g = field.grid();
-            let slices = if coarse {
-                (self.slices / COARSE_FACTOR).max(2)
-            } else {
-                self.slices
-            };
-            s.planes = Some(SlicePlanes::new(
-                slicing,
-                cam,
-                g.box_max(),
-                g.dims(),
-                slices,
-            ));
-        }
-        s
-    }
-}
 
 /// A loaded volume and its one-line summary.
 pub struct Loaded {
@@ -374,12 +77,15 @@ pub fn load(spec: &str) -> Result<Loaded, String> {
     })
 }
 
-/// One image of a frame: its settings and LUT and, when the GPU slicer draws it, the
-/// slicer's settings (else why a GPU state is drawn on the CPU).
+/// One image of a frame: its volume (quantized if the state asks), settings, classifier and
+/// rays per pixel and, when the GPU slicer draws it, the slicing (else why a GPU state is
+/// drawn on the CPU).
 #[derive(Clone)]
 struct Pass {
+    field: Arc<ScalarField>,
     settings: RenderSettings,
-    lut: Arc<Lut>,
+    tf: Arc<Classifier>,
+    rays: RaySampling,
     gpu: Option<Result<Slicing, String>>,
     slices: u32,
 }
@@ -387,7 +93,6 @@ struct Pass {
 /// A frame to draw: the current state's pass and, in the A/B compare mode, A's.
 struct Job {
     generation: u64,
-    field: Arc<ScalarField>,
     camera: Camera,
     coarse: bool,
     main: Pass,
@@ -396,7 +101,6 @@ struct Job {
 
 /// Full-quality images to write: one view, or a turntable's views, each with its command.
 struct Export {
-    field: Arc<ScalarField>,
     views: Vec<(Camera, Pass, PathBuf, String)>,
     progress: Arc<AtomicUsize>,
 }
@@ -458,7 +162,7 @@ struct GpuSlot {
     gpu: Option<Result<&'static crate::gpu::Gpu, String>>,
     slicers: Vec<(
         Arc<ScalarField>,
-        Arc<Lut>,
+        Arc<Classifier>,
         Classification,
         crate::gpu::SliceRenderer<'static>,
     )>,
@@ -468,11 +172,11 @@ struct GpuSlot {
 impl GpuSlot {
     fn draw(
         &mut self,
-        field: &Arc<ScalarField>,
         camera: &Camera,
         pass: &Pass,
         slicing: Slicing,
     ) -> Result<(Image, String), String> {
+        let field = &pass.field;
         use crate::gpu::{Gpu, SliceRenderer, SliceSettings, Target};
         let gpu = *self
             .gpu
@@ -485,18 +189,21 @@ impl GpuSlot {
             .map_err(|e| e.clone())?;
         let s = &pass.settings;
         let index = self.slicers.iter().position(|(f, l, c, _)| {
-            Arc::ptr_eq(f, field) && Arc::ptr_eq(l, &pass.lut) && *c == s.classification
+            Arc::ptr_eq(f, field) && Arc::ptr_eq(l, &pass.tf) && *c == s.classification
         });
         let index = match index {
             Some(i) => i,
             None => {
-                let slicer = SliceRenderer::new(gpu, field, &pass.lut, s.classification)
-                    .map_err(|e| e.to_string())?;
+                let slicer = match &pass.tf.table {
+                    Some(table) => SliceRenderer::preintegrated(gpu, field, table),
+                    None => SliceRenderer::new(gpu, field, &pass.tf.lut, s.classification),
+                }
+                .map_err(|e| e.to_string())?;
                 if self.slicers.len() == 2 {
                     self.slicers.remove(0);
                 }
                 self.slicers
-                    .push((field.clone(), pass.lut.clone(), s.classification, slicer));
+                    .push((field.clone(), pass.tf.clone(), s.classification, slicer));
                 self.slicers.len() - 1
             }
         };
@@ -509,8 +216,14 @@ impl GpuSlot {
             background: s.background,
             target: Target::Float,
         };
-        match self.slicers[index].3.render(camera, &settings) {
-            Ok((image, count)) => Ok((image, format!("GPU: {count} slices on {}", gpu.info))),
+        match self.slicers[index]
+            .3
+            .render(&pass.rays.ray_camera(camera), &settings)
+        {
+            Ok((image, count)) => Ok((
+                pass.rays.resolve(&image, camera.width, camera.height),
+                format!("GPU: {count} slices on {}", gpu.info),
+            )),
             Err(e) => {
                 // A lost or failing device: drop the slicers so the next frame uploads anew.
                 self.slicers.clear();
@@ -522,16 +235,11 @@ impl GpuSlot {
 
 impl Worker {
     /// Draws one pass: on the GPU if it asks for it and that works, else on the CPU.
-    fn draw(
-        &mut self,
-        field: &Arc<ScalarField>,
-        camera: &Camera,
-        pass: &Pass,
-    ) -> (Image, RenderStats, String) {
+    fn draw(&mut self, camera: &Camera, pass: &Pass) -> (Image, RenderStats, String) {
         let mut renderer = "CPU".to_string();
         match &pass.gpu {
             #[cfg(feature = "gpu")]
-            Some(Ok(slicing)) => match self.gpu.draw(field, camera, pass, *slicing) {
+            Some(Ok(slicing)) => match self.gpu.draw(camera, pass, *slicing) {
                 Ok((image, note)) => {
                     let rays = camera.width as u64 * camera.height as u64;
                     return (image, RenderStats { rays, samples: 0 }, note);
@@ -541,7 +249,14 @@ impl Worker {
             Some(Err(why)) => renderer = format!("CPU ({why})"),
             _ => {}
         }
-        let (image, stats) = render(field, pass.lut.as_ref(), camera, &pass.settings, &|_| {});
+        let (image, stats) = render_sampled(
+            &pass.field,
+            pass.tf.as_ref(),
+            camera,
+            &pass.settings,
+            pass.rays,
+            &|_| {},
+        );
         (image, stats, renderer)
     }
 
@@ -549,10 +264,10 @@ impl Worker {
         match task {
             Task::Frame(job) => {
                 let start = Instant::now();
-                let (image, stats, renderer) = self.draw(&job.field, &job.camera, &job.main);
+                let (image, stats, renderer) = self.draw(&job.camera, &job.main);
                 let ms = start.elapsed().as_secs_f64() * 1e3;
                 let compare = job.a.map(|a| {
-                    let (a, _, _) = self.draw(&job.field, &job.camera, &a);
+                    let (a, _, _) = self.draw(&job.camera, &a);
                     Compare {
                         difference: image.difference(&a, DIFF_GAIN).expect("same camera"),
                         psnr: image.psnr(&a).expect("same camera"),
@@ -573,7 +288,7 @@ impl Worker {
                 let n = export.views.len();
                 let mut result = Ok(());
                 for (camera, pass, path, command) in &export.views {
-                    let (image, _, _) = self.draw(&export.field, camera, pass);
+                    let (image, _, _) = self.draw(camera, pass);
                     result = image
                         .save_png(path)
                         .map_err(|e| format!("cannot write {}: {e}", path.display()))
@@ -596,6 +311,29 @@ impl Worker {
                     ),
                 })));
             }
+        }
+    }
+}
+
+/// What a cached classifier was built from.
+#[derive(Clone, Debug, PartialEq)]
+struct ClassifierKey {
+    tf: TransferFunction,
+    lut_len: usize,
+    /// For pre-integrated classification: the table side and segment length (bits of f32).
+    table: Option<(usize, u32)>,
+}
+
+impl ClassifierKey {
+    fn of(state: &ViewState, settings: &RenderSettings) -> ClassifierKey {
+        let preintegrated = settings.classification == Classification::PreIntegrated;
+        ClassifierKey {
+            tf: state.tf.clone(),
+            lut_len: state.lut_len,
+            table: preintegrated.then(|| {
+                let d = settings.planes.map_or(settings.step, |p| p.spacing);
+                (state.table, d.to_bits())
+            }),
         }
     }
 }
@@ -626,8 +364,11 @@ pub struct Viewer {
     /// What the panels edit.
     pub state: ViewState,
     loaded: Loaded,
-    lut: Arc<Lut>,
-    lut_of: TransferFunction,
+    /// Classifiers of recent frames, keyed by what they were built from (a table takes tens
+    /// of milliseconds, so it is built once per TF, length and side).
+    classifiers: Vec<(ClassifierKey, Arc<Classifier>)>,
+    /// The loaded volume quantized to some bits, for states that ask.
+    quantized: Option<(u32, Arc<ScalarField>)>,
     tf_selected: usize,
     tf_dragging: Option<usize>,
     tf_log: bool,
@@ -649,7 +390,6 @@ pub struct Viewer {
     pub probe: Option<String>,
     /// The A/B compare mode: A's state (its camera follows the current one), or `None`.
     pub compare: Option<ViewState>,
-    compare_lut: Option<(TransferFunction, Arc<Lut>)>,
     /// The ray probe's pixel (in full-frame pixels) and its samples.
     pub ray_probe: Option<((u32, u32), Vec<ProbeSample>)>,
     /// The scale of exported PNGs (× the full frame's side).
@@ -682,7 +422,6 @@ impl Viewer {
             volume_spec: spec.to_string(),
             ..ViewState::default()
         };
-        let lut = Arc::new(state.tf.lut(1024));
         let (tasks, replies) = if threaded {
             let (task_tx, task_rx) = channel::<Task>();
             let (reply_tx, reply_rx) = channel::<Reply>();
@@ -717,16 +456,12 @@ impl Viewer {
         Ok(Viewer {
             state,
             loaded,
-            lut,
+            classifiers: Vec::new(),
+            quantized: None,
             tf_selected: 0,
             tf_dragging: None,
             tf_log: true,
             tf_path: "transfer-function.json".into(),
-            lut_of: TransferFunction::new(vec![crate::classification::ControlPoint {
-                s: 0.0,
-                rgba: [0.0; 4],
-            }])
-            .expect("one valid point"),
             error: None,
             status: None,
             path_input: String::new(),
@@ -737,7 +472,6 @@ impl Viewer {
             slice_textures: [None, None, None],
             probe: None,
             compare: None,
-            compare_lut: None,
             ray_probe: None,
             export_scale: 1,
             turntable_frames: 36,
@@ -877,12 +611,47 @@ impl Viewer {
         self.compare = Some(self.state.clone());
     }
 
-    /// A state's pass for `camera`: its settings (coarse or not), LUT and GPU choice.
-    fn pass(&self, state: &ViewState, lut: Arc<Lut>, camera: &Camera, coarse: bool) -> Pass {
-        let settings = state.frame_settings(&self.loaded.field, camera, coarse);
+    /// The volume a state renders: the loaded one, or it quantized (cached per bit depth).
+    fn field_for(&mut self, state: &ViewState) -> Arc<ScalarField> {
+        let Some(bits) = state.quantize else {
+            return self.loaded.field.clone();
+        };
+        match &self.quantized {
+            Some((b, f)) if *b == bits => f.clone(),
+            _ => {
+                let f = Arc::new(state.volume(&self.loaded.field).into_owned());
+                self.quantized = Some((bits, f.clone()));
+                f
+            }
+        }
+    }
+
+    /// A state's pass for `camera`: its volume, settings (coarse or not), classifier, rays
+    /// per pixel and GPU choice. Classifiers are cached (the last four).
+    fn pass(&mut self, state: &ViewState, camera: &Camera, coarse: bool) -> Pass {
+        let field = self.field_for(state);
+        let settings = state.frame_settings(&field, camera, coarse);
+        let key = ClassifierKey::of(state, &settings);
+        let tf = match self.classifiers.iter().find(|(k, _)| *k == key) {
+            Some((_, tf)) => tf.clone(),
+            None => {
+                let tf = Arc::new(state.classifier(&field, &settings));
+                if self.classifiers.len() == 4 {
+                    self.classifiers.remove(0);
+                }
+                self.classifiers.push((key, tf.clone()));
+                tf
+            }
+        };
         Pass {
+            field,
             settings,
-            lut,
+            tf,
+            rays: if coarse {
+                RaySampling::PerPixel
+            } else {
+                state.rays
+            },
             gpu: state.gpu_slicing(),
             slices: settings.planes.map_or(state.slices, |p| p.count),
         }
@@ -905,16 +674,7 @@ impl Viewer {
     /// finished frames, loads and exports.
     pub fn update_frames(&mut self) {
         self.state.normalize();
-        if self.lut_of != self.state.tf {
-            self.lut = Arc::new(self.state.tf.lut(1024));
-            self.lut_of = self.state.tf.clone();
-        }
         let a_state = self.a_state();
-        if let Some(a) = &a_state
-            && self.compare_lut.as_ref().is_none_or(|(tf, _)| *tf != a.tf)
-        {
-            self.compare_lut = Some((a.tf.clone(), Arc::new(a.tf.lut(1024))));
-        }
         let coarse = self.dragging;
         let key = (self.state.clone(), a_state.clone(), coarse);
         if self.requested.as_ref() != Some(&key) {
@@ -924,16 +684,12 @@ impl Viewer {
             } else {
                 FULL_SIZE
             };
-            let field = self.loaded.field.clone();
-            let camera = self.state.camera(&field, size);
-            let main = self.pass(&self.state, self.lut.clone(), &camera, coarse);
-            let a = a_state.as_ref().map(|a| {
-                let lut = self.compare_lut.as_ref().expect("made above").1.clone();
-                self.pass(a, lut, &camera, coarse)
-            });
+            let camera = self.state.camera(&self.loaded.field, size);
+            let state = self.state.clone();
+            let main = self.pass(&state, &camera, coarse);
+            let a = a_state.as_ref().map(|a| self.pass(a, &camera, coarse));
             let job = Job {
                 generation: self.generation,
-                field,
                 camera,
                 coarse,
                 main,
@@ -956,12 +712,13 @@ impl Viewer {
     }
 
     /// The samples along the full frame's ray through pixel (x, y).
-    fn probe_samples(&self, x: u32, y: u32) -> Vec<ProbeSample> {
-        let field = &self.loaded.field;
-        let camera = self.state.camera(field, FULL_SIZE);
-        let s = &self.state.settings;
+    fn probe_samples(&mut self, x: u32, y: u32) -> Vec<ProbeSample> {
+        let camera = self.state.camera(&self.loaded.field, FULL_SIZE);
+        let state = self.state.clone();
+        let pass = self.pass(&state, &camera, false);
+        let s = &pass.settings;
         let offset = s.jitter.map_or(1.0, |seed| jitter_offset(seed, x, y));
-        probe_ray(field, self.lut.as_ref(), &camera.ray(x, y), s, offset)
+        probe_ray(&pass.field, pass.tf.as_ref(), &camera.ray(x, y), s, offset)
     }
 
     /// Probes the ray through full-frame pixel (x, y) (what a click on the image does).
@@ -1011,18 +768,14 @@ impl Viewer {
                 return;
             }
             let camera = state.camera(&field, size);
-            let pass = self.pass(&state, self.lut.clone(), &camera, false);
+            let pass = self.pass(&state, &camera, false);
             let command = format!("dvrlab render {}", state.command_line(&out, size).join(" "));
             views.push((camera, pass, path, command));
         }
         let progress = Arc::new(AtomicUsize::new(0));
         self.export_progress = Some((progress.clone(), views.len()));
         self.status = None;
-        self.submit(Task::Export(Export {
-            field,
-            views,
-            progress,
-        }));
+        self.submit(Task::Export(Export { views, progress }));
     }
 
     /// The whole window: the lesson panel on the left, the rendering in the middle.

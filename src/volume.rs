@@ -387,6 +387,22 @@ impl ScalarField {
         self.s[self.grid.index(i, j, k)]
     }
 
+    /// The field as a texture of `bits` bits stores it (lesson 8): every s rounded to the
+    /// nearest of 2^bits equally spaced levels, round(s·(2^bits − 1))/(2^bits − 1); NaN stays
+    /// empty. `None` unless 1 ≤ bits ≤ 24 (f32 holds 24 bits exactly).
+    pub fn quantized(&self, bits: u32) -> Option<ScalarField> {
+        if !(1..=24).contains(&bits) {
+            return None;
+        }
+        let levels = ((1u32 << bits) - 1) as f32;
+        let s = self
+            .s
+            .iter()
+            .map(|&v| (v * levels).round() / levels)
+            .collect();
+        Some(ScalarField { s, ..self.clone() })
+    }
+
     /// The data-unit range that maps to s ∈ [0, 1].
     pub fn range(&self) -> (f64, f64) {
         self.range
