@@ -377,3 +377,71 @@ fn eight_bit_target_quantizes() {
     println!("8-bit vs float target: mean {mean:.2}/255");
     assert!(mean > 0.5 && mean < 24.0, "{mean}");
 }
+
+/// Pre-integrated classification on the GPU's 3-D slicer matches the CPU's plane sampling
+/// with the same table (the peak TF, 128 slices, orthographic and perspective — whose
+/// varying segment length is corrected alike on both). Tolerances as for
+/// `slicing_3d_matches_cpu_planes`, with the same reasons: the same table taps and length
+/// correction in f32 on both sides.
+#[test]
+fn preintegrated_slicing_matches_cpu_planes() {
+    use dvrlab::gpu::SliceRenderer;
+    use dvrlab::preintegration::Classifier;
+    let Some(gpu) = gpu() else { return };
+    let field = ml();
+    let g = field.grid();
+    for projection in [Projection::Orthographic, Projection::Perspective] {
+        let cam = camera(&field, projection);
+        let s = SliceSettings {
+            classification: Classification::PreIntegrated,
+            background: Vec3::ZERO,
+            ..settings(Slicing::ViewAligned, 128)
+        };
+        let planes = SlicePlanes::new(s.slicing, &cam, g.box_max(), g.dims(), s.slices);
+        let tf = Classifier::preintegrated(
+            preset("peak").unwrap().lut(1024),
+            256,
+            planes.spacing / g.delta0(),
+        )
+        .unwrap();
+        let gpu_img = SliceRenderer::preintegrated(&gpu, &field, tf.table.as_ref().unwrap())
+            .unwrap()
+            .render(&cam, &s)
+            .unwrap()
+            .0;
+        let cpu = RenderSettings {
+            classification: Classification::PreIntegrated,
+            early_termination: 1.0,
+            planes: Some(planes),
+            ..RenderSettings::default()
+        };
+        let cpu_img = render(&field, &tf, &cam, &cpu, &|_| {}).0;
+        let (mean, p99) = error_stats(&gpu_img, &cpu_img);
+        let name = format!("preintegrated-{projection:?}");
+        println!(
+            "{name}: mean {mean:.3}/255, p99 {p99:.3}/255 on {}",
+            gpu.info
+        );
+        if mean > 0.25 || p99 > 1.5 {
+            save_mismatch(&name, &gpu_img, &cpu_img);
+            panic!("{name}: mean {mean}/255, p99 {p99}/255");
+        }
+        let lit = cpu_img
+            .pixels
+            .iter()
+            .filter(|p| p.max_element() > 0.2)
+            .count();
+        assert!(lit > 300, "a blank image proves nothing ({lit} lit pixels)");
+    }
+    // The 2-D slicer refuses pre-integration with a reason.
+    let tf = Classifier::preintegrated(preset("peak").unwrap().lut(64), 16, 1.0).unwrap();
+    let r = SliceRenderer::preintegrated(&gpu, &field, tf.table.as_ref().unwrap()).unwrap();
+    let s = SliceSettings {
+        classification: Classification::PreIntegrated,
+        ..settings(Slicing::AxisAligned, 41)
+    };
+    let err = r
+        .render(&camera(&field, Projection::Orthographic), &s)
+        .unwrap_err();
+    assert!(err.to_string().contains("2-D slicer"), "{err}");
+}
