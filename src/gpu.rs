@@ -127,6 +127,13 @@ impl Gpu {
         Ok(Gpu::from_device(device, queue, info))
     }
 
+    /// One device for the whole process, opened on first use (the figures and demos share
+    /// it); `None` where no adapter opens.
+    pub fn shared() -> Option<&'static Gpu> {
+        static GPU: std::sync::OnceLock<Option<Gpu>> = std::sync::OnceLock::new();
+        GPU.get_or_init(|| Gpu::new().ok()).as_ref()
+    }
+
     /// Wraps an existing device; the target format follows its features.
     pub fn from_device(device: wgpu::Device, queue: wgpu::Queue, info: String) -> Gpu {
         let target_format = if device

@@ -676,8 +676,7 @@ fn slice_render(
 /// One device for all the figures of a run (None without an adapter).
 #[cfg(feature = "gpu")]
 fn gpu_device() -> Option<&'static crate::gpu::Gpu> {
-    static GPU: std::sync::OnceLock<Option<crate::gpu::Gpu>> = std::sync::OnceLock::new();
-    GPU.get_or_init(|| crate::gpu::Gpu::new().ok()).as_ref()
+    crate::gpu::Gpu::shared()
 }
 
 fn hardware_figures() -> Vec<image::RgbImage> {

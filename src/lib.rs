@@ -14,6 +14,7 @@ pub mod bench;
 pub mod camera;
 pub mod classification;
 pub mod compositing;
+pub mod demos;
 #[cfg(feature = "gpu")]
 pub mod gpu;
 pub mod gradient;

@@ -43,6 +43,20 @@ enum Command {
         #[arg(long, default_value = "marschner-lobb:41")]
         volume: String,
     },
+    /// Lesson 8's demos of the sources of error: figures of panels beside a converged
+    /// reference with difference images and PSNRs, each panel's PNG, and a NAME.txt with
+    /// every panel's `dvrlab render` command. NAME: sampling, rays, classification,
+    /// preintegration, quantization, jitter, or all.
+    Demo {
+        /// The demo, or `all`.
+        name: String,
+        /// Output folder.
+        #[arg(long, default_value = "dvrlab-demos")]
+        out: PathBuf,
+        /// Side of each panel in pixels (16–2048).
+        #[arg(long, default_value_t = dvrlab::demos::SIZE)]
+        size: u32,
+    },
     /// Print a volume's dims, type, spacing, value range, NaN count and histogram.
     Info {
         /// A .nrrd/.nhdr, .nii/.nii.gz or raw file, or a built-in spec (sphere:N, marschner-lobb:N).
@@ -93,8 +107,9 @@ struct LoadArgs {
 #[command(allow_negative_numbers = true)]
 struct RenderArgs {
     /// sphere:N (distance from the centre of [−1, 1]³ on N³ nodes), marschner-lobb:N
-    /// (f_M = 6, α = 0.25 on [−1, 1]³; N = 41 if omitted), a .nrrd/.nhdr or .nii/.nii.gz file,
-    /// or a headerless raw file with --dims and --type.
+    /// (f_M = 6, α = 0.25 on [−1, 1]³; N = 41 if omitted), hdr:N (Marschner–Lobb over four
+    /// decades, 10^(4(ρ−1))), a .nrrd/.nhdr or .nii/.nii.gz file, or a headerless raw file
+    /// with --dims and --type.
     #[arg(long, default_value = "marschner-lobb:41")]
     volume: String,
     /// Output PNG (RGB, round(255·clamp(C)), no gamma).
@@ -781,6 +796,20 @@ fn parse_size(text: &str) -> Result<(u32, u32)> {
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Some(Command::Render(args)) => run_render(&args),
+        Some(Command::Demo { name, out, size }) => {
+            if !(16..=2048).contains(&size) {
+                bail!("--size must be 16 to 2048 pixels, got {size}");
+            }
+            let start = std::time::Instant::now();
+            let paths = dvrlab::demos::run(&name, &out, size)?;
+            eprintln!(
+                "wrote {} figures to {} in {:.1} s",
+                paths.len(),
+                out.display(),
+                start.elapsed().as_secs_f64()
+            );
+            Ok(())
+        }
         None => open_viewer("marschner-lobb:41"),
         Some(Command::View { volume }) => open_viewer(&volume),
         Some(Command::Info { file, load }) => {

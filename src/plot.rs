@@ -364,3 +364,24 @@ pub fn panels(items: &[(String, image::RgbImage)]) -> image::RgbImage {
     }
     c.to_rgb8()
 }
+
+/// A line of text on a white strip, as wide as the text, for [`stack`].
+pub fn title(text: &str) -> image::RgbImage {
+    let pad = 8u32;
+    let mut c = Canvas::new(Canvas::text_width(text) + 2 * pad, 26).expect("non-zero size");
+    c.text(pad as i32, 4, text, rgb(0, 0, 0));
+    c.to_rgb8()
+}
+
+/// Images one above the other, left-aligned, on a white background.
+pub fn stack(rows: &[image::RgbImage]) -> image::RgbImage {
+    let width = rows.iter().map(|r| r.width()).max().unwrap_or(1).max(1);
+    let height = rows.iter().map(|r| r.height()).sum::<u32>().max(1);
+    let mut out = image::RgbImage::from_pixel(width, height, image::Rgb([255, 255, 255]));
+    let mut y = 0;
+    for r in rows {
+        image::imageops::replace(&mut out, r, 0, y as i64);
+        y += r.height();
+    }
+    out
+}

@@ -97,6 +97,17 @@ pub fn marschner_lobb_field(n: usize) -> crate::volume::ScalarField {
         .expect("a sampled volume's own range is valid")
 }
 
+/// The decades a [`hdr_volume`] spans.
+pub const HDR_DECADES: f64 = 4.0;
+
+/// A high-dynamic-range field (lesson 8): 10^(4·(ρ_ML − 1)), the Marschner–Lobb signal
+/// (range [0, 1]) on a logarithmic scale, so values span four decades, 10⁻⁴ to 1, and most
+/// of the structure lies below 1/255 of the maximum, where 8 bits keep nothing of it.
+/// Voxel spacing 1; `n` must be ≥ 2.
+pub fn hdr_volume(n: usize) -> Volume {
+    sample_unit_cube(n, |p| 10f64.powf(HDR_DECADES * (marschner_lobb(p) - 1.0)))
+}
+
 /// The distance from the centre of [−1, 1]³, sampled at n³ points (0 at the centre, √3 at the
 /// corners), voxel spacing 1. `n` must be ≥ 2 (the CLI checks it).
 pub fn sphere_volume(n: usize) -> Volume {

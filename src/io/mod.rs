@@ -126,12 +126,15 @@ pub enum VolumeSpec {
     Sphere(usize),
     /// `marschner-lobb:N` (N = 41 when omitted): the Marschner–Lobb signal on N³ nodes.
     MarschnerLobb(usize),
+    /// `hdr:N`: the Marschner–Lobb signal on a logarithmic scale over four decades
+    /// ([`synthetic::hdr_volume`]), on N³ nodes.
+    Hdr(usize),
     /// A `.nrrd`/`.nhdr`, `.nii`/`.nii.gz`, or a headerless raw file (with [`RawLayout`]).
     File(PathBuf),
 }
 
 impl VolumeSpec {
-    /// Parses `sphere:N`, `marschner-lobb[:N]` or a path.
+    /// Parses `sphere:N`, `marschner-lobb[:N]`, `hdr:N` or a path.
     pub fn parse(spec: &str) -> Result<VolumeSpec, LoadError> {
         let size = |text: &str| -> Result<usize, LoadError> {
             match text.parse::<usize>() {
@@ -149,6 +152,9 @@ impl VolumeSpec {
         }
         if let Some(n) = spec.strip_prefix("marschner-lobb:") {
             return Ok(VolumeSpec::MarschnerLobb(size(n)?));
+        }
+        if let Some(n) = spec.strip_prefix("hdr:") {
+            return Ok(VolumeSpec::Hdr(size(n)?));
         }
         if spec.is_empty() {
             return Err(LoadError::Spec("empty volume spec".into()));
@@ -190,11 +196,12 @@ pub fn load(
     options: &LoadOptions,
 ) -> Result<(Volume, SourceInfo), LoadError> {
     match spec {
-        VolumeSpec::Sphere(n) | VolumeSpec::MarschnerLobb(n) => {
+        VolumeSpec::Sphere(n) | VolumeSpec::MarschnerLobb(n) | VolumeSpec::Hdr(n) => {
             let voxels = (*n as u64).saturating_pow(3);
             check_budget(Path::new("synthetic volume"), voxels, options.max_voxels)?;
             let (volume, name) = match spec {
                 VolumeSpec::Sphere(_) => (synthetic::sphere_volume(*n), "sphere"),
+                VolumeSpec::Hdr(_) => (synthetic::hdr_volume(*n), "high-dynamic-range"),
                 _ => (synthetic::marschner_lobb_volume(*n), "Marschner–Lobb"),
             };
             Ok((
