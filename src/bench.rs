@@ -138,6 +138,35 @@ pub fn gpu_slicing(
     })
 }
 
+/// `dvrlab demo all` at the demos' panel size, written into a scratch folder under the
+/// system's temporary directory: the median of `runs` runs (no warm-up: each run loads its
+/// volumes and builds its tables afresh, as a user's run does). Counts figures, not samples.
+pub fn demos_all(runs: usize) -> anyhow::Result<BenchRow> {
+    let dir = std::env::temp_dir().join("dvrlab-bench-demos");
+    let mut times = Vec::with_capacity(runs);
+    let mut figures = 0;
+    for _ in 0..runs.max(1) {
+        let t = Instant::now();
+        figures = crate::demos::run("all", &dir, crate::demos::SIZE)?
+            .figures
+            .len();
+        times.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    let median_ms = median(&mut times);
+    Ok(BenchRow {
+        workload: format!("demo all ({0}x{0} panels)", crate::demos::SIZE),
+        median_ms,
+        samples_per_s: figures as f64 / (median_ms / 1e3),
+        unit: "figures",
+        device: "cpu".into(),
+        stats: RenderStats {
+            rays: 0,
+            samples: figures as u64,
+        },
+        threads: rayon::current_num_threads(),
+    })
+}
+
 #[cfg(test)]
 mod tests {
     #[test]

@@ -28,6 +28,90 @@ pub const GAIN: f32 = 4.0;
 /// The real volume of the demos, beside the project (see its README for attribution).
 pub const REAL_VOLUME: &str = "../shared/data/vtk_headsq.nrrd";
 
+/// Every figure of the demos, in the order `demo all` writes them: the lesson registry's
+/// figure list for lesson 8, and the source of each figure's title.
+pub const FIGURES: &[crate::lessons::Figure] = &[
+    fig(
+        "sampling-ml.png",
+        "Sampling along the ray, Marschner-Lobb 41^3: 1/20x, 1/10x, 1x, 64 and 640 samples per ray, 1/10x without opacity correction",
+    ),
+    fig(
+        "sampling-head.png",
+        "Sampling along the ray, CT head (vtk_headsq): 1/20x, 1/10x, 1x, 1/10x without opacity correction",
+    ),
+    fig(
+        "rays-ml.png",
+        "Number of rays, Marschner-Lobb 41^3 (zoom 1.5): 1/2x rays, one per pixel, 2x2 and 3x3 supersampled",
+    ),
+    fig(
+        "classification-ml.png",
+        "A narrow opacity peak, CPU slices, Marschner-Lobb 41^3: 128 pre, 128 post, 284 post, 128 pre-integrated",
+    ),
+    fig(
+        "classification-head.png",
+        "A narrow opacity peak, CPU slices, CT head: 128 pre, 128 post, 284 post, 128 pre-integrated",
+    ),
+    fig(
+        "classification-gpu.png",
+        "A narrow opacity peak, GPU 3-D slicer, Marschner-Lobb 41^3: 128 pre, 128 post, 284 post, 128 pre-integrated",
+    ),
+    fig(
+        "preintegration-render.png",
+        "Pre-integrated with 128 slices: a 16^2 against a 256^2 table",
+    ),
+    fig(
+        "preintegration-tables.png",
+        "Pre-integration tables (peak and spectrum TFs): full attenuation integral against the fast approximation",
+    ),
+    fig(
+        "quantization-volume.png",
+        "Volume quantization: a distance field at 16, 8, 6 and 4 bits, shaded (normals from quantized data)",
+    ),
+    fig(
+        "quantization-lut.png",
+        "TF lookup table length: 16, 64 and 256 entries (narrow peak, step 0.1)",
+    ),
+    fig(
+        "quantization-buffer.png",
+        "An 8-bit compositing buffer with low opacities (alpha <= 0.02), at two steps, against float",
+    ),
+    fig(
+        "quantization-hdr.png",
+        "A high-dynamic-range field (four decades) at 16 and 8 bits",
+    ),
+    fig(
+        "jitter-sphere.png",
+        "Jitter: a thin spherical shell at step 2 - wood grain, jittered into noise, supersampled",
+    ),
+];
+
+const fn fig(file: &'static str, caption: &'static str) -> crate::lessons::Figure {
+    crate::lessons::Figure { file, caption }
+}
+
+/// The caption of figure `file` in [`FIGURES`] (every demo figure is listed there).
+fn caption(file: &str) -> String {
+    FIGURES
+        .iter()
+        .find(|f| f.file == file)
+        .map(|f| f.caption.to_string())
+        .unwrap_or_else(|| panic!("{file} is missing from demos::FIGURES"))
+}
+
+/// Every figure of every demo at `size`² per panel, in [`FIGURES`]' order (the lesson 8
+/// figures).
+pub fn figure_images(size: u32) -> Vec<image::RgbImage> {
+    let mut session = Session::new();
+    let all: Vec<Figure> = DEMOS.iter().flat_map(|d| figures(d.name)).collect();
+    FIGURES
+        .iter()
+        .map(|f| {
+            let figure = all.iter().find(|g| g.file() == f.file).expect("listed");
+            session.render(figure, size, None).image
+        })
+        .collect()
+}
+
 /// One demo of lesson 8.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Demo {
@@ -108,7 +192,7 @@ pub enum Figure {
         /// The panels.
         panels: Vec<Panel>,
         /// The converged reference.
-        reference: Panel,
+        reference: Box<Panel>,
     },
     /// Pictures of pre-integration tables with their build times.
     Tables {
@@ -196,13 +280,12 @@ fn custom_tf(state: &ViewState, points: &[(f32, [f32; 4])]) -> ViewState {
 /// The figures of demo `name` (empty for an unknown name). Figures on the real volume are
 /// included whether or not it is present; [`Session::render`] says when it is missing.
 pub fn figures(name: &str) -> Vec<Figure> {
-    let figure =
-        |file: &str, title: &str, panels: Vec<Panel>, reference: Panel| Figure::Panels {
-            file: file.into(),
-            title: title.into(),
-            panels,
-            reference,
-        };
+    let figure = |file: &str, panels: Vec<Panel>, reference: Panel| Figure::Panels {
+        file: file.into(),
+        title: caption(file),
+        panels,
+        reference: Box::new(reference),
+    };
     match name {
         "sampling" => {
             // The 1x rate is two samples per voxel (step 0.5); the box diagonal of
@@ -216,7 +299,6 @@ pub fn figures(name: &str) -> Vec<Figure> {
             vec![
                 figure(
                     "sampling-ml.png",
-                    "Sampling along the ray: Marschner-Lobb 41^3",
                     vec![
                         panel("1/20x (step 10)", step(&base, 10.0)),
                         panel("1/10x (step 5)", step(&base, 5.0)),
@@ -229,7 +311,6 @@ pub fn figures(name: &str) -> Vec<Figure> {
                 ),
                 figure(
                     "sampling-head.png",
-                    "Sampling along the ray: CT head (vtk_headsq)",
                     vec![
                         panel("1/20x (step 10)", step(&head_base, 10.0)),
                         panel("1/10x (step 5)", step(&head_base, 5.0)),
@@ -250,7 +331,6 @@ pub fn figures(name: &str) -> Vec<Figure> {
             let rays = |r| set(&base, |s| s.rays = r);
             vec![figure(
                 "rays-ml.png",
-                "Number of rays: Marschner-Lobb 41^3, zoom 1.5",
                 vec![
                     panel("1/2x rays", rays(RaySampling::Scale(0.5))),
                     panel("1 ray per pixel", base.clone()),
@@ -291,19 +371,16 @@ pub fn figures(name: &str) -> Vec<Figure> {
             vec![
                 figure(
                     "classification-ml.png",
-                    "High-frequency TF (narrow peak), CPU slices: Marschner-Lobb 41^3",
                     rows(&m, Backend::Cpu),
                     reference(&m),
                 ),
                 figure(
                     "classification-head.png",
-                    "High-frequency TF (narrow peak), CPU slices: CT head",
                     rows(&h, Backend::Cpu),
                     reference(&h),
                 ),
                 figure(
                     "classification-gpu.png",
-                    "High-frequency TF (narrow peak), GPU 3-D slicer: Marschner-Lobb 41^3",
                     rows(&m, Backend::Gpu),
                     reference(&m),
                 ),
@@ -319,7 +396,6 @@ pub fn figures(name: &str) -> Vec<Figure> {
             vec![
                 figure(
                     "preintegration-render.png",
-                    "Pre-integrated, 128 slices: the table's side",
                     vec![
                         panel("table 16^2", set(&base, |s| s.table = 16)),
                         panel("table 256^2", base.clone()),
@@ -383,7 +459,6 @@ pub fn figures(name: &str) -> Vec<Figure> {
             vec![
                 figure(
                     "quantization-volume.png",
-                    "Volume quantization: a distance field, shaded (normals from quantized data)",
                     vec![
                         panel("16 bits", bits(16)),
                         panel("8 bits", bits(8)),
@@ -394,7 +469,6 @@ pub fn figures(name: &str) -> Vec<Figure> {
                 ),
                 figure(
                     "quantization-lut.png",
-                    "TF lookup table length (narrow peak, step 0.1)",
                     vec![
                         panel("LUT 16", lut(16)),
                         panel("LUT 64", lut(64)),
@@ -404,7 +478,6 @@ pub fn figures(name: &str) -> Vec<Figure> {
                 ),
                 figure(
                     "quantization-buffer.png",
-                    "8-bit compositing buffer, low opacities (alpha <= 0.02)",
                     vec![
                         panel("u8 buffer, step 0.25", buffer(0.25)),
                         panel("u8 buffer, step 0.1", buffer(0.1)),
@@ -414,7 +487,6 @@ pub fn figures(name: &str) -> Vec<Figure> {
                 ),
                 figure(
                     "quantization-hdr.png",
-                    "High-dynamic-range field (four decades) at 16 and 8 bits",
                     vec![panel("16 bits", hdr_bits(16)), panel("8 bits", hdr_bits(8))],
                     panel("reference (float)", hdr.clone()),
                 ),
@@ -431,7 +503,6 @@ pub fn figures(name: &str) -> Vec<Figure> {
             let jittered = set(&coarse, |s| s.settings.jitter = Some(1));
             vec![figure(
                 "jitter-sphere.png",
-                "Jitter: a thin spherical shell (narrow peak) at step 2",
                 vec![
                     panel("step 2", coarse.clone()),
                     panel("step 2, jittered", jittered.clone()),
@@ -700,10 +771,19 @@ fn table_figure(file: String) -> Rendered {
     }
 }
 
+/// What [`run`] wrote.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Report {
+    /// The figures' paths.
+    pub figures: Vec<PathBuf>,
+    /// The text of the `NAME.txt` files, concatenated: every panel's PSNR and command.
+    pub text: String,
+}
+
 /// Runs demo `name` (or every demo for "all") at `size`² per panel: writes each figure as
 /// `dir/FILE`, its panels under `dir/NAME/` and `dir/NAME.txt` with every panel's PSNR and
-/// command; returns the figure paths. Unknown names list the demos in the error.
-pub fn run(name: &str, dir: &Path, size: u32) -> anyhow::Result<Vec<PathBuf>> {
+/// command. Unknown names list the demos in the error.
+pub fn run(name: &str, dir: &Path, size: u32) -> anyhow::Result<Report> {
     let names: Vec<&str> = match name {
         "all" => DEMOS.iter().map(|d| d.name).collect(),
         n if demo(n).is_some() => vec![n],
@@ -715,6 +795,7 @@ pub fn run(name: &str, dir: &Path, size: u32) -> anyhow::Result<Vec<PathBuf>> {
     std::fs::create_dir_all(dir)?;
     let mut session = Session::new();
     let mut written = Vec::new();
+    let mut all_text = String::new();
     for name in names {
         let d = demo(name).expect("listed");
         let panel_dir = dir.join(name);
@@ -744,7 +825,10 @@ pub fn run(name: &str, dir: &Path, size: u32) -> anyhow::Result<Vec<PathBuf>> {
             written.push(path);
         }
         std::fs::write(dir.join(format!("{name}.txt")), &text)?;
-        print!("{text}");
+        all_text += &text;
     }
-    Ok(written)
+    Ok(Report {
+        figures: written,
+        text: all_text,
+    })
 }

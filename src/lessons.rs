@@ -36,6 +36,9 @@ pub enum Stage {
     Traversal,
     /// GPU texture slicing (`slicing`, `gpu`).
     Hardware,
+    /// Sources of error: sampling, rays, classification, quantization, jitter (`demos`,
+    /// `preintegration`).
+    Errors,
 }
 
 /// A figure a lesson writes.
@@ -302,6 +305,48 @@ pub const LESSONS: &[Lesson] = &[
             },
         ],
     },
+    Lesson {
+        number: 8,
+        title: "Sources of error",
+        stage: Stage::Errors,
+        modules: &["demos", "preintegration"],
+        program: "lesson08_errors",
+        figures: crate::demos::FIGURES,
+        toggles: &[
+            Toggle {
+                label: "Pre-integrated classification",
+                flag: "--classification",
+            },
+            Toggle {
+                label: "Pre-integration table",
+                flag: "--table",
+            },
+            Toggle {
+                label: "Volume bits",
+                flag: "--quantize",
+            },
+            Toggle {
+                label: "LUT length",
+                flag: "--lut",
+            },
+            Toggle {
+                label: "Compositing buffer",
+                flag: "--buffer",
+            },
+            Toggle {
+                label: "Opacity correction",
+                flag: "--no-opacity-correction",
+            },
+            Toggle {
+                label: "Supersampling",
+                flag: "--supersample",
+            },
+            Toggle {
+                label: "Rays per pixel below 1",
+                flag: "--image-scale",
+            },
+        ],
+    },
 ];
 
 /// The lesson with this number.
@@ -558,6 +603,7 @@ pub fn figures(lesson: &Lesson) -> Vec<image::RgbImage> {
             vec![plot::panels(&terms), plot::panels(&shift)]
         }
         Stage::Hardware => hardware_figures(),
+        Stage::Errors => crate::demos::figure_images(crate::demos::SIZE),
         Stage::Traversal => {
             let spectrum = preset(DEFAULT_PRESET).expect("exists");
             let modes = [

@@ -77,6 +77,10 @@ enum Command {
         /// Timed frames after one warm-up frame.
         #[arg(long, default_value_t = 5)]
         frames: usize,
+        /// Also time `dvrlab demo all` (256² panels, into a scratch folder): the median of
+        /// --frames runs, no warm-up.
+        #[arg(long)]
+        demos: bool,
     },
 }
 
@@ -801,10 +805,11 @@ fn run(cli: Cli) -> Result<()> {
                 bail!("--size must be 16 to 2048 pixels, got {size}");
             }
             let start = std::time::Instant::now();
-            let paths = dvrlab::demos::run(&name, &out, size)?;
+            let report = dvrlab::demos::run(&name, &out, size)?;
+            print!("{}", report.text);
             eprintln!(
                 "wrote {} figures to {} in {:.1} s",
-                paths.len(),
+                report.figures.len(),
                 out.display(),
                 start.elapsed().as_secs_f64()
             );
@@ -817,7 +822,12 @@ fn run(cli: Cli) -> Result<()> {
             print!("{}", dvrlab::info::report(&file, &volume, &source));
             Ok(())
         }
-        Some(Command::Bench { n, size, frames }) => {
+        Some(Command::Bench {
+            n,
+            size,
+            frames,
+            demos,
+        }) => {
             if !(2..=512).contains(&n) || !(1..=16384).contains(&size) || frames == 0 {
                 bail!("bench needs 2 ≤ n ≤ 512, 1 ≤ size ≤ 16384 and frames ≥ 1");
             }
@@ -835,6 +845,9 @@ fn run(cli: Cli) -> Result<()> {
             match dvrlab::bench::gpu_slicing(n, size, frames) {
                 Ok(row) => rows.push(row),
                 Err(e) => eprintln!("gpu-3d row skipped: {e}"),
+            }
+            if demos {
+                rows.push(dvrlab::bench::demos_all(frames)?);
             }
             for row in &rows {
                 println!(

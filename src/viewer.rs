@@ -369,6 +369,9 @@ pub struct Viewer {
     classifiers: Vec<(ClassifierKey, Arc<Classifier>)>,
     /// The loaded volume quantized to some bits, for states that ask.
     quantized: Option<(u32, Arc<ScalarField>)>,
+    /// What the last pre-integration table took to build (it is rebuilt when the TF, the
+    /// LUT, the table side or the segment length changes).
+    pub table_build: Option<String>,
     tf_selected: usize,
     tf_dragging: Option<usize>,
     tf_log: bool,
@@ -458,6 +461,7 @@ impl Viewer {
             loaded,
             classifiers: Vec::new(),
             quantized: None,
+            table_build: None,
             tf_selected: 0,
             tf_dragging: None,
             tf_log: true,
@@ -635,7 +639,16 @@ impl Viewer {
         let tf = match self.classifiers.iter().find(|(k, _)| *k == key) {
             Some((_, tf)) => tf.clone(),
             None => {
+                let start = Instant::now();
                 let tf = Arc::new(state.classifier(&field, &settings));
+                if let Some(t) = &tf.table {
+                    self.table_build = Some(format!(
+                        "pre-integration table {0}×{0} for segments of {1:.3} Δ₀ built in {2:.1} ms",
+                        t.side(),
+                        t.length(),
+                        start.elapsed().as_secs_f64() * 1e3
+                    ));
+                }
                 if self.classifiers.len() == 4 {
                     self.classifiers.remove(0);
                 }
@@ -1183,13 +1196,21 @@ impl Viewer {
                                 .on_hover_text(p.description);
                         }
                     });
-                let mut pre = s.classification == Classification::Pre;
-                ui.checkbox(&mut pre, "pre-classification");
-                s.classification = if pre {
-                    Classification::Pre
-                } else {
-                    Classification::Post
-                };
+                ui.horizontal(|ui| {
+                    ui.label("classify");
+                    ui.radio_value(&mut s.classification, Classification::Post, "post");
+                    ui.radio_value(&mut s.classification, Classification::Pre, "pre");
+                    ui.radio_value(
+                        &mut s.classification,
+                        Classification::PreIntegrated,
+                        "pre-integrated",
+                    );
+                });
+                if s.classification == Classification::PreIntegrated
+                    && let Some(t) = &self.table_build
+                {
+                    ui.small(t.clone());
+                }
                 if chosen != tf_name {
                     self.select_tf(&chosen);
                 }
@@ -1302,6 +1323,7 @@ impl Viewer {
                     Order::FrontToBack
                 };
             }
+            Stage::Errors => self.error_controls(ui),
             Stage::Hardware => {
                 let sampling = &mut self.state.sampling;
                 ui.label("Sampling");
@@ -1329,6 +1351,93 @@ impl Viewer {
                     );
                 }
             }
+        }
+    }
+
+    /// Lesson 8: the demos as A/B presets, and the toggles that make each artifact.
+    fn error_controls(&mut self, ui: &mut egui::Ui) {
+        ui.label("Demos: A = the artifact, B = the remedy (A/B compare)");
+        for d in crate::demos::DEMOS {
+            if ui.button(d.title).on_hover_text(d.about).clicked() {
+                self.load_demo(d.name);
+            }
+        }
+        ui.separator();
+        let state = &mut self.state;
+        if state.settings.classification == Classification::PreIntegrated {
+            ui.add(
+                egui::Slider::new(&mut state.table, 2..=1024)
+                    .logarithmic(true)
+                    .text("pre-integration table side"),
+            );
+            if let Some(t) = &self.table_build {
+                ui.small(t.clone());
+            }
+        } else {
+            ui.small("pre-integrated classification: lesson 2's classify toggle");
+        }
+        let bits = |b: Option<u32>| b.map_or("float".to_string(), |b| format!("{b} bits"));
+        egui::ComboBox::from_label("volume precision")
+            .selected_text(bits(state.quantize))
+            .show_ui(ui, |ui| {
+                for b in [None, Some(16), Some(12), Some(8), Some(6), Some(4)] {
+                    ui.selectable_value(&mut state.quantize, b, bits(b));
+                }
+            });
+        egui::ComboBox::from_label("LUT entries")
+            .selected_text(format!("{}", state.lut_len))
+            .show_ui(ui, |ui| {
+                for n in [16, 64, 256, 1024, 4096] {
+                    ui.selectable_value(&mut state.lut_len, n, format!("{n}"));
+                }
+            });
+        let mut u8_buffer = state.settings.buffer == crate::render::Buffer::U8;
+        ui.checkbox(&mut u8_buffer, "8-bit compositing buffer");
+        state.settings.buffer = if u8_buffer {
+            crate::render::Buffer::U8
+        } else {
+            crate::render::Buffer::F32
+        };
+        ui.checkbox(&mut state.settings.opacity_correction, "opacity correction");
+        let name = |r: RaySampling| match r {
+            RaySampling::PerPixel => "1 ray per pixel".to_string(),
+            RaySampling::Supersample(k) => format!("{k}×{k} rays per pixel"),
+            RaySampling::Scale(f) => format!("{f}× rays (blocks)"),
+        };
+        egui::ComboBox::from_label("rays")
+            .selected_text(name(state.rays))
+            .show_ui(ui, |ui| {
+                for r in [
+                    RaySampling::Scale(0.25),
+                    RaySampling::Scale(0.5),
+                    RaySampling::PerPixel,
+                    RaySampling::Supersample(2),
+                    RaySampling::Supersample(3),
+                ] {
+                    ui.selectable_value(&mut state.rays, r, name(r));
+                }
+            });
+    }
+
+    /// Loads demo `name`'s A/B preset: its first figure's artifact panel as A and remedy
+    /// panel as B (the demo's camera and volume; the volume loads if it is another one).
+    pub fn load_demo(&mut self, name: &str) {
+        let Some(d) = crate::demos::demo(name) else {
+            return;
+        };
+        let figures = crate::demos::figures(name);
+        let Some(crate::demos::Figure::Panels { panels, .. }) = figures.first() else {
+            return;
+        };
+        let (a, b) = (panels[d.ab.0].state.clone(), panels[d.ab.1].state.clone());
+        let spec = b.volume_spec.clone();
+        self.state = ViewState {
+            volume_spec: self.state.volume_spec.clone(),
+            ..b
+        };
+        self.compare = Some(a);
+        if spec != self.state.volume_spec {
+            self.open(&spec);
         }
     }
 

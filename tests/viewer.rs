@@ -478,3 +478,38 @@ fn gpu_backend_in_the_viewer() {
         "{renderer}"
     );
 }
+
+/// Lesson 8's presets load the demo's artifact as A and its remedy as B: for the
+/// classification demo, post-classified against pre-integrated, 128 view-aligned slices; the
+/// frame then carries A's image and a finite PSNR, and B's command names pre-integration.
+#[test]
+fn demo_presets_load_into_the_compare_mode() {
+    use dvrlab::render::Classification;
+    let mut v = Viewer::new("marschner-lobb:41", false, None).unwrap();
+    v.load_demo("classification");
+    let a = v.compare.clone().expect("A is set");
+    assert_eq!(a.settings.classification, Classification::Post);
+    assert_eq!(
+        v.state.settings.classification,
+        Classification::PreIntegrated
+    );
+    assert_eq!(v.state.tf_name, "peak");
+    v.update_frames();
+    let frame = v.frame.as_ref().unwrap();
+    let c = frame.compare.as_ref().expect("a compare frame");
+    assert!(c.psnr.is_finite() && c.psnr > 20.0, "PSNR {}", c.psnr);
+    let command = v.state.command_line("x.png", 512).join(" ");
+    assert!(
+        command.contains("--classification preintegrated"),
+        "{command}"
+    );
+    assert!(
+        command.contains("--sampling view-planes --slices 128"),
+        "{command}"
+    );
+    // A demo on another volume loads it (inline here) and keeps its settings.
+    v.load_demo("jitter");
+    assert_eq!(v.state.volume_spec, "sphere:64");
+    assert_eq!(v.state.settings.jitter, Some(1));
+    assert_eq!(v.compare.as_ref().unwrap().settings.jitter, None);
+}
