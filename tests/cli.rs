@@ -769,3 +769,111 @@ fn gpu_backends_render_from_the_command_line() {
         "bytes",
     );
 }
+
+/// Lesson 8's flags: bad values and contradictions are one-line errors, and each flag
+/// renders (and changes the image where it should).
+#[test]
+fn lesson_eight_flags_are_checked() {
+    for (args, needle) in [
+        (
+            &["render", "--quantize", "0"][..],
+            "--quantize must be 1 to 16",
+        ),
+        (
+            &["render", "--quantize", "17"],
+            "--quantize must be 1 to 16",
+        ),
+        (&["render", "--supersample", "0"], "--supersample K needs"),
+        (&["render", "--image-scale", "1.5"], "--image-scale F needs"),
+        (&["render", "--image-scale", "0"], "--image-scale F needs"),
+        (
+            &["render", "--supersample", "2", "--image-scale", "0.5"],
+            "not both",
+        ),
+        (
+            &["render", "--supersample", "4", "--size", "8192x8192"],
+            "exceed 16384",
+        ),
+        (&["render", "--table", "64"], "--table applies to"),
+        (
+            &[
+                "render",
+                "--classification",
+                "preintegrated",
+                "--table",
+                "1",
+            ],
+            "--table must be 2 to",
+        ),
+        (
+            &[
+                "render",
+                "--classification",
+                "preintegrated",
+                "--mode",
+                "mip",
+            ],
+            "needs --mode composite",
+        ),
+        (
+            &[
+                "render",
+                "--classification",
+                "preintegrated",
+                "--backend",
+                "gpu-2d",
+            ],
+            "gpu-3d or the CPU",
+        ),
+        (
+            &["render", "--backend", "gpu-3d", "--buffer", "u8"],
+            "float target",
+        ),
+        (
+            &["render", "--backend", "gpu-3d", "--no-opacity-correction"],
+            "float target",
+        ),
+        (
+            &["demo", "nosuch"],
+            "unknown demo \"nosuch\"; demos: sampling",
+        ),
+        (&["demo", "all", "--size", "8"], "--size must be 16 to 2048"),
+    ] {
+        fails_with(args, 1, needle);
+    }
+    fails_with(&["render", "--buffer", "u16"], 2, "invalid value");
+    let d = temp();
+    let render = |extra: &[&str]| {
+        let out = d.path().join("out.png");
+        let mut args = vec!["--size", "24x24", "--step", "2"];
+        args.extend_from_slice(extra);
+        let run = render_to(d.path(), "marschner-lobb:17", &args);
+        assert!(
+            run.status.success(),
+            "{extra:?}: {}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        image::open(out).unwrap().to_rgb8()
+    };
+    let plain = render(&[]);
+    assert!(
+        plain.pixels().any(|p| p[0] > 32),
+        "a black image proves nothing"
+    );
+    for extra in [
+        &["--classification", "preintegrated"][..],
+        &["--classification", "preintegrated", "--table", "16"],
+        &["--quantize", "3"],
+        &["--lut", "4"],
+        &["--buffer", "u8"],
+        &["--no-opacity-correction"],
+        &["--supersample", "3"],
+        &["--image-scale", "0.25"],
+    ] {
+        assert_ne!(render(extra), plain, "{extra:?} changed nothing");
+    }
+    assert_eq!(
+        render(&["--quantize", "16", "--lut", "1024"]).dimensions(),
+        (24, 24)
+    );
+}
