@@ -38,7 +38,7 @@ pub trait Classify: Sync {
     fn classify(&self, s: f32) -> Vec4;
 
     /// The pre-integration table that pre-integrated classification reads, if this
-    /// classifier carries one ([`crate::preintegration::PreIntegratedTf`]); `None` by default.
+    /// classifier carries one ([`crate::preintegration::Classifier`]); `None` by default.
     fn preintegrated(&self) -> Option<&crate::preintegration::PreIntegrated> {
         None
     }
