@@ -518,6 +518,118 @@ pub fn figures(name: &str) -> Vec<Figure> {
     }
 }
 
+/// A wrong image of the troubleshooting gallery (book appendix): the bug that makes it and
+/// the view with the bug, beside the same view fixed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Symptom {
+    /// File name (PNG).
+    pub file: &'static str,
+    /// The bug, as the image's name.
+    pub bug: &'static str,
+    /// The view with the bug.
+    pub broken: ViewState,
+    /// The same view fixed.
+    pub fixed: ViewState,
+}
+
+/// The troubleshooting gallery: each wrong image named after the bug that makes it.
+pub fn troubleshooting() -> Vec<Symptom> {
+    let spectrum = ml("spectrum");
+    let shaded = set(&with_tf(ViewState::default(), "ramp"), |s| {
+        s.volume_spec = "sphere:64".into();
+        s.zoom = 1.5;
+        s.quantize = Some(8);
+        s.settings.shading = Some(Shading {
+            phong: Phong::default(),
+            light: Light::Headlight,
+        });
+    });
+    let peak_sphere = set(&ml("peak"), |s| {
+        s.volume_spec = "sphere:64".into();
+        s.zoom = 1.6;
+    });
+    vec![
+        Symptom {
+            file: "no-opacity-correction.png",
+            bug: "opacity not corrected for the step",
+            broken: set(&step(&spectrum, 4.0), |s| {
+                s.settings.opacity_correction = false
+            }),
+            fixed: step(&spectrum, 4.0),
+        },
+        Symptom {
+            file: "no-zero-gradient-guard.png",
+            bug: "no zero-gradient guard (0/0 normals)",
+            broken: set(&shaded, |s| s.settings.gradient_guard = false),
+            fixed: shaded.clone(),
+        },
+        Symptom {
+            file: "wood-grain.png",
+            bug: "step too coarse for a thin feature",
+            broken: step(&peak_sphere, 2.0),
+            fixed: step(&peak_sphere, 0.25),
+        },
+        Symptom {
+            file: "short-lut.png",
+            bug: "lookup table too short for the TF",
+            broken: set(&step(&ml("peak"), 0.25), |s| s.lut_len = 16),
+            fixed: step(&ml("peak"), 0.25),
+        },
+        Symptom {
+            file: "pre-classified-peak.png",
+            bug: "pre-classification of a narrow peak",
+            broken: slices(&ml("peak"), 128, Classification::Pre, Backend::Cpu),
+            fixed: slices(
+                &ml("peak"),
+                128,
+                Classification::PreIntegrated,
+                Backend::Cpu,
+            ),
+        },
+        Symptom {
+            file: "nearest-filter.png",
+            bug: "nearest-neighbour reconstruction",
+            broken: set(&spectrum, |s| {
+                s.settings.filter = crate::reconstruction::Filter::Nearest
+            }),
+            fixed: spectrum.clone(),
+        },
+        Symptom {
+            file: "too-few-rays.png",
+            bug: "fewer rays than pixels",
+            broken: set(&spectrum, |s| s.rays = RaySampling::Scale(0.25)),
+            fixed: spectrum.clone(),
+        },
+    ]
+}
+
+/// Each symptom's figure at `size`² per panel: the broken view beside the fixed one,
+/// labelled, with the PSNR of the broken one against the fixed one.
+pub fn troubleshooting_images(size: u32) -> Vec<(&'static str, image::RgbImage)> {
+    let mut session = Session::new();
+    troubleshooting()
+        .into_iter()
+        .map(|t| {
+            let draw = |session: &mut Session, state: &ViewState| {
+                session
+                    .draw(state, size)
+                    .map(|(img, _)| img)
+                    .unwrap_or_else(|e| panic!("{}: {e}", t.file))
+            };
+            let (broken, fixed) = (draw(&mut session, &t.broken), draw(&mut session, &t.fixed));
+            let psnr = broken.psnr(&fixed).expect("same size");
+            let image = plot::stack(&[
+                plot::title(t.bug),
+                plot::panels(&[
+                    (format!("the bug ({psnr:.1} dB)"), broken.to_rgb8()),
+                    ("fixed".into(), fixed.to_rgb8()),
+                ]),
+            ]);
+            (t.file, image)
+        })
+        .collect()
+}
+
 /// A rendered panel.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Shown {

@@ -792,6 +792,27 @@ pub fn write_figures(lesson: &Lesson, dir: &Path) -> anyhow::Result<Vec<PathBuf>
     Ok(paths)
 }
 
+/// Writes every figure the book shows into `dir`: each lesson's under `dir/lessonNN/`, and
+/// the troubleshooting gallery under `dir/appendix/`. Deterministic on the CPU (the GPU
+/// panels depend on the driver). Returns the paths.
+pub fn write_book_figures(dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
+    let mut paths = Vec::new();
+    for lesson in LESSONS {
+        paths.extend(write_figures(
+            lesson,
+            &dir.join(format!("lesson{:02}", lesson.number)),
+        )?);
+    }
+    let appendix = dir.join("appendix");
+    std::fs::create_dir_all(&appendix)?;
+    for (file, img) in crate::demos::troubleshooting_images(200) {
+        let path = appendix.join(file);
+        img.save_with_format(&path, image::ImageFormat::Png)?;
+        paths.push(path);
+    }
+    Ok(paths)
+}
+
 /// The output folder of a lesson program: its first argument, else `dvrlab-out/<program>`.
 pub fn output_dir(lesson: &Lesson) -> PathBuf {
     std::env::args_os()

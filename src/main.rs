@@ -57,6 +57,13 @@ enum Command {
         #[arg(long, default_value_t = dvrlab::demos::SIZE)]
         size: u32,
     },
+    /// Write every figure of the lessons and the book (the book's `figures/` folder):
+    /// DIR/lessonNN/*.png and the troubleshooting gallery in DIR/appendix/.
+    Figures {
+        /// Output folder.
+        #[arg(long, default_value = "book/src/figures")]
+        out: PathBuf,
+    },
     /// Print a volume's dims, type, spacing, value range, NaN count and histogram.
     Info {
         /// A .nrrd/.nhdr, .nii/.nii.gz or raw file, or a built-in spec (sphere:N, marschner-lobb:N).
@@ -800,6 +807,11 @@ fn parse_size(text: &str) -> Result<(u32, u32)> {
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Some(Command::Render(args)) => run_render(&args),
+        Some(Command::Figures { out }) => {
+            let paths = dvrlab::lessons::write_book_figures(&out)?;
+            eprintln!("wrote {} figures to {}", paths.len(), out.display());
+            Ok(())
+        }
         Some(Command::Demo { name, out, size }) => {
             if !(16..=2048).contains(&size) {
                 bail!("--size must be 16 to 2048 pixels, got {size}");

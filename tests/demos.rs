@@ -115,7 +115,10 @@ fn classification_aliasing_and_preintegration() {
     }
     let gpu = figure(&r, "classification-gpu.png");
     if gpu.panels.len() < 5 {
-        if std::env::var_os("DVRLAB_REQUIRE_GPU").is_some_and(|v| v == "1") {
+        // Without the `gpu` feature there is no GPU path to require.
+        if cfg!(feature = "gpu")
+            && std::env::var_os("DVRLAB_REQUIRE_GPU").is_some_and(|v| v == "1")
+        {
             panic!(
                 "DVRLAB_REQUIRE_GPU=1 but the GPU panels were skipped: {:?}",
                 gpu.notes

@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# Builds the book into book/book: the crate's figures (`dvrlab figures`), KaTeX's stylesheet
+# and fonts from the npm registry (the version the katex crate typesets with), then
+# `mdbook build book`. Needs mdbook and mdbook-katex on PATH:
+#   cargo install mdbook --locked --version 0.5.4
+#   cargo install mdbook-katex --locked --version 0.10.0
+set -euo pipefail
+cd "$(dirname "$0")/.."
+KATEX_VERSION=0.16.25
+cargo run --release --quiet -- figures --out book/src/figures
+if [ ! -f "book/src/katex/katex-$KATEX_VERSION" ]; then
+  tmp="$(mktemp -d)"
+  (cd "$tmp" && npm install --silent --no-audit --no-fund "katex@$KATEX_VERSION" >/dev/null)
+  rm -rf book/src/katex
+  mkdir -p book/src/katex
+  cp "$tmp/node_modules/katex/dist/katex.min.css" book/src/katex/
+  cp -r "$tmp/node_modules/katex/dist/fonts" book/src/katex/
+  touch "book/src/katex/katex-$KATEX_VERSION"
+  rm -rf "$tmp"
+fi
+mdbook build book
+echo "book: $(pwd)/book/book/index.html"

@@ -1,0 +1,210 @@
+//! The book is built from the code: every `{{#include}}` names a file and an anchor that exist
+//! and hold code (mdBook renders a missing one as an empty block without complaint), every
+//! figure it shows is one the crate writes (`dvrlab figures`), its chapters follow the
+//! lecture's order, and each chapter ends with "Try it".
+
+use dvrlab::lessons::LESSONS;
+use std::path::{Path, PathBuf};
+
+fn book() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("book/src")
+}
+
+/// Every markdown file of the book, with its text.
+fn pages() -> Vec<(PathBuf, String)> {
+    let mut out = Vec::new();
+    let mut dirs = vec![book()];
+    while let Some(dir) = dirs.pop() {
+        for e in std::fs::read_dir(&dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() && p.file_name().unwrap() != "figures" {
+                dirs.push(p);
+            } else if p.extension().is_some_and(|x| x == "md") {
+                let text = std::fs::read_to_string(&p).unwrap();
+                out.push((p, text));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+/// The `{{#include PATH}}`, `{{#include PATH:ANCHOR}}` and `{{#rustdoc_include …}}` directives
+/// of a page: (path, anchor).
+fn includes(text: &str) -> Vec<(String, Option<String>)> {
+    let mut out = Vec::new();
+    for part in text.split("{{#").skip(1) {
+        let body = &part[..part.find("}}").expect("closed directive")];
+        let Some(arg) = body
+            .strip_prefix("include ")
+            .or_else(|| body.strip_prefix("rustdoc_include "))
+        else {
+            continue;
+        };
+        let arg = arg.trim();
+        match arg.rsplit_once(':') {
+            Some((path, anchor)) if !anchor.chars().all(|c| c.is_ascii_digit()) => {
+                out.push((path.to_string(), Some(anchor.to_string())))
+            }
+            _ => out.push((arg.to_string(), None)),
+        }
+    }
+    out
+}
+
+#[test]
+fn every_include_names_an_existing_non_empty_anchor() {
+    let mut count = 0;
+    for (page, text) in pages() {
+        for (path, anchor) in includes(&text) {
+            count += 1;
+            let file = page.parent().unwrap().join(&path);
+            let source = std::fs::read_to_string(&file)
+                .unwrap_or_else(|e| panic!("{}: {path}: {e}", page.display()));
+            let Some(anchor) = anchor else {
+                assert!(
+                    !source.trim().is_empty(),
+                    "{}: {path} is empty",
+                    page.display()
+                );
+                continue;
+            };
+            let start = format!("ANCHOR: {anchor}");
+            let end = format!("ANCHOR_END: {anchor}");
+            let lines: Vec<&str> = source.lines().collect();
+            let begin = lines
+                .iter()
+                .position(|l| l.contains(&start) && !l.contains(&end))
+                .unwrap_or_else(|| panic!("{}: no anchor {anchor} in {path}", page.display()));
+            let finish = lines[begin..]
+                .iter()
+                .position(|l| l.contains(&end))
+                .unwrap_or_else(|| {
+                    panic!("{}: anchor {anchor} in {path} never ends", page.display())
+                });
+            let body: Vec<&&str> = lines[begin + 1..begin + finish]
+                .iter()
+                .filter(|l| !l.trim().is_empty() && !l.contains("ANCHOR"))
+                .collect();
+            assert!(
+                body.len() >= 2,
+                "{}: anchor {anchor} in {path} holds almost nothing",
+                page.display()
+            );
+        }
+    }
+    assert!(
+        count >= 12,
+        "only {count} includes: the book shows the code"
+    );
+}
+
+/// Figures the crate writes: lessonNN/<a registry figure> and appendix/<a symptom>.
+fn written_figures() -> Vec<String> {
+    let mut out: Vec<String> = LESSONS
+        .iter()
+        .flat_map(|l| {
+            l.figures
+                .iter()
+                .map(move |f| format!("lesson{:02}/{}", l.number, f.file))
+        })
+        .collect();
+    out.extend(
+        dvrlab::demos::troubleshooting()
+            .iter()
+            .map(|t| format!("appendix/{}", t.file)),
+    );
+    out
+}
+
+#[test]
+fn every_figure_shown_is_one_the_crate_writes() {
+    let written = written_figures();
+    let mut shown = Vec::new();
+    for (page, text) in pages() {
+        for part in text.split("](").skip(1) {
+            let target = &part[..part.find(')').unwrap()];
+            if !target.ends_with(".png") {
+                continue;
+            }
+            let Some((_, figure)) = target.split_once("figures/") else {
+                panic!("{}: {target} is not under figures/", page.display());
+            };
+            assert!(
+                written.iter().any(|w| w == figure),
+                "{}: {figure} is not a figure `dvrlab figures` writes",
+                page.display()
+            );
+            shown.push(figure.to_string());
+        }
+    }
+    // Every lesson shows at least one of its figures, and the gallery all of its own.
+    for l in LESSONS {
+        let prefix = format!("lesson{:02}/", l.number);
+        assert!(
+            shown.iter().any(|s| s.starts_with(&prefix)),
+            "the book shows no figure of lesson {}",
+            l.number
+        );
+    }
+    for t in dvrlab::demos::troubleshooting() {
+        assert!(
+            shown.contains(&format!("appendix/{}", t.file)),
+            "{}",
+            t.file
+        );
+    }
+}
+
+/// The chapters in SUMMARY.md, in order: the lecture's (theory, implementation, errors), then
+/// the appendix; every page exists and every chapter ends with a "Try it" section.
+#[test]
+fn chapters_follow_the_lecture_and_end_with_try_it() {
+    let summary = std::fs::read_to_string(book().join("SUMMARY.md")).unwrap();
+    let linked: Vec<String> = summary
+        .split("](")
+        .skip(1)
+        .map(|p| p[..p.find(')').unwrap()].to_string())
+        .collect();
+    for l in &linked {
+        assert!(
+            book().join(l).is_file(),
+            "SUMMARY links {l}, which is missing"
+        );
+    }
+    let chapters: Vec<&String> = linked
+        .iter()
+        .filter(|l| l.starts_with(char::is_numeric))
+        .collect();
+    let order = [
+        "optical-model",
+        "riemann-sum",
+        "classification",
+        "reconstruction",
+        "normals",
+        "illumination",
+        "traversal",
+        "hardware",
+        "errors",
+    ];
+    assert_eq!(chapters.len(), order.len(), "{chapters:?}");
+    for (c, want) in chapters.iter().zip(order) {
+        assert!(c.contains(want), "{c} where the lecture has {want}");
+        let text = std::fs::read_to_string(book().join(c)).unwrap();
+        let last = text.rsplit("\n## ").next().unwrap();
+        assert!(last.starts_with("Try it"), "{c} does not end with Try it");
+        assert!(
+            last.contains("dvrlab") || last.contains("--example"),
+            "{c}: no command"
+        );
+        assert!(last.contains("Viewer"), "{c}: no viewer toggle");
+    }
+    let pages: Vec<String> = pages()
+        .iter()
+        .map(|(p, _)| p.strip_prefix(book()).unwrap().display().to_string())
+        .filter(|p| p != "SUMMARY.md")
+        .collect();
+    for p in pages {
+        assert!(linked.contains(&p), "{p} is not in SUMMARY.md");
+    }
+}
