@@ -2,12 +2,17 @@
 # Builds the book into book/book: the crate's figures (`dvrlab figures`), KaTeX's stylesheet
 # and fonts from the npm registry (the version the katex crate typesets with), then
 # `mdbook build book`. Needs mdbook and mdbook-katex on PATH:
-#   cargo install mdbook --locked --version 0.5.4
+#   cargo install mdbook --locked --version 0.5.3
 #   cargo install mdbook-katex --locked --version 0.10.0
 set -euo pipefail
 cd "$(dirname "$0")/.."
-KATEX_VERSION=0.16.25
-cargo run --release --quiet -- figures --out book/src/figures
+KATEX_VERSION=0.16.4
+# DVRLAB names an already built binary (CI passes its debug build); else build a release one.
+if [ -n "${DVRLAB:-}" ]; then
+  "$DVRLAB" figures --out book/src/figures
+else
+  cargo run --release --quiet -- figures --out book/src/figures
+fi
 if [ ! -f "book/src/katex/katex-$KATEX_VERSION" ]; then
   tmp="$(mktemp -d)"
   (cd "$tmp" && npm install --silent --no-audit --no-fund "katex@$KATEX_VERSION" >/dev/null)
