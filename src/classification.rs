@@ -370,14 +370,26 @@ impl Lut {
 impl Classify for Lut {
     #[inline]
     fn classify(&self, s: f32) -> Vec4 {
-        if s.is_nan() {
-            return Vec4::ZERO;
-        }
-        let x = s.clamp(0.0, 1.0) * (self.table.len() - 1) as f32;
-        let i = (x as usize).min(self.table.len() - 2);
-        self.table[i].lerp(self.table[i + 1], x - i as f32)
+        lut_lookup(&self.table, s)
     }
 }
+
+// ANCHOR: lut_lookup
+/// Reads a table of n ≥ 2 entries at s = i/(n−1) the way a GPU's filtered 1-D texture does:
+/// s clamped to [0, 1], linear interpolation between the two entries around it; NaN s is
+/// empty (all zero). Lab 2's solution.
+#[inline]
+pub fn lut_lookup(table: &[Vec4], s: f32) -> Vec4 {
+    // ANCHOR: lab_lookup
+    if s.is_nan() {
+        return Vec4::ZERO;
+    }
+    let x = s.clamp(0.0, 1.0) * (table.len() - 1) as f32;
+    let i = (x as usize).min(table.len() - 2);
+    table[i].lerp(table[i + 1], x - i as f32)
+    // ANCHOR_END: lab_lookup
+}
+// ANCHOR_END: lut_lookup
 
 /// The L1 distance ∫₀¹ |LUT(s) − TF(s)| ds (summed over the four channels) of an `n`-entry
 /// LUT, by the midpoint rule on `samples` points.

@@ -24,17 +24,11 @@ pub struct Accumulator {
 }
 
 impl Accumulator {
-    // ANCHOR: front_to_back
-    /// Adds one segment behind what is already accumulated, with associated colour
-    /// `c = α_Δ·rgb` and opacity `alpha` (the lecture's C_dst ← C_dst + (1 − α_dst)·C_src,
-    /// α_dst ← α_dst + (1 − α_dst)·α_src).
+    /// Adds one segment behind what is already accumulated ([`front_to_back`]).
     #[inline]
     pub fn front_to_back(&mut self, c: Vec3, alpha: f32) {
-        let t = 1.0 - self.a;
-        self.c += t * c;
-        self.a += t * alpha;
+        front_to_back(self, c, alpha);
     }
-    // ANCHOR_END: front_to_back
 
     /// The pixel: the background I₀ enters once, attenuated by what lies in front of it,
     /// C + (1 − A)·I₀.
@@ -43,6 +37,20 @@ impl Accumulator {
         self.c + (1.0 - self.a) * i0
     }
 }
+
+// ANCHOR: front_to_back
+/// Adds one segment behind what `acc` has accumulated, with associated colour `c = α_Δ·rgb`
+/// and opacity `alpha` (the lecture's C_dst ← C_dst + (1 − α_dst)·C_src,
+/// α_dst ← α_dst + (1 − α_dst)·α_src). Lab 6's solution.
+#[inline]
+pub fn front_to_back(acc: &mut Accumulator, c: Vec3, alpha: f32) {
+    // ANCHOR: lab_front_to_back
+    let t = 1.0 - acc.a;
+    acc.c += t * c;
+    acc.a += t * alpha;
+    // ANCHOR_END: lab_front_to_back
+}
+// ANCHOR_END: front_to_back
 
 /// One back-to-front ("over") step: the segment with associated colour `c` and opacity
 /// `alpha` in front of `behind`: C ← c + (1 − α)·C.

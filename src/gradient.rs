@@ -159,6 +159,30 @@ pub fn gradient(field: &ScalarField, p: Vec3, settings: &GradientSettings) -> Ve
 }
 // ANCHOR_END: gradient
 
+// ANCHOR: central_normal
+/// The lesson's estimator in its plain form (lab 4's solution): central differences of
+/// `sample` (a reconstructed field in voxel coordinates, unit spacing) at `p` with step `h`,
+/// normalised, with the zero-gradient guard — `None` where ‖∇s‖·Δ₀ ≤ [`ZERO_GRADIENT`] or
+/// the gradient is not finite. [`gradient`] generalises it (spacing, faces, estimators).
+pub fn central_normal(
+    sample: &dyn Fn(Vec3) -> f32,
+    p: Vec3,
+    h: f32,
+    delta0: f32,
+) -> Option<Vec3> {
+    // ANCHOR: lab_normal
+    let d = |axis: Vec3| (sample(p + axis * h) - sample(p - axis * h)) / (2.0 * h);
+    let g = Vec3::new(d(Vec3::X), d(Vec3::Y), d(Vec3::Z));
+    let len = g.length();
+    // The zero-gradient guard: no gradient, no normal.
+    if !(len.is_finite() && len * delta0 > ZERO_GRADIENT) {
+        return None;
+    }
+    Some(g / len)
+    // ANCHOR_END: lab_normal
+}
+// ANCHOR_END: central_normal
+
 // ANCHOR: normal
 /// The unit normal N = ∇s/‖∇s‖, or `None` where ‖∇s‖·Δ₀ is below [`ZERO_GRADIENT`] (or not
 /// finite): a zero gradient has no direction.

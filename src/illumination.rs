@@ -58,44 +58,11 @@ impl Phong {
             })
     }
 
-    // ANCHOR: phong_terms
     /// The three Phong terms for a normal, a direction toward the light and a direction
-    /// toward the eye (none needs to be unit length; a zero vector gives ambient only).
+    /// toward the eye ([`phong_terms`]).
     pub fn terms(&self, normal: Vec3, to_light: Vec3, to_eye: Vec3) -> PhongTerms {
-        let ambient = self.i_a * self.k_d;
-        let (Some(mut n), Some(l), Some(v)) = (
-            normal.try_normalize(),
-            to_light.try_normalize(),
-            to_eye.try_normalize(),
-        ) else {
-            return PhongTerms {
-                ambient,
-                diffuse: 0.0,
-                specular: 0.0,
-            };
-        };
-        if self.two_sided && n.dot(v) < 0.0 {
-            n = -n;
-        }
-        let n_dot_l = n.dot(l);
-        if n_dot_l <= 0.0 {
-            return PhongTerms {
-                ambient,
-                diffuse: 0.0,
-                specular: 0.0,
-            };
-        }
-        // R is L mirrored about N.
-        let r = 2.0 * n_dot_l * n - l;
-        let diffuse = self.i_p * self.k_d * n_dot_l;
-        let specular = self.i_p * self.k_s * r.dot(v).max(0.0).powf(self.n);
-        PhongTerms {
-            ambient,
-            diffuse,
-            specular,
-        }
+        phong_terms(self, normal, to_light, to_eye)
     }
-    // ANCHOR_END: phong_terms
 
     /// Shades a sample's colour: rgb·(ambient + diffuse) + specular (white light), clamped to
     /// [0, 1] before compositing.
@@ -104,6 +71,48 @@ impl Phong {
         (rgb * (t.ambient + t.diffuse) + Vec3::splat(t.specular)).clamp(Vec3::ZERO, Vec3::ONE)
     }
 }
+
+// ANCHOR: phong_terms
+/// The three Phong terms of `p` for a normal, a direction toward the light and a direction
+/// toward the eye (none needs to be unit length; a zero vector gives ambient only). Lab 5's
+/// solution.
+pub fn phong_terms(p: &Phong, normal: Vec3, to_light: Vec3, to_eye: Vec3) -> PhongTerms {
+    // ANCHOR: lab_phong
+    let ambient = p.i_a * p.k_d;
+    let (Some(mut n), Some(l), Some(v)) = (
+        normal.try_normalize(),
+        to_light.try_normalize(),
+        to_eye.try_normalize(),
+    ) else {
+        return PhongTerms {
+            ambient,
+            diffuse: 0.0,
+            specular: 0.0,
+        };
+    };
+    if p.two_sided && n.dot(v) < 0.0 {
+        n = -n;
+    }
+    let n_dot_l = n.dot(l);
+    if n_dot_l <= 0.0 {
+        return PhongTerms {
+            ambient,
+            diffuse: 0.0,
+            specular: 0.0,
+        };
+    }
+    // R is L mirrored about N.
+    let r = 2.0 * n_dot_l * n - l;
+    let diffuse = p.i_p * p.k_d * n_dot_l;
+    let specular = p.i_p * p.k_s * r.dot(v).max(0.0).powf(p.n);
+    PhongTerms {
+        ambient,
+        diffuse,
+        specular,
+    }
+    // ANCHOR_END: lab_phong
+}
+// ANCHOR_END: phong_terms
 
 /// The ambient, diffuse and specular intensities of one sample.
 #[derive(Clone, Copy, Debug, PartialEq)]

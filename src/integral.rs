@@ -307,10 +307,19 @@ pub fn segments(m: &dyn Medium, n: usize, rule: Rule) -> Vec<(f64, f64)> {
 }
 
 /// I(D) by the recursion I(sᵢ) = I(sᵢ₋₁)Tᵢ + cᵢ over n equal segments, from I(s₀) = `i0`.
+/// Lab 1's solution.
 pub fn integrate(m: &dyn Medium, i0: f64, n: usize, rule: Rule) -> f64 {
-    segments(m, n, rule)
-        .into_iter()
-        .fold(i0, |i, (t, c)| riemann_step(i, t, c))
+    // ANCHOR: lab_integrate
+    let dx = m.length() / n as f64;
+    let mut i = i0;
+    for seg in 0..n {
+        // Sample segment `seg` where the rule says; its transparency Tᵢ and colour cᵢ.
+        let s = (seg as f64 + rule.offset() as f64) * dx;
+        let (t_i, c_i) = rule.segment_terms(m.k(s), m.q(s), dx);
+        i = riemann_step(i, t_i, c_i);
+    }
+    i
+    // ANCHOR_END: lab_integrate
 }
 
 /// The lecture's closed sum I(D) = Σᵢ₌₀ⁿ cᵢ Πⱼ₌ᵢ₊₁ⁿ Tⱼ with c₀ = I(s₀) = `i0`; `terms[i−1]` is

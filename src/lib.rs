@@ -22,6 +22,7 @@ pub mod illumination;
 pub mod info;
 pub mod integral;
 pub mod io;
+pub mod labs;
 pub mod lessons;
 pub mod plot;
 pub mod preintegration;

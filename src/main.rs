@@ -57,6 +57,13 @@ enum Command {
         #[arg(long, default_value_t = dvrlab::demos::SIZE)]
         size: u32,
     },
+    /// The course labs: `dvrlab lab export DIR` writes one student crate per lab (lessons
+    /// 1–6) whose stage is `todo!()`; inside, `cargo test` checks it and `cargo run` renders
+    /// with it.
+    Lab {
+        #[command(subcommand)]
+        command: LabCommand,
+    },
     /// Write every figure of the lessons and the book (the book's `figures/` folder):
     /// DIR/lessonNN/*.png and the troubleshooting gallery in DIR/appendix/.
     Figures {
@@ -88,6 +95,24 @@ enum Command {
         /// --frames runs, no warm-up.
         #[arg(long)]
         demos: bool,
+    },
+}
+
+#[derive(Subcommand)]
+enum LabCommand {
+    /// Write a standalone student crate per lab under DIR.
+    Export {
+        /// Output folder.
+        dir: PathBuf,
+        /// Fill each stage with the crate's own solution instead of `todo!()`.
+        #[arg(long)]
+        solutions: bool,
+        /// The dvrlab crate the labs depend on [default: this build's source folder].
+        #[arg(long)]
+        dvrlab: Option<PathBuf>,
+        /// A target directory for the labs to share (e.g. the project's `target`).
+        #[arg(long)]
+        target_dir: Option<PathBuf>,
     },
 }
 
@@ -807,6 +832,40 @@ fn parse_size(text: &str) -> Result<(u32, u32)> {
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Some(Command::Render(args)) => run_render(&args),
+        Some(Command::Lab {
+            command:
+                LabCommand::Export {
+                    dir,
+                    solutions,
+                    dvrlab,
+                    target_dir,
+                },
+        }) => {
+            let dvrlab = dvrlab.unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")));
+            if !dvrlab.join("Cargo.toml").is_file() {
+                bail!(
+                    "{} holds no Cargo.toml: --dvrlab must name the dvrlab crate's folder",
+                    dvrlab.display()
+                );
+            }
+            let dvrlab = dvrlab.canonicalize()?;
+            let target_dir = match target_dir {
+                Some(t) => {
+                    std::fs::create_dir_all(&t)?;
+                    Some(t.canonicalize()?)
+                }
+                None => None,
+            };
+            let roots = dvrlab::labs::export(&dir, &dvrlab, target_dir.as_deref(), solutions)?;
+            for (root, lab) in roots.iter().zip(dvrlab::labs::LABS) {
+                println!("lab {}: {} — {}", lab.number, root.display(), lab.title);
+            }
+            eprintln!(
+                "wrote {} labs; in each: `cargo test` checks your stage, `cargo run` renders with it",
+                roots.len()
+            );
+            Ok(())
+        }
         Some(Command::Figures { out }) => {
             let paths = dvrlab::lessons::write_book_figures(&out)?;
             eprintln!("wrote {} figures to {}", paths.len(), out.display());

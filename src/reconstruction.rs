@@ -70,9 +70,10 @@ pub fn lerp(a: f32, b: f32, t: f32) -> f32 {
 // ANCHOR: trilinear
 /// Trilinear interpolation in one cell as the lecture's seven linear interpolations:
 /// four along x, two along y, one along z. `c[dx + 2·dy + 4·dz]` is the corner value and
-/// `f` ∈ [0, 1]³ the position inside the cell.
+/// `f` ∈ [0, 1]³ the position inside the cell. Lab 3's solution.
 #[inline]
 pub fn trilinear(c: &[f32; 8], f: Vec3) -> f32 {
+    // ANCHOR: lab_trilinear
     let c00 = lerp(c[0], c[1], f.x);
     let c10 = lerp(c[2], c[3], f.x);
     let c01 = lerp(c[4], c[5], f.x);
@@ -80,6 +81,7 @@ pub fn trilinear(c: &[f32; 8], f: Vec3) -> f32 {
     let c0 = lerp(c00, c10, f.y);
     let c1 = lerp(c01, c11, f.y);
     lerp(c0, c1, f.z)
+    // ANCHOR_END: lab_trilinear
 }
 // ANCHOR_END: trilinear
 

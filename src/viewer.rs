@@ -88,6 +88,8 @@ struct Pass {
     rays: RaySampling,
     gpu: Option<Result<Slicing, String>>,
     slices: u32,
+    /// A student's stages: the labs' renderer draws the frame with them.
+    stages: Option<Arc<crate::labs::Stages>>,
 }
 
 /// A frame to draw: the current state's pass and, in the A/B compare mode, A's.
@@ -236,6 +238,20 @@ impl GpuSlot {
 impl Worker {
     /// Draws one pass: on the GPU if it asks for it and that works, else on the CPU.
     fn draw(&mut self, camera: &Camera, pass: &Pass) -> (Image, RenderStats, String) {
+        if let Some(stages) = &pass.stages {
+            let s = &pass.settings;
+            let view = crate::labs::LabView {
+                step: s.step,
+                shaded: s.shading.is_some(),
+                background: s.background,
+            };
+            let image =
+                crate::labs::render_with(&pass.field, &pass.tf.lut, camera, &view, stages);
+            let rays = camera.width as u64 * camera.height as u64;
+            let names = stages.names().join(", ");
+            let note = format!("CPU, the labs' renderer with your stage ({names})");
+            return (image, RenderStats { rays, samples: 0 }, note);
+        }
         let mut renderer = "CPU".to_string();
         match &pass.gpu {
             #[cfg(feature = "gpu")]
@@ -409,6 +425,9 @@ pub struct Viewer {
     dragging: bool,
     /// Show the frame time and samples per second (off for reproducible snapshots).
     pub show_timing: bool,
+    /// A student's stages (a lab's `cargo run --features viewer`): frames are drawn by the
+    /// labs' renderer with them swapped in.
+    pub stages: Option<Arc<crate::labs::Stages>>,
 }
 
 impl Viewer {
@@ -488,6 +507,7 @@ impl Viewer {
             repaint,
             dragging: false,
             show_timing: true,
+            stages: None,
         })
     }
 
@@ -667,6 +687,7 @@ impl Viewer {
             },
             gpu: state.gpu_slicing(),
             slices: settings.planes.map_or(state.slices, |p| p.count),
+            stages: self.stages.clone(),
         }
     }
 
@@ -1797,6 +1818,15 @@ pub fn gallery(dir: &Path) -> anyhow::Result<PathBuf> {
 /// window cannot open, says so in one line, writes the gallery to `dvrlab-gallery/` and
 /// prints its path.
 pub fn run(spec: &str) -> anyhow::Result<()> {
+    run_with_stages(spec, None)
+}
+
+/// [`run`], with a student's stages swapped into the renderer (a lab's
+/// `cargo run --features viewer`).
+pub fn run_with_stages(
+    spec: &str,
+    stages: Option<Arc<crate::labs::Stages>>,
+) -> anyhow::Result<()> {
     let has_display =
         std::env::var_os("DISPLAY").is_some() || std::env::var_os("WAYLAND_DISPLAY").is_some();
     if has_display {
@@ -1811,7 +1841,8 @@ pub fn run(spec: &str) -> anyhow::Result<()> {
             "dvrlab",
             options,
             Box::new(move |cc| {
-                let viewer = Viewer::new(&spec, true, Some(cc.egui_ctx.clone()))?;
+                let mut viewer = Viewer::new(&spec, true, Some(cc.egui_ctx.clone()))?;
+                viewer.stages = stages;
                 Ok(Box::new(viewer) as Box<dyn eframe::App>)
             }),
         );

@@ -1,11 +1,13 @@
 //! The laws of each stage as property tests (proptest), with shared bounded strategies.
-//! Every tolerance states its reason.
+//! Every tolerance states its reason. The laws of the labs' core functions (lessons 1–6) are
+//! `dvrlab::labs`' checks, run on the crate's implementation in tests/labs.rs and on a
+//! student's in an exported lab: one source for both.
 
 use dvrlab::classification::{Classify, ControlPoint, TransferFunction, lut_l1_error};
-use dvrlab::compositing::{Accumulator, back_to_front, opacity_correction};
+use dvrlab::compositing::{Accumulator, opacity_correction};
 use dvrlab::integral::{
-    LinearAbsorption, LinearEmission, Medium, PiecewiseConstant, Rule, closed_sum, integrate,
-    quadrature, segments, transparency,
+    LinearAbsorption, LinearEmission, Medium, PiecewiseConstant, Rule, integrate, quadrature,
+    transparency,
 };
 use dvrlab::reconstruction::{Filter, trilinear};
 use dvrlab::volume::ScalarField;
@@ -78,11 +80,6 @@ fn transfer_function() -> impl Strategy<Value = TransferFunction> {
                 .collect();
             TransferFunction::new(points).unwrap()
         })
-}
-
-/// Samples along a ray: (rgb, α) with α in [0, 1).
-fn samples() -> impl Strategy<Value = Vec<([f32; 3], f32)>> {
-    prop::collection::vec((prop::array::uniform3(0.0f32..=1.0), 0.0f32..0.99), 0..40)
 }
 
 /// Checks that each rule's error ratio on doubling n matches its order p.
@@ -168,16 +165,6 @@ proptest! {
         prop_assert!((0.0..=1.0).contains(&tac));
     }
 
-    /// The recursion I(sᵢ) = I(sᵢ₋₁)Tᵢ + cᵢ and the closed sum Σ cᵢ Π Tⱼ are the same number
-    /// (1e-12: O(n) f64 roundings of terms below 10).
-    #[test]
-    fn recursion_equals_closed_sum(m in linear_absorption(), i0 in 0.0f64..1.0, n in 1usize..200) {
-        for rule in Rule::ALL {
-            let terms = segments(&m, n, rule);
-            prop_assert!((integrate(&m, i0, n, rule) - closed_sum(i0, &terms)).abs() < 1e-12);
-        }
-    }
-
     /// Opacity correction composes: two segments of Δ through the same sample equal one of 2Δ
     /// (f32: powf and two compositing steps, 1e-5 absolute).
     #[test]
@@ -194,21 +181,6 @@ proptest! {
         prop_assert!((two.c - one.c).abs().max_element() < 1e-5);
     }
 
-    /// Front to back (with the background added once at the end) equals back to front from the
-    /// background, without early termination (f32, ≤ 40 steps: 1e-5 absolute).
-    #[test]
-    fn front_to_back_equals_back_to_front(s in samples(), i0 in prop::array::uniform3(0.0f32..=1.0)) {
-        let i0 = Vec3::from_array(i0);
-        let mut acc = Accumulator::default();
-        for (rgb, a) in &s {
-            acc.front_to_back(Vec3::from_array(*rgb) * *a, *a);
-        }
-        let mut btf = i0;
-        for (rgb, a) in s.iter().rev() {
-            btf = back_to_front(btf, Vec3::from_array(*rgb) * *a, *a);
-        }
-        prop_assert!((acc.finish(i0) - btf).abs().max_element() < 1e-5);
-    }
 }
 
 // ---- Lesson 2: classification -------------------------------------------------------------
@@ -465,41 +437,13 @@ fn direction() -> impl Strategy<Value = Vec3> {
 proptest! {
     #![proptest_config(config())]
 
-    /// Every term lies in its bounds and is finite; the shaded colour lies in [0,1].
+    /// The shaded colour lies in [0,1]. (The laws of the terms themselves — bounded, no
+    /// light from behind, the mirror-direction peak, independence of vector lengths — are lab
+    /// 5's checks, run on the crate's implementation in tests/labs.rs.)
     #[test]
-    fn phong_terms_are_bounded(p in phong(), n in direction(), l in direction(), v in direction(), rgb in prop::array::uniform3(0.0f32..=1.0)) {
-        let t = p.terms(n, l, v);
-        prop_assert!(t.ambient.is_finite() && t.diffuse.is_finite() && t.specular.is_finite());
-        prop_assert!((0.0..=p.i_a * p.k_d).contains(&t.ambient));
-        prop_assert!((0.0..=p.i_p * p.k_d + 1e-6).contains(&t.diffuse));
-        prop_assert!((0.0..=p.i_p * p.k_s + 1e-6).contains(&t.specular));
+    fn shaded_colour_is_bounded(p in phong(), n in direction(), l in direction(), v in direction(), rgb in prop::array::uniform3(0.0f32..=1.0)) {
         let c = p.shade(Vec3::from_array(rgb), n, l, v);
         prop_assert!(c.min_element() >= 0.0 && c.max_element() <= 1.0);
-    }
-
-    /// One-sided, there is no diffuse (nor specular) light from behind: N·L ≤ 0 gives 0.
-    #[test]
-    fn diffuse_is_zero_behind(p in phong(), n in direction(), l in direction(), v in direction()) {
-        let p = Phong { two_sided: false, ..p };
-        if n.dot(l) <= 0.0 {
-            let t = p.terms(n, l, v);
-            prop_assert_eq!(t.diffuse, 0.0);
-            prop_assert_eq!(t.specular, 0.0);
-        }
-    }
-
-    /// The specular peak lies in the mirror direction R = 2(N·L)N − L: there it is I_p·k_s
-    /// (1e-4: f32 normalisations raised to n ≤ 100), and no other view sees more.
-    #[test]
-    fn specular_peaks_in_the_mirror_direction(p in phong(), n in direction(), d in direction(), v in direction()) {
-        // L = N̂ + 0.9·d̂ keeps N·L ≥ 0.1: the light is in front of the surface.
-        let n = n.normalize();
-        let l = (n + 0.9 * d.normalize()).normalize();
-        let p = Phong { two_sided: false, ..p };
-        let r = 2.0 * n.dot(l) * n - l;
-        let peak = p.terms(n, l, r).specular;
-        prop_assert!((peak - p.i_p * p.k_s).abs() < 1e-4 * (1.0 + p.n));
-        prop_assert!(p.terms(n, l, v).specular <= peak + 1e-6);
     }
 
     /// With k_d = 1, k_s = 0, I_a + I_p = 1 and the light along N the colour is unchanged
@@ -511,16 +455,6 @@ proptest! {
         prop_assert!((p.shade(rgb, n, n, n) - rgb).abs().max_element() < 1e-6);
     }
 
-    /// Scaling N or L (by any positive factor) before normalisation changes nothing. The
-    /// normalised vectors differ by f32 rounding (~2e-7 in R·V), which x^n amplifies n-fold:
-    /// diffuse within 1e-6, specular within 1e-6·(1 + n).
-    #[test]
-    fn phong_ignores_vector_lengths(p in phong(), n in direction(), l in direction(), v in direction(), a in 0.01f32..100.0, b in 0.01f32..100.0) {
-        let t0 = p.terms(n, l, v);
-        let t1 = p.terms(n * a, l * b, v);
-        prop_assert!((t0.diffuse - t1.diffuse).abs() < 1e-6);
-        prop_assert!((t0.specular - t1.specular).abs() < 1e-6 * (1.0 + p.n));
-    }
 }
 
 // ---- Lesson 6: traversal -------------------------------------------------------------------
