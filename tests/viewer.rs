@@ -513,3 +513,47 @@ fn demo_presets_load_into_the_compare_mode() {
     assert_eq!(v.state.settings.jitter, Some(1));
     assert_eq!(v.compare.as_ref().unwrap().settings.jitter, None);
 }
+
+/// A student's stages swap into the viewer's frames: with the crate's own trilinear as the
+/// "student's", the labs' renderer draws the frame (and says so), and a broken stage changes
+/// it.
+#[test]
+fn a_students_stage_renders_in_the_viewer() {
+    use dvrlab::labs::{Reference, Stages, Trilinear};
+    use std::sync::Arc;
+    struct Broken;
+    impl Trilinear for Broken {
+        fn trilinear(&self, c: &[f32; 8], _: glam::Vec3) -> f32 {
+            c[0]
+        }
+    }
+    let mut v = viewer();
+    v.stages = Some(Arc::new(Stages {
+        trilinear: Some(Arc::new(Reference)),
+        ..Default::default()
+    }));
+    v.update_frames();
+    let frame = v.frame.as_ref().unwrap();
+    assert!(
+        frame.renderer.contains("labs' renderer"),
+        "{}",
+        frame.renderer
+    );
+    assert!(
+        frame.renderer.contains("lab03_trilinear"),
+        "{}",
+        frame.renderer
+    );
+    let good = frame.image.clone();
+    assert!(
+        good.pixels.iter().any(|p| p.max_element() > 0.2),
+        "a black frame"
+    );
+    let mut v = viewer();
+    v.stages = Some(Arc::new(Stages {
+        trilinear: Some(Arc::new(Broken)),
+        ..Default::default()
+    }));
+    v.update_frames();
+    assert_ne!(v.frame.as_ref().unwrap().image, good);
+}
