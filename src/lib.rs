@@ -15,6 +15,7 @@ pub mod camera;
 pub mod classification;
 pub mod compositing;
 pub mod demos;
+pub mod fast;
 #[cfg(feature = "gpu")]
 pub mod gpu;
 pub mod gradient;

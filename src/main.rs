@@ -64,6 +64,27 @@ enum Command {
         #[command(subcommand)]
         command: LabCommand,
     },
+    /// Write a volume's normalised scalars s ∈ [0, 1] as a raw little-endian float32 file (x
+    /// fastest; empty voxels as 0) and print `dims X,Y,Z spacing SX,SY,SZ`: the input of the
+    /// VTK peer benchmark (tests/peer/), so both tools render the same numbers.
+    Volume {
+        /// The volume (as `render --volume`).
+        #[arg(long)]
+        volume: String,
+        /// Output raw file.
+        #[arg(long)]
+        out: PathBuf,
+        #[command(flatten)]
+        load: LoadArgs,
+    },
+    /// Compare two PNGs of the same size: PSNR (dB) and the mean and largest per-channel
+    /// difference in 1/255.
+    Compare {
+        /// The image.
+        a: PathBuf,
+        /// The reference.
+        b: PathBuf,
+    },
     /// Write every figure of the lessons and the book (the book's `figures/` folder):
     /// DIR/lessonNN/*.png and the troubleshooting gallery in DIR/appendix/.
     Figures {
@@ -298,6 +319,14 @@ struct RenderArgs {
     /// blending) or 8bit (Rgba8Unorm: every blend rounds to 1/255).
     #[arg(long, default_value = "float", value_parser = ["float", "8bit"])]
     gpu_target: String,
+    /// Render with the reference path only (the lessons' code), even where the fast path
+    /// (empty-space skipping, a corrected lookup table) would draw the same image.
+    #[arg(long)]
+    reference: bool,
+    /// Render the same frame N times (after the first, as a warm-up, when N > 1) and print
+    /// `median <ms> ms` over them: render only, no load or PNG encode.
+    #[arg(long)]
+    frames: Option<usize>,
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
@@ -572,10 +601,53 @@ fn run_render(args: &RenderArgs) -> Result<()> {
     );
     let plane_length = settings.planes.map(|p| p.spacing / g.delta0());
     let classifier = classifier(&tf, args, &settings, plane_length)?;
-    let (image, stats) =
-        render_sampled(&field, &classifier, &camera, &settings, rays, &|done| {
+    // The fast path where it draws the same image (one ray per pixel, a plain LUT).
+    let fast = (!args.reference
+        && rays == RaySampling::PerPixel
+        && classifier.table.is_none()
+        && dvrlab::fast::supports(&settings))
+    .then(|| dvrlab::fast::Blocks::new(&field));
+    let draw = || match &fast {
+        Some(blocks) => {
+            dvrlab::fast::render(&field, &classifier.lut, blocks, &camera, &settings)
+                .expect("supported settings")
+        }
+        None => render_sampled(&field, &classifier, &camera, &settings, rays, &|_| {}),
+    };
+    if let Some(n) = args.frames {
+        if n == 0 {
+            bail!("--frames must be at least 1");
+        }
+        let (mut times, mut last) = (Vec::with_capacity(n), None);
+        for _ in 0..n + usize::from(n > 1) {
+            let start = std::time::Instant::now();
+            let frame = draw();
+            times.push(start.elapsed().as_secs_f64() * 1e3);
+            last = Some(frame);
+        }
+        if n > 1 {
+            times.remove(0); // the warm-up
+        }
+        let (image, stats) = last.expect("at least one frame");
+        println!(
+            "median {:.3} ms ({n} frames, {} threads, {} samples, {} path, checksum {:016x})",
+            dvrlab::bench::median(&mut times),
+            rayon::current_num_threads(),
+            stats.samples,
+            if fast.is_some() { "fast" } else { "reference" },
+            image.checksum()
+        );
+        image
+            .save_png(&args.out)
+            .with_context(|| format!("cannot write {}", args.out.display()))?;
+        return Ok(());
+    }
+    let (image, stats) = match &fast {
+        Some(_) => draw(),
+        None => render_sampled(&field, &classifier, &camera, &settings, rays, &|done| {
             bar.set_position(done)
-        });
+        }),
+    };
     bar.finish_and_clear();
     image
         .save_png(&args.out)
@@ -863,6 +935,51 @@ fn run(cli: Cli) -> Result<()> {
             eprintln!(
                 "wrote {} labs; in each: `cargo test` checks your stage, `cargo run` renders with it",
                 roots.len()
+            );
+            Ok(())
+        }
+        Some(Command::Volume { volume, out, load }) => {
+            let (v, _) = load.load(&volume)?;
+            let field = v.normalized(None)?;
+            let bytes: Vec<u8> = field
+                .values()
+                .iter()
+                .flat_map(|&s| if s.is_nan() { 0.0f32 } else { s }.to_le_bytes())
+                .collect();
+            std::fs::write(&out, bytes)
+                .with_context(|| format!("cannot write {}", out.display()))?;
+            let g = field.grid();
+            let ([x, y, z], sp) = (g.dims(), g.spacing());
+            println!("dims {x},{y},{z} spacing {},{},{}", sp.x, sp.y, sp.z);
+            Ok(())
+        }
+        Some(Command::Compare { a, b }) => {
+            let open = |p: &PathBuf| {
+                image::open(p)
+                    .map(|i| i.to_rgb8())
+                    .with_context(|| format!("cannot read {}", p.display()))
+            };
+            let (x, y) = (open(&a)?, open(&b)?);
+            if x.dimensions() != y.dimensions() {
+                bail!(
+                    "{:?} and {:?} pixels: the images differ in size",
+                    x.dimensions(),
+                    y.dimensions()
+                );
+            }
+            let d: Vec<u8> = x
+                .as_raw()
+                .iter()
+                .zip(y.as_raw())
+                .map(|(p, q)| p.abs_diff(*q))
+                .collect();
+            let mse =
+                d.iter().map(|&v| (v as f64 / 255.0).powi(2)).sum::<f64>() / d.len() as f64;
+            let mean = d.iter().map(|&v| v as f64).sum::<f64>() / d.len() as f64;
+            println!(
+                "PSNR {:.2} dB, mean {mean:.3}/255, max {}/255",
+                -10.0 * mse.log10(),
+                d.iter().max().copied().unwrap_or(0)
             );
             Ok(())
         }

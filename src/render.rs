@@ -234,6 +234,17 @@ impl Image {
             .save_with_format(path, image::ImageFormat::Png)
     }
 
+    /// A 64-bit FNV-1a hash of the 8-bit RGB image (what the PNG stores): equal images hash
+    /// equally, so a benchmark row can show that two runs drew the same thing.
+    pub fn checksum(&self) -> u64 {
+        self.to_rgb8()
+            .as_raw()
+            .iter()
+            .fold(0xcbf29ce484222325u64, |h, &b| {
+                (h ^ b as u64).wrapping_mul(0x100000001b3)
+            })
+    }
+
     /// The mean squared error against `reference` over the RGB channels, each clamped to
     /// [0, 1] as the PNG shows them; `None` if the sizes differ or the image is empty.
     pub fn mse(&self, reference: &Image) -> Option<f64> {

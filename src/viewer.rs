@@ -153,6 +153,8 @@ pub struct Frame {
 struct Worker {
     #[cfg(feature = "gpu")]
     gpu: GpuSlot,
+    /// The min–max blocks of the last volume the fast path drew.
+    blocks: Option<(Arc<ScalarField>, Arc<crate::fast::Blocks>)>,
 }
 
 /// The GPU device and the slicers of the last two (volume, LUT, classification) uploads.
@@ -264,6 +266,25 @@ impl Worker {
             },
             Some(Err(why)) => renderer = format!("CPU ({why})"),
             _ => {}
+        }
+        // The fast path where it draws the same image (the acceleration lesson).
+        if pass.rays == RaySampling::PerPixel
+            && pass.tf.table.is_none()
+            && crate::fast::supports(&pass.settings)
+        {
+            let blocks = match &self.blocks {
+                Some((f, b)) if Arc::ptr_eq(f, &pass.field) => b.clone(),
+                _ => {
+                    let b = Arc::new(crate::fast::Blocks::new(&pass.field));
+                    self.blocks = Some((pass.field.clone(), b.clone()));
+                    b
+                }
+            };
+            if let Some((image, stats)) =
+                crate::fast::render(&pass.field, &pass.tf.lut, &blocks, camera, &pass.settings)
+            {
+                return (image, stats, format!("{renderer}, fast path"));
+            }
         }
         let (image, stats) = render_sampled(
             &pass.field,
