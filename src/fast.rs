@@ -245,6 +245,7 @@ pub fn render(
                 (i as f32 - 1.0 + offset.clamp(1e-4, 1.0)) * step_len
             }
         };
+        // ANCHOR: skip
         // The first segment index after `from` whose start lies at or beyond the exit of the
         // block holding voxel position `pv`.
         let skip = |pv: Vec3, from: u32| {
@@ -267,6 +268,7 @@ pub fn render(
             }
             i
         };
+        // ANCHOR_END: skip
         let mut taken = 0u64;
         match settings.mode {
             Mode::Mip => {
@@ -314,6 +316,16 @@ pub fn render(
                     taken += 1;
                     let s = trilinear(s_values, dims, pv);
                     let mut v = lookup(s);
+                    if settings.shading.is_none() && i + 1 < n && (i > 0 || offset >= 1.0) {
+                        // Unshaded, full-length segment: composite without branching on α
+                        // (an empty sample adds (1 − A)·0), which keeps the loop predictable.
+                        acc.front_to_back(v.truncate(), v.w);
+                        if acc.a >= settings.early_termination {
+                            break;
+                        }
+                        i += 1;
+                        continue;
+                    }
                     if v.w > 0.0 {
                         if i + 1 == n || (i == 0 && offset < 1.0) {
                             // The last segment, and a jittered first one, are shorter:

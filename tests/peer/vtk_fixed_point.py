@@ -35,6 +35,8 @@ reader.SetDataSpacing(*spacing)
 reader.SetDataOrigin(0, 0, 0)
 reader.SetDataScalarTypeToFloat()
 reader.SetDataByteOrderToLittleEndian()
+# Rows in file order (y up): without this VTK flips y, as for images stored top row first.
+reader.FileLowerLeftOn()
 reader.Update()
 
 colour = vtk.vtkColorTransferFunction()
