@@ -46,7 +46,19 @@ pub struct Blocks {
     /// Per block, the min and max of s over its nodes (NaN nodes ignored; an all-NaN block
     /// has min > max).
     pub range: Vec<(f32, f32)>,
+    /// The field in bricks of [`BRICK`]³ cells, each stored with its far faces — (BRICK + 1)³
+    /// nodes — so a cell's eight taps lie within a few dozen floats (one or two cache lines)
+    /// and a ray's consecutive samples mostly in the same brick. Costs (5/4)³ ≈ 2× the field's
+    /// memory (131 MB beside 67 MB for 256³).
+    bricks: Vec<f32>,
+    /// Bricks per axis.
+    brick_counts: [usize; 3],
 }
+
+/// Cells per brick edge of the bricked layout.
+pub const BRICK: usize = 4;
+/// Nodes per brick edge (the far faces included).
+const BRICK_NODES: usize = BRICK + 1;
 
 impl Blocks {
     /// The block grid of `field`: block b along an axis covers cells [b·8, b·8 + 8), i.e. nodes
@@ -75,7 +87,36 @@ impl Blocks {
                 }
             }
         }
-        Blocks { counts, range }
+        // The bricked copy: brick (bx, by, bz), local node (u, v, w) ∈ [0, BRICK]³ holds node
+        // (bx·BRICK + u, …), clamped to the grid.
+        let brick_counts = cells.map(|c| c.div_ceil(BRICK));
+        let per = BRICK_NODES.pow(3);
+        let mut bricks = vec![0.0f32; brick_counts.iter().product::<usize>() * per];
+        for (n, brick) in bricks.chunks_mut(per).enumerate() {
+            let (bx, by, bz) = (
+                n % brick_counts[0],
+                (n / brick_counts[0]) % brick_counts[1],
+                n / (brick_counts[0] * brick_counts[1]),
+            );
+            for w in 0..BRICK_NODES {
+                for v in 0..BRICK_NODES {
+                    for u in 0..BRICK_NODES {
+                        let node = |b: usize, l: usize, n: usize| (b * BRICK + l).min(n - 1);
+                        brick[u + BRICK_NODES * (v + BRICK_NODES * w)] = field.at(
+                            node(bx, u, dims[0]),
+                            node(by, v, dims[1]),
+                            node(bz, w, dims[2]),
+                        );
+                    }
+                }
+            }
+        }
+        Blocks {
+            counts,
+            range,
+            bricks,
+            brick_counts,
+        }
     }
 
     /// The block holding voxel position `p`.
@@ -116,34 +157,57 @@ pub fn supports(settings: &RenderSettings) -> bool {
         && (s.mode == Mode::Composite || s.shading.is_none())
 }
 
-/// Direct trilinear reconstruction at voxel position `p` (taps clamped to the grid as the
-/// reference's are).
-#[inline]
-fn trilinear(s: &[f32], dims: [usize; 3], p: Vec3) -> f32 {
-    let cell = |x: f32, n: usize| -> (usize, f32) {
-        if n == 1 {
-            return (0, 0.0);
+/// Trilinear taps from the bricked copy.
+#[derive(Clone, Copy)]
+struct Taps<'b> {
+    bricks: &'b [f32],
+    counts: [usize; 3],
+    /// Offsets of the +1 neighbour along x, y, z inside a brick (0 on a one-node axis).
+    stride: [usize; 3],
+    /// The last cell's index per axis, as f32 (n − 2, or 0 on a one-node axis).
+    last: Vec3,
+}
+
+impl<'b> Taps<'b> {
+    fn new(blocks: &'b Blocks, dims: [usize; 3]) -> Taps<'b> {
+        let one = |n: usize| usize::from(n > 1);
+        Taps {
+            bricks: &blocks.bricks,
+            counts: blocks.brick_counts,
+            stride: [
+                one(dims[0]),
+                BRICK_NODES * one(dims[1]),
+                BRICK_NODES * BRICK_NODES * one(dims[2]),
+            ],
+            last: Vec3::new(
+                dims[0].saturating_sub(2) as f32,
+                dims[1].saturating_sub(2) as f32,
+                dims[2].saturating_sub(2) as f32,
+            ),
         }
-        // Truncation is floor for x ≥ 0 (and avoids a libm call where the CPU baseline has
-        // no rounding instruction); negative x clamps to the first cell, as the reference.
-        let i = (x.max(0.0) as usize).min(n - 2);
-        (i, (x - i as f32).clamp(0.0, 1.0))
-    };
-    let (i, fx) = cell(p.x, dims[0]);
-    let (j, fy) = cell(p.y, dims[1]);
-    let (k, fz) = cell(p.z, dims[2]);
-    let (dx, dy, dz) = (
-        usize::from(dims[0] > 1),
-        dims[0] * usize::from(dims[1] > 1),
-        dims[0] * dims[1] * usize::from(dims[2] > 1),
-    );
-    let b = i + dims[0] * (j + dims[1] * k);
-    let l = |a: f32, c: f32, t: f32| a + t * (c - a);
-    let c00 = l(s[b], s[b + dx], fx);
-    let c10 = l(s[b + dy], s[b + dy + dx], fx);
-    let c01 = l(s[b + dz], s[b + dz + dx], fx);
-    let c11 = l(s[b + dz + dy], s[b + dz + dy + dx], fx);
-    l(l(c00, c10, fy), l(c01, c11, fy), fz)
+    }
+
+    /// Trilinear reconstruction at voxel position `p` (taps clamped to the grid as the
+    /// reference's are).
+    #[inline(always)]
+    fn sample(&self, p: Vec3) -> f32 {
+        // Truncation is floor for p ≥ 0 (and avoids a libm call where the CPU baseline has no
+        // rounding instruction); p below 0 clamps to the first cell, as the reference.
+        let cell = p.max(Vec3::ZERO).min(self.last);
+        let (i, j, k) = (cell.x as usize, cell.y as usize, cell.z as usize);
+        let f = (p - Vec3::new(i as f32, j as f32, k as f32)).clamp(Vec3::ZERO, Vec3::ONE);
+        let [dx, dy, dz] = self.stride;
+        let brick = i / BRICK + self.counts[0] * (j / BRICK + self.counts[1] * (k / BRICK));
+        let local = i % BRICK + BRICK_NODES * (j % BRICK + BRICK_NODES * (k % BRICK));
+        let b = brick * BRICK_NODES.pow(3) + local;
+        let c = &self.bricks[b..=b + dx + dy + dz];
+        let l = |a: f32, c: f32, t: f32| a + t * (c - a);
+        let c00 = l(c[0], c[dx], f.x);
+        let c10 = l(c[dy], c[dy + dx], f.x);
+        let c01 = l(c[dz], c[dz + dx], f.x);
+        let c11 = l(c[dz + dy], c[dz + dy + dx], f.x);
+        l(l(c00, c10, f.y), l(c01, c11, f.y), f.z)
+    }
 }
 
 /// The premultiplied table (α_Δ·rgb, α_Δ) for segments of `step_len` (world units).
@@ -177,7 +241,7 @@ pub fn render(
     let step_len = settings.step * delta0;
     let table = corrected_table(lut, step_len, delta0);
     let n_table = table.len();
-    let s_values = field.values();
+    let taps = Taps::new(blocks, dims);
     // Per block: may it be seen (composite: any opacity over its s-range).
     let entry = |s: f32| (s.clamp(0.0, 1.0) * (n_table - 1) as f32) as usize;
     let visible: Vec<bool> = blocks
@@ -212,9 +276,7 @@ pub fn render(
     let grad = |pv: Vec3| -> Vec3 {
         if central && pv.cmpge(Vec3::splat(h)).all() && pv.cmple(top - h).all() {
             let d = |axis: Vec3, sp: f32| {
-                (trilinear(s_values, dims, pv + axis * h)
-                    - trilinear(s_values, dims, pv - axis * h))
-                    / (2.0 * h * sp)
+                (taps.sample(pv + axis * h) - taps.sample(pv - axis * h)) / (2.0 * h * sp)
             };
             Vec3::new(
                 d(Vec3::X, spacing.x),
@@ -280,7 +342,7 @@ pub fn render(
                         i = skip(pv, i);
                         continue;
                     }
-                    let s = trilinear(s_values, dims, pv);
+                    let s = taps.sample(pv);
                     taken += 1;
                     if !s.is_nan() {
                         max = max.max(s);
@@ -288,7 +350,7 @@ pub fn render(
                     i += 1;
                 }
                 // The exit point, as the reference's left rule also visits.
-                let s = trilinear(s_values, dims, entry_v + dir_v * segments.length);
+                let s = taps.sample(entry_v + dir_v * segments.length);
                 taken += 1;
                 if !s.is_nan() {
                     max = max.max(s);
@@ -314,7 +376,7 @@ pub fn render(
                         continue;
                     }
                     taken += 1;
-                    let s = trilinear(s_values, dims, pv);
+                    let s = taps.sample(pv);
                     let mut v = lookup(s);
                     if settings.shading.is_none() && i + 1 < n && (i > 0 || offset >= 1.0) {
                         // Unshaded, full-length segment: composite without branching on α

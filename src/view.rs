@@ -363,12 +363,24 @@ impl ViewState {
 
     /// Renders the full-quality frame of this state at `size`² on the CPU (plane sampling
     /// included; a GPU backend's planes are drawn by the CPU's plane sampling), as
-    /// `dvrlab render` does with [`ViewState::command_line`]'s flags on the CPU.
+    /// `dvrlab render` does with [`ViewState::command_line`]'s flags on the CPU: by the fast
+    /// path where it applies, as the CLI does.
     pub fn render_cpu(&self, field: &ScalarField, size: u32) -> (Image, RenderStats) {
         let field = self.volume(field);
         let camera = self.camera(&field, size);
         let settings = self.frame_settings(&field, &camera, false);
         let classifier = self.classifier(&field, &settings);
+        if self.rays == RaySampling::PerPixel
+            && classifier.table.is_none()
+            && crate::fast::supports(&settings)
+        {
+            let blocks = crate::fast::Blocks::new(&field);
+            if let Some(out) =
+                crate::fast::render(&field, &classifier.lut, &blocks, &camera, &settings)
+            {
+                return out;
+            }
+        }
         render_sampled(&field, &classifier, &camera, &settings, self.rays, &|_| {})
     }
 

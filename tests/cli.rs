@@ -877,3 +877,78 @@ fn lesson_eight_flags_are_checked() {
         (24, 24)
     );
 }
+
+/// `--frames N` times the render and prints `median <float> ms` (with the path and a
+/// checksum that matches across paths' equal images); `volume` writes the raw scalars the VTK
+/// peer reads; `compare` reports the PSNR.
+#[test]
+fn frames_volume_and_compare() {
+    let d = temp();
+    let out = d.path().join("f.png");
+    let run = dvrlab(&[
+        "render",
+        "--volume",
+        "marschner-lobb:17",
+        "--size",
+        "32x32",
+        "--frames",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let text = String::from_utf8_lossy(&run.stdout);
+    let ms: f64 = text
+        .strip_prefix("median ")
+        .and_then(|t| t.split_whitespace().next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("no median line in {text:?}"));
+    assert!(ms > 0.0 && text.contains("fast path"), "{text}");
+    fails_with(
+        &["render", "--frames", "0"],
+        1,
+        "--frames must be at least 1",
+    );
+    let reference = d.path().join("r.png");
+    let run = dvrlab(&[
+        "render",
+        "--volume",
+        "marschner-lobb:17",
+        "--size",
+        "32x32",
+        "--reference",
+        "--out",
+        reference.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(run.status.success());
+    let cmp = dvrlab(&[
+        "compare",
+        out.to_str().unwrap(),
+        reference.to_str().unwrap(),
+    ]);
+    let text = String::from_utf8_lossy(&cmp.stdout);
+    let psnr: f64 = text
+        .strip_prefix("PSNR ")
+        .and_then(|t| t.split_whitespace().next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("{text:?}"));
+    assert!(psnr > 45.0, "fast and reference paths {psnr} dB apart");
+    let raw = d.path().join("v.raw");
+    let run = dvrlab(&[
+        "volume",
+        "--volume",
+        "marschner-lobb:9",
+        "--out",
+        raw.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        String::from_utf8_lossy(&run.stdout).trim(),
+        "dims 9,9,9 spacing 1,1,1"
+    );
+    assert_eq!(std::fs::metadata(&raw).unwrap().len(), 9 * 9 * 9 * 4);
+}

@@ -43,8 +43,10 @@ fn compare(field: &ScalarField, tf: &str, settings: &RenderSettings, size: u32) 
 /// The fast path draws the reference's images. Tolerances, per channel: the corrected,
 /// premultiplied table interpolates (α_Δ·rgb, α_Δ) between entries where the reference
 /// corrects and premultiplies the interpolated entry, a difference of O(δα²) between entries
-/// (δα the change over one of 1024 entries; measured worst 1.5/255, at a handful of pixels);
-/// on average the images agree to well under 0.1/255. MIP is exact (skipping only blocks whose
+/// (δα the change over one of 1024 entries; measured worst 1.5/255 for the ramp, 0.1/255 for
+/// the narrow peak here, and 3/255 for the peak on the jitter demo's thin spherical shell,
+/// at a handful of pixels: bounded by 4/255); on average the images agree to well under
+/// 0.1/255. MIP is exact (skipping only blocks whose
 /// maximum cannot win). Empty-space skipping itself is exact.
 #[test]
 fn fast_matches_reference() {
@@ -100,7 +102,7 @@ fn fast_matches_reference() {
             true,
         ),
     ] {
-        for tf in ["ramp", "spectrum"] {
+        for tf in ["ramp", "spectrum", "peak"] {
             let (worst, mean) = compare(&ml, tf, &s, 64);
             println!(
                 "{name}, {tf}: worst {:.3}/255, mean {:.4}/255",
