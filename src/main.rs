@@ -29,6 +29,10 @@ use std::process::ExitCode;
     about = "A teaching direct volume renderer (Clyne, NCAR 2008)."
 )]
 struct Cli {
+    /// Worker threads for rendering (default: RAYON_NUM_THREADS, else one per core). Images
+    /// are bit-identical for any count.
+    #[arg(long, global = true)]
+    threads: Option<usize>,
     #[command(subcommand)]
     command: Option<Command>,
 }
@@ -902,6 +906,16 @@ fn parse_size(text: &str) -> Result<(u32, u32)> {
 }
 
 fn run(cli: Cli) -> Result<()> {
+    if let Some(n) = cli.threads {
+        if !(1..=1024).contains(&n) {
+            bail!("--threads must be 1 to 1024, got {n}");
+        }
+        // Every parallel render runs on rayon's global pool: size it once, before any runs.
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .context("cannot start the render threads")?;
+    }
     match cli.command {
         Some(Command::Render(args)) => run_render(&args),
         Some(Command::Lab {

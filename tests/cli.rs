@@ -952,3 +952,59 @@ fn frames_volume_and_compare() {
     );
     assert_eq!(std::fs::metadata(&raw).unwrap().len(), 9 * 9 * 9 * 4);
 }
+
+/// The same inputs give bit-identical images for any thread count (`--threads` and
+/// `RAYON_NUM_THREADS`), on the fast path and the reference path: every pixel is one ray's
+/// own computation, written to its own place.
+#[test]
+fn images_are_identical_for_any_thread_count() {
+    let d = temp();
+    let mut images = Vec::new();
+    for (threads, env, path) in [
+        ("1", None, "--reference"),
+        ("2", None, "--reference"),
+        ("3", None, "--reference"),
+        ("1", None, "--step=0.5"),
+        ("2", None, "--step=0.5"),
+        ("5", Some("3"), "--step=0.5"),
+    ] {
+        let out = d.path().join(format!("t{}.png", images.len()));
+        let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_dvrlab"));
+        cmd.args([
+            "--threads",
+            threads,
+            "render",
+            "--volume",
+            "marschner-lobb:21",
+            "--size",
+            "40x40",
+            "--shading",
+            "phong",
+            "--jitter",
+            "7",
+            "--out",
+            out.to_str().unwrap(),
+            path,
+            "--quiet",
+        ]);
+        if let Some(e) = env {
+            cmd.env("RAYON_NUM_THREADS", e);
+        }
+        let run = cmd.output().unwrap();
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        images.push(std::fs::read(&out).unwrap());
+    }
+    assert_eq!(images[0], images[1]);
+    assert_eq!(images[0], images[2]);
+    assert_eq!(images[3], images[4]);
+    assert_eq!(images[3], images[5]);
+    fails_with(
+        &["--threads", "0", "render"],
+        1,
+        "--threads must be 1 to 1024",
+    );
+}
