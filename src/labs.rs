@@ -584,7 +584,9 @@ pub fn normal_properties() -> Vec<Property<dyn CentralNormal>> {
 
 // ---- Lab 5 ------------------------------------------------------------------------------------
 
-fn phong() -> impl Strategy<Value = Phong> {
+/// Valid Phong coefficients: I_a, I_p, k_d, k_s in [0, 1], n in [1, 100), either sidedness
+/// (a strategy the crate's own property tests share).
+pub fn phong() -> impl Strategy<Value = Phong> {
     (
         0.0f32..=1.0,
         0.0f32..=1.0,
@@ -598,7 +600,8 @@ fn phong() -> impl Strategy<Value = Phong> {
         })
 }
 
-fn direction() -> impl Strategy<Value = Vec3> {
+/// Directions of length ≥ 0.1 (not unit: the laws hold for any length).
+pub fn direction() -> impl Strategy<Value = Vec3> {
     prop::array::uniform3(-1.0f32..1.0)
         .prop_filter("non-zero", |v| Vec3::from_array(*v).length() > 0.1)
         .prop_map(Vec3::from_array)

@@ -33,6 +33,24 @@ fn fails_with(args: &[&str], code: i32, needle: &str) {
     }
 }
 
+/// Renders Marschner–Lobb 21³ at `size` with `extra` flags into `dir/out.png`, and checks
+/// that it succeeded and is not black.
+fn renders_lit(dir: &Path, size: &str, extra: &[&str]) {
+    let mut args = vec!["--size", size];
+    args.extend_from_slice(extra);
+    let out = render_to(dir, "marschner-lobb:21", &args);
+    assert!(
+        out.status.success(),
+        "{extra:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let img = image::open(dir.join("out.png")).unwrap().to_rgb8();
+    assert!(
+        img.pixels().any(|p| p.0.iter().any(|&c| c > 32)),
+        "{extra:?}: black"
+    );
+}
+
 fn temp() -> tempfile::TempDir {
     tempfile::tempdir().unwrap()
 }
@@ -622,19 +640,7 @@ fn every_mode_renders_from_the_command_line() {
             "0.05",
         ],
     ] {
-        let mut args = vec!["--size", "24x24"];
-        args.extend_from_slice(extra);
-        let out = render_to(d.path(), "marschner-lobb:21", &args);
-        assert!(
-            out.status.success(),
-            "{extra:?}: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let img = image::open(d.path().join("out.png")).unwrap().to_rgb8();
-        assert!(
-            img.pixels().any(|p| p.0.iter().any(|&c| c > 32)),
-            "{extra:?}: black"
-        );
+        renders_lit(d.path(), "24x24", extra);
     }
 }
 
@@ -739,19 +745,7 @@ fn gpu_backends_render_from_the_command_line() {
             "pre",
         ],
     ] {
-        let mut args = vec!["--size", "16x16"];
-        args.extend_from_slice(extra);
-        let out = render_to(d.path(), "marschner-lobb:21", &args);
-        assert!(
-            out.status.success(),
-            "{extra:?}: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let img = image::open(d.path().join("out.png")).unwrap().to_rgb8();
-        assert!(
-            img.pixels().any(|p| p.0.iter().any(|&c| c > 32)),
-            "{extra:?}: black"
-        );
+        renders_lit(d.path(), "16x16", extra);
     }
     fails_with(
         &["render", "--backend", "gpu-3d", "--gradient-opacity", "0.1"],

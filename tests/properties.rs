@@ -414,25 +414,7 @@ fn gradient_estimators_converge_at_their_order() {
 
 // ---- Lesson 5: Phong ----------------------------------------------------------------------
 
-fn phong() -> impl Strategy<Value = Phong> {
-    (
-        0.0f32..=1.0,
-        0.0f32..=1.0,
-        0.0f32..=1.0,
-        0.0f32..=1.0,
-        1.0f32..100.0,
-        any::<bool>(),
-    )
-        .prop_map(|(i_a, i_p, k_d, k_s, n, two)| {
-            Phong::new(i_a, i_p, k_d, k_s, n, two).unwrap()
-        })
-}
-
-fn direction() -> impl Strategy<Value = Vec3> {
-    prop::array::uniform3(-1.0f32..1.0)
-        .prop_filter("non-zero", |v| Vec3::from_array(*v).length() > 0.1)
-        .prop_map(Vec3::from_array)
-}
+use dvrlab::labs::{direction, phong};
 
 proptest! {
     #![proptest_config(config())]
