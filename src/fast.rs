@@ -33,6 +33,7 @@ use crate::traversal::{Mode, Order, Segments, jitter_offset};
 use crate::volume::ScalarField;
 use glam::{Vec3, Vec4};
 use rayon::prelude::*;
+use std::sync::OnceLock;
 
 /// Cells per block edge of the min–max grid.
 pub const BLOCK: usize = 8;
@@ -53,6 +54,10 @@ pub struct Blocks {
     bricks: Vec<f32>,
     /// Bricks per axis.
     brick_counts: [usize; 3],
+    /// The gradient ∇s at every node by central differences, (∂s/∂x, ∂s/∂y, ∂s/∂z, 0) in
+    /// world units, bricked like `bricks`: built on the first shaded frame. Costs 16 bytes ×
+    /// (5/4)³ ≈ 31 bytes per node (525 MB for 256³, 262 MB for the engine's 256²×128).
+    gradients: OnceLock<Vec<Vec4>>,
 }
 
 /// Cells per brick edge of the bricked layout.
@@ -116,28 +121,153 @@ impl Blocks {
             range,
             bricks,
             brick_counts,
+            gradients: OnceLock::new(),
         }
     }
 
-    /// The block holding voxel position `p`.
-    #[inline]
-    fn index(&self, p: Vec3) -> usize {
-        let b = |x: f32, n: usize| ((x.max(0.0) as usize) / BLOCK).min(n - 1);
-        let [nx, ny, nz] = self.counts;
-        b(p.x, nx) + nx * (b(p.y, ny) + ny * b(p.z, nz))
+    /// The bricked node gradients of `field` (the field these blocks were built from),
+    /// built on first use. At node n along an axis of spacing h_w: (s[n+1] − s[n−1]) / 2h_w,
+    /// the neighbours clamped to the grid at its faces.
+    fn gradients(&self, field: &ScalarField) -> &[Vec4] {
+        self.gradients.get_or_init(|| {
+            let dims = field.grid().dims();
+            let spacing = field.grid().spacing();
+            let per = BRICK_NODES.pow(3);
+            let counts = self.brick_counts;
+            let mut out = vec![Vec4::ZERO; counts.iter().product::<usize>() * per];
+            out.par_chunks_mut(per).enumerate().for_each(|(n, brick)| {
+                let (bx, by, bz) = (
+                    n % counts[0],
+                    (n / counts[0]) % counts[1],
+                    n / (counts[0] * counts[1]),
+                );
+                let node = |b: usize, l: usize, n: usize| (b * BRICK + l).min(n - 1);
+                for w in 0..BRICK_NODES {
+                    for v in 0..BRICK_NODES {
+                        for u in 0..BRICK_NODES {
+                            let (i, j, k) = (
+                                node(bx, u, dims[0]),
+                                node(by, v, dims[1]),
+                                node(bz, w, dims[2]),
+                            );
+                            let d = |lo: f32, hi: f32, h: f32| (hi - lo) / (2.0 * h);
+                            let (xm, xp) = (i.saturating_sub(1), (i + 1).min(dims[0] - 1));
+                            let (ym, yp) = (j.saturating_sub(1), (j + 1).min(dims[1] - 1));
+                            let (zm, zp) = (k.saturating_sub(1), (k + 1).min(dims[2] - 1));
+                            brick[u + BRICK_NODES * (v + BRICK_NODES * w)] = Vec4::new(
+                                d(field.at(xm, j, k), field.at(xp, j, k), spacing.x),
+                                d(field.at(i, ym, k), field.at(i, yp, k), spacing.y),
+                                d(field.at(i, j, zm), field.at(i, j, zp), spacing.z),
+                                0.0,
+                            );
+                        }
+                    }
+                }
+            });
+            out
+        })
     }
 
-    /// The world-space box of the block holding voxel position `p`.
+    /// The block coordinates of the block holding voxel position `p` (clamped to the grid).
     #[inline]
-    fn bounds(&self, p: Vec3, spacing: Vec3) -> (Vec3, Vec3) {
-        let b = |x: f32, n: usize| ((x.max(0.0) as usize) / BLOCK).min(n - 1) as f32;
-        let lo = Vec3::new(
+    fn block_of(&self, p: Vec3) -> Vec3 {
+        let b = |x: f32, n: usize| (trunc(x.clamp(0.0, 1e9)) / BLOCK).min(n - 1) as f32;
+        Vec3::new(
             b(p.x, self.counts[0]),
             b(p.y, self.counts[1]),
             b(p.z, self.counts[2]),
-        ) * BLOCK as f32;
-        (lo * spacing, (lo + Vec3::splat(BLOCK as f32)) * spacing)
+        )
     }
+
+    /// The world-space box of the blocks within Chebyshev distance `r` (in blocks) of the
+    /// block holding voxel position `p`: a cube of 2r + 1 blocks a side.
+    #[inline]
+    fn bounds(&self, p: Vec3, spacing: Vec3, r: u8) -> (Vec3, Vec3) {
+        let centre = self.block_of(p);
+        let r = Vec3::splat(f32::from(r));
+        let lo = (centre - r) * BLOCK as f32;
+        let hi = (centre + r + 1.0) * BLOCK as f32;
+        (lo * spacing, hi * spacing)
+    }
+
+    /// Per group of [`GROUP`]³ blocks, the largest block max (MIP's second level), and the
+    /// groups per axis.
+    fn group_max(&self) -> (Vec<f32>, [usize; 3]) {
+        let g = self.counts.map(|c| c.div_ceil(GROUP));
+        let mut max = vec![f32::NEG_INFINITY; g.iter().product()];
+        for (n, &(_, hi)) in self.range.iter().enumerate() {
+            let (i, j, k) = (
+                n % self.counts[0],
+                (n / self.counts[0]) % self.counts[1],
+                n / (self.counts[0] * self.counts[1]),
+            );
+            let q = i / GROUP + g[0] * (j / GROUP + g[1] * (k / GROUP));
+            max[q] = max[q].max(hi);
+        }
+        (max, g)
+    }
+
+    /// The world-space box of the group holding voxel position `p`, and the group's index.
+    #[inline]
+    fn group_bounds(&self, p: Vec3, spacing: Vec3, groups: [usize; 3]) -> (usize, Vec3, Vec3) {
+        let b = self.block_of(p);
+        let (gx, gy, gz) = (
+            b.x as usize / GROUP,
+            b.y as usize / GROUP,
+            b.z as usize / GROUP,
+        );
+        let index = gx + groups[0] * (gy + groups[1] * gz);
+        let g = Vec3::new(gx as f32, gy as f32, gz as f32);
+        let lo = g * (GROUP * BLOCK) as f32;
+        let hi = (g + 1.0) * (GROUP * BLOCK) as f32;
+        (index, lo * spacing, hi * spacing)
+    }
+}
+
+/// Blocks per group edge of MIP's second skipping level (32³ voxels).
+const GROUP: usize = 4;
+
+/// Per block, its Chebyshev (chessboard) distance, in blocks, to the nearest visible block:
+/// 0 for a visible block, at most 255. Every block closer than that to an invisible block is
+/// invisible too, so a ray may jump out of the whole cube of them at once. Two raster passes
+/// with the 3×3×3 neighbourhood give the exact chessboard distance (Rosenfeld and Pfaltz,
+/// 1966).
+pub fn clearance(visible: &[bool], counts: [usize; 3]) -> Vec<u8> {
+    let [nx, ny, nz] = counts;
+    let mut d: Vec<u8> = visible
+        .iter()
+        .map(|&v| if v { 0 } else { u8::MAX })
+        .collect();
+    // The 13 neighbours before a block in raster order; the backward pass mirrors them.
+    let before: Vec<[isize; 3]> = (-1..=1)
+        .flat_map(|k| (-1..=1).flat_map(move |j| (-1..=1).map(move |i| [i, j, k])))
+        .filter(|&[i, j, k]| (k, j, i) < (0, 0, 0))
+        .collect();
+    let pass = |d: &mut Vec<u8>, sign: isize, order: &mut dyn Iterator<Item = usize>| {
+        for n in order {
+            let (i, j, k) = (n % nx, (n / nx) % ny, n / (nx * ny));
+            let mut m = d[n];
+            for &[di, dj, dk] in &before {
+                let (a, b, c) = (
+                    i as isize + sign * di,
+                    j as isize + sign * dj,
+                    k as isize + sign * dk,
+                );
+                if (0..nx as isize).contains(&a)
+                    && (0..ny as isize).contains(&b)
+                    && (0..nz as isize).contains(&c)
+                {
+                    let q = a as usize + nx * (b as usize + ny * c as usize);
+                    m = m.min(d[q].saturating_add(1));
+                }
+            }
+            d[n] = m;
+        }
+    };
+    let len = d.len();
+    pass(&mut d, 1, &mut (0..len));
+    pass(&mut d, -1, &mut (0..len).rev());
+    d
 }
 
 /// Whether the fast path draws these settings exactly as the reference would (up to the
@@ -161,24 +291,55 @@ pub fn supports(settings: &RenderSettings) -> bool {
 #[derive(Clone, Copy)]
 struct Taps<'b> {
     bricks: &'b [f32],
+    /// Bricks per axis.
     counts: [usize; 3],
-    /// Offsets of the +1 neighbour along x, y, z inside a brick (0 on a one-node axis).
-    stride: [usize; 3],
+    /// Min–max blocks per axis (a block is 2×2×2 bricks).
+    block_counts: [usize; 3],
     /// The last cell's index per axis, as f32 (n − 2, or 0 on a one-node axis).
     last: Vec3,
 }
 
+/// Where a sample lies: its cell's first tap in the bricked copy, its fractional position in
+/// the cell, and the min–max block holding the cell.
+#[derive(Clone, Copy)]
+struct Located {
+    base: usize,
+    f: Vec3,
+    block: usize,
+}
+
+/// `x` truncated to an index, for x ∈ [0, 2³¹) (clamped positions and table coordinates).
+/// On x86-64 this is one instruction; `as` adds NaN and overflow checks that these inputs
+/// never need (outside the range the result is a huge index, which the bounds check
+/// catches).
+#[inline(always)]
+fn trunc(x: f32) -> usize {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_cvtt_ss2si, _mm_set_ss};
+        // SAFETY: SSE is part of the x86-64 baseline, so these instructions always exist.
+        unsafe { _mm_cvtt_ss2si(_mm_set_ss(x)) as usize }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        x as usize
+    }
+}
+
+/// Offsets of a cell's +x, +y and +z neighbours inside a brick. A one-node axis needs no
+/// special case: its bricks repeat the node, so the "neighbour" holds the same value.
+const DX: usize = 1;
+const DY: usize = BRICK_NODES;
+const DZ: usize = BRICK_NODES * BRICK_NODES;
+
+const _: () = assert!(BLOCK == 2 * BRICK, "a block is 2×2×2 bricks");
+
 impl<'b> Taps<'b> {
     fn new(blocks: &'b Blocks, dims: [usize; 3]) -> Taps<'b> {
-        let one = |n: usize| usize::from(n > 1);
         Taps {
             bricks: &blocks.bricks,
             counts: blocks.brick_counts,
-            stride: [
-                one(dims[0]),
-                BRICK_NODES * one(dims[1]),
-                BRICK_NODES * BRICK_NODES * one(dims[2]),
-            ],
+            block_counts: blocks.counts,
             last: Vec3::new(
                 dims[0].saturating_sub(2) as f32,
                 dims[1].saturating_sub(2) as f32,
@@ -187,38 +348,177 @@ impl<'b> Taps<'b> {
         }
     }
 
-    /// Trilinear reconstruction at voxel position `p` (taps clamped to the grid as the
-    /// reference's are).
+    /// The cell of voxel position `p` (taps clamped to the grid as the reference's are).
+    #[inline(always)]
+    fn locate(&self, p: Vec3) -> Located {
+        // Truncation is floor for p ≥ 0 (and avoids a libm call where the CPU baseline has no
+        // rounding instruction); p below 0 clamps to the first cell, as the reference. The
+        // cell index fits an i32 (grids are far below 2³¹ nodes per axis), whose conversion
+        // is one instruction.
+        let cell = p.max(Vec3::ZERO).min(self.last);
+        let (i, j, k) = (trunc(cell.x), trunc(cell.y), trunc(cell.z));
+        let f = (p - Vec3::new(i as f32, j as f32, k as f32)).clamp(Vec3::ZERO, Vec3::ONE);
+        let (bi, bj, bk) = (i / BRICK, j / BRICK, k / BRICK);
+        let brick = bi + self.counts[0] * (bj + self.counts[1] * bk);
+        let local = i % BRICK + BRICK_NODES * (j % BRICK + BRICK_NODES * (k % BRICK));
+        let [nx, ny, _] = self.block_counts;
+        Located {
+            base: brick * BRICK_NODES.pow(3) + local,
+            f,
+            block: bi / 2 + nx * (bj / 2 + ny * (bk / 2)),
+        }
+    }
+
+    /// Trilinear reconstruction at a located sample.
+    #[inline(always)]
+    fn at(&self, at: Located) -> f32 {
+        // One bounds check for all eight taps: the farthest is DX + DY + DZ past the first.
+        let c: &[f32; DX + DY + DZ + 1] = self.bricks[at.base..at.base + DX + DY + DZ + 1]
+            .try_into()
+            .expect("a cell's taps lie in one brick");
+        let f = at.f;
+        let l = |a: f32, c: f32, t: f32| a + t * (c - a);
+        let c00 = l(c[0], c[DX], f.x);
+        let c10 = l(c[DY], c[DY + DX], f.x);
+        let c01 = l(c[DZ], c[DZ + DX], f.x);
+        let c11 = l(c[DZ + DY], c[DZ + DY + DX], f.x);
+        l(l(c00, c10, f.y), l(c01, c11, f.y), f.z)
+    }
+
+    /// Trilinear reconstruction of a bricked per-node vector (the gradients) at a located
+    /// sample: the same weights as [`Taps::at`], four lanes at once.
+    #[inline(always)]
+    fn at4(&self, nodes: &[Vec4], at: Located) -> Vec4 {
+        let c: &[Vec4; DX + DY + DZ + 1] = nodes[at.base..at.base + DX + DY + DZ + 1]
+            .try_into()
+            .expect("a cell's taps lie in one brick");
+        let f = at.f;
+        let c00 = c[0].lerp(c[DX], f.x);
+        let c10 = c[DY].lerp(c[DY + DX], f.x);
+        let c01 = c[DZ].lerp(c[DZ + DX], f.x);
+        let c11 = c[DZ + DY].lerp(c[DZ + DY + DX], f.x);
+        c00.lerp(c10, f.y).lerp(c01.lerp(c11, f.y), f.z)
+    }
+
+    /// Trilinear reconstruction at voxel position `p`.
     #[inline(always)]
     fn sample(&self, p: Vec3) -> f32 {
-        // Truncation is floor for p ≥ 0 (and avoids a libm call where the CPU baseline has no
-        // rounding instruction); p below 0 clamps to the first cell, as the reference.
-        let cell = p.max(Vec3::ZERO).min(self.last);
-        let (i, j, k) = (cell.x as usize, cell.y as usize, cell.z as usize);
-        let f = (p - Vec3::new(i as f32, j as f32, k as f32)).clamp(Vec3::ZERO, Vec3::ONE);
-        let [dx, dy, dz] = self.stride;
-        let brick = i / BRICK + self.counts[0] * (j / BRICK + self.counts[1] * (k / BRICK));
-        let local = i % BRICK + BRICK_NODES * (j % BRICK + BRICK_NODES * (k % BRICK));
-        let b = brick * BRICK_NODES.pow(3) + local;
-        let c = &self.bricks[b..=b + dx + dy + dz];
-        let l = |a: f32, c: f32, t: f32| a + t * (c - a);
-        let c00 = l(c[0], c[dx], f.x);
-        let c10 = l(c[dy], c[dy + dx], f.x);
-        let c01 = l(c[dz], c[dz + dx], f.x);
-        let c11 = l(c[dz + dy], c[dz + dy + dx], f.x);
-        l(l(c00, c10, f.y), l(c01, c11, f.y), f.z)
+        self.at(self.locate(p))
+    }
+}
+
+/// The unshaded compositing loop's inputs, copied out of the settings so that they stay in
+/// registers.
+struct Unshaded<'a> {
+    taps: Taps<'a>,
+    visible: &'a [bool],
+    /// The corrected table, its last entry repeated.
+    table: &'a [Vec4],
+    /// Entries − 1: s = 1 maps to the last entry.
+    scale: f32,
+    /// The early-termination opacity.
+    until: f32,
+}
+
+impl Unshaded<'_> {
+    /// Composites the full-length segments `i..end` (sample i at voxel position `at(i)`)
+    /// front to back, stopping at a sample in an invisible block (not taken) or once A
+    /// reaches the early-termination opacity. Returns the first index not composited and the
+    /// samples taken. No branch on α: an empty sample adds (1 − A)·0, which keeps the loop
+    /// predictable.
+    #[inline(always)]
+    fn run(
+        &self,
+        acc: &mut Accumulator,
+        mut i: u32,
+        end: u32,
+        at: impl Fn(u32) -> Vec3,
+    ) -> (u32, u64) {
+        let (mut c, mut a) = (acc.c, acc.a);
+        let start = i;
+        while i < end {
+            let cell = self.taps.locate(at(i));
+            if !self.visible[cell.block] {
+                break;
+            }
+            let s = self.taps.at(cell);
+            // x ∈ [0, n − 1]; at x = n − 1 the fraction is 0 and the repeated entry has no
+            // weight. A NaN sample is empty.
+            let x = s.clamp(0.0, 1.0) * self.scale;
+            let e = trunc(x);
+            let v = self.table[e].lerp(self.table[e + 1], x - e as f32);
+            let v = if s.is_nan() { Vec4::ZERO } else { v };
+            let t = 1.0 - a;
+            c += t * v.truncate();
+            a += t * v.w;
+            i += 1;
+            if a >= self.until {
+                break;
+            }
+        }
+        *acc = Accumulator { c, a };
+        (i, (i - start) as u64)
+    }
+}
+
+/// Phong shading for one ray: [`crate::illumination::Phong::shade`] with the ray's light and
+/// eye directions normalised once, and an integer shininess raised by multiplication.
+struct Lit {
+    phong: crate::illumination::Phong,
+    l: Vec3,
+    v: Vec3,
+}
+
+impl Lit {
+    fn new(phong: &crate::illumination::Phong, to_light: Vec3, to_eye: Vec3) -> Lit {
+        Lit {
+            phong: *phong,
+            l: to_light.normalize_or_zero(),
+            v: to_eye.normalize_or_zero(),
+        }
+    }
+
+    /// The shaded colour for a unit normal `n`, as `Phong::shade` computes it.
+    #[inline(always)]
+    fn shade(&self, rgb: Vec3, n: Vec3) -> Vec3 {
+        let p = &self.phong;
+        let ambient = p.i_a * p.k_d;
+        let n = if p.two_sided && n.dot(self.v) < 0.0 {
+            -n
+        } else {
+            n
+        };
+        let n_dot_l = n.dot(self.l);
+        let (diffuse, specular) =
+            if n_dot_l <= 0.0 || self.l == Vec3::ZERO || self.v == Vec3::ZERO {
+                (0.0, 0.0)
+            } else {
+                let r = 2.0 * n_dot_l * n - self.l;
+                let base = r.dot(self.v).max(0.0);
+                let power = if p.n.fract() == 0.0 && p.n <= 64.0 {
+                    base.powi(p.n as i32)
+                } else {
+                    base.powf(p.n)
+                };
+                (p.i_p * p.k_d * n_dot_l, p.i_p * p.k_s * power)
+            };
+        (rgb * (ambient + diffuse) + Vec3::splat(specular)).clamp(Vec3::ZERO, Vec3::ONE)
     }
 }
 
 /// The premultiplied table (α_Δ·rgb, α_Δ) for segments of `step_len` (world units).
+/// The last entry is repeated once, so a lookup's upper neighbour always exists.
 fn corrected_table(lut: &Lut, step_len: f32, delta0: f32) -> Vec<Vec4> {
-    lut.entries()
+    let mut table: Vec<Vec4> = lut
+        .entries()
         .iter()
         .map(|v| {
             let a = opacity_correction(v.w, step_len, delta0);
             (v.truncate() * a).extend(a)
         })
-        .collect()
+        .collect();
+    table.push(table[table.len() - 1]);
+    table
 }
 
 /// Renders like [`crate::render::render`], faster, where [`supports`] says so; `None`
@@ -240,7 +540,7 @@ pub fn render(
     let delta0 = grid.delta0();
     let step_len = settings.step * delta0;
     let table = corrected_table(lut, step_len, delta0);
-    let n_table = table.len();
+    let n_table = lut.entries().len();
     let taps = Taps::new(blocks, dims);
     // Per block: may it be seen (composite: any opacity over its s-range).
     let entry = |s: f32| (s.clamp(0.0, 1.0) * (n_table - 1) as f32) as usize;
@@ -254,13 +554,18 @@ pub fn render(
                     .any(|v| v.w > 0.0)
         })
         .collect();
+    let clear = clearance(&visible, blocks.counts);
+    let (group_max, groups) = blocks.group_max();
     let lookup = |s: f32| -> Vec4 {
         if s.is_nan() {
             return Vec4::ZERO;
         }
+        // x ∈ [0, n − 1]; at x = n − 1 the fraction is 0 and the repeated entry has no
+        // weight, which is the reference's value there.
         let x = s.clamp(0.0, 1.0) * (n_table - 1) as f32;
-        let i = (x as usize).min(n_table - 2);
-        table[i].lerp(table[i + 1], x - i as f32)
+        let i = x as i32;
+        let (lo, hi) = (table[i as usize], table[i as usize + 1]);
+        lo.lerp(hi, x - i as f32)
     };
     let inv_spacing = spacing.recip();
     let central = settings.gradient.estimator == crate::gradient::Estimator::Central
@@ -272,9 +577,18 @@ pub fn render(
         (dims[2] - 1) as f32,
     );
     // ∇s by central differences; inside the grid the direct taps, at the faces the
-    // reference (whose offsets are clipped there).
-    let grad = |pv: Vec3| -> Vec3 {
+    // reference (whose offsets are clipped there). With offsets of one voxel (the default),
+    // the central difference of the trilinear interpolant, (s(p + e) − s(p − e)) / 2h_w, is
+    // the trilinear interpolant of the nodes' central differences — shifting the taps by a
+    // node commutes with interpolating them — so inside the grid it is read from the
+    // precomputed node gradients: one interpolation of a vector instead of six of s.
+    let node_gradients =
+        (settings.shading.is_some() && central && h == 1.0).then(|| blocks.gradients(field));
+    let grad = |pv: Vec3, at: Located| -> Vec3 {
         if central && pv.cmpge(Vec3::splat(h)).all() && pv.cmple(top - h).all() {
+            if let Some(nodes) = node_gradients {
+                return taps.at4(nodes, at).truncate();
+            }
             let d = |axis: Vec3, sp: f32| {
                 (taps.sample(pv + axis * h) - taps.sample(pv - axis * h)) / (2.0 * h * sp)
             };
@@ -283,12 +597,36 @@ pub fn render(
                 d(Vec3::Y, spacing.y),
                 d(Vec3::Z, spacing.z),
             )
+        } else if central {
+            // At the faces the reference's offsets x ± h are clipped to the box, making the
+            // difference one-sided; the same quotients from the direct taps.
+            let mut g = Vec3::ZERO;
+            for axis in 0..3 {
+                let x = pv[axis].clamp(0.0, top[axis]);
+                let (lo, hi) = ((x - h).max(0.0), (x + h).min(top[axis]));
+                let dx = (hi - lo) * spacing[axis];
+                if dx > 0.0 {
+                    let (mut a, mut b) = (pv, pv);
+                    a[axis] = lo;
+                    b[axis] = hi;
+                    g[axis] = (taps.sample(b) - taps.sample(a)) / dx;
+                }
+            }
+            g
         } else {
             gradient(field, pv, &settings.gradient)
         }
     };
+    let unshaded = settings.shading.is_none().then_some(Unshaded {
+        taps,
+        visible: &visible,
+        table: &table,
+        scale: (n_table - 1) as f32,
+        until: settings.early_termination,
+    });
     let trace = |x: u32, y: u32| -> (Vec3, u64) {
         let ray = camera.ray(x, y);
+        let inv = ray.dir.recip();
         let Some((t_entry, t_exit)) = ray.box_interval(Vec3::ZERO, box_max) else {
             return (settings.background, 0);
         };
@@ -309,10 +647,8 @@ pub fn render(
         };
         // ANCHOR: skip
         // The first segment index after `from` whose start lies at or beyond the exit of the
-        // block holding voxel position `pv`.
-        let skip = |pv: Vec3, from: u32| {
-            let (lo, hi) = blocks.bounds(pv, spacing);
-            let inv = ray.dir.recip();
+        // world-space box `lo`–`hi` (which holds the sample `from`).
+        let skip_box = |(lo, hi): (Vec3, Vec3), from: u32| {
             let (t0, t1) = ((lo - entry) * inv, (hi - entry) * inv);
             let far = t0.max(t1);
             let m = |v: f32| if v.is_nan() { f32::INFINITY } else { v };
@@ -330,23 +666,53 @@ pub fn render(
             }
             i
         };
+        // The exit of the block holding voxel position `pv`, or with a radius r > 0, of the
+        // cube of blocks within r of that one.
+        let skip = |pv: Vec3, from: u32, r: u8| skip_box(blocks.bounds(pv, spacing, r), from);
         // ANCHOR_END: skip
         let mut taken = 0u64;
         match settings.mode {
             Mode::Mip => {
+                // A seed for the maximum: march the ray a few samples per block, find the
+                // block with the largest max, and take the samples around it. The order of
+                // a maximum does not matter, and every seed value is one of the ray's own
+                // samples, so the front-to-back pass that follows still finds exactly the
+                // ray's maximum — it just skips more blocks (those not above the seed).
+                let stride =
+                    ((BLOCK as f32 / 2.0) / (dir_v.length() * step_len)).max(1.0) as u32;
+                let mut best = (f32::NEG_INFINITY, 0u32);
+                let mut j = 0;
+                while j < n {
+                    let top = blocks.range[taps.locate(entry_v + dir_v * start(j)).block].1;
+                    if top > best.0 {
+                        best = (top, j);
+                    }
+                    j += stride;
+                }
                 let mut max = f32::NEG_INFINITY;
+                if best.0 > f32::NEG_INFINITY {
+                    let from = best.1.saturating_sub(stride);
+                    for j in from..(best.1 + stride).min(n) {
+                        max = max.max(taps.sample(entry_v + dir_v * start(j)));
+                        taken += 1;
+                    }
+                }
                 let mut i = 0;
                 while i < n {
                     let pv = entry_v + dir_v * start(i);
-                    if blocks.range[blocks.index(pv)].1 <= max {
-                        i = skip(pv, i);
+                    let at = taps.locate(pv);
+                    if blocks.range[at.block].1 <= max {
+                        let (g, lo, hi) = blocks.group_bounds(pv, spacing, groups);
+                        i = if group_max[g] <= max {
+                            skip_box((lo, hi), i)
+                        } else {
+                            skip(pv, i, 0)
+                        };
                         continue;
                     }
-                    let s = taps.sample(pv);
+                    // f32::max ignores a NaN sample.
+                    max = max.max(taps.at(at));
                     taken += 1;
-                    if !s.is_nan() {
-                        max = max.max(s);
-                    }
                     i += 1;
                 }
                 // The exit point, as the reference's left rule also visits.
@@ -368,26 +734,32 @@ pub fn render(
             _ => {
                 let mut acc = Accumulator::default();
                 let mut guard_hit = false;
+                let mut lit: Option<Lit> = None;
                 let mut i = 0;
                 while i < n {
                     let pv = entry_v + dir_v * start(i);
-                    if !visible[blocks.index(pv)] {
-                        i = skip(pv, i);
+                    let at = taps.locate(pv);
+                    if !visible[at.block] {
+                        i = skip(pv, i, clear[at.block] - 1);
                         continue;
                     }
-                    taken += 1;
-                    let s = taps.sample(pv);
-                    let mut v = lookup(s);
-                    if settings.shading.is_none() && i + 1 < n && (i > 0 || offset >= 1.0) {
-                        // Unshaded, full-length segment: composite without branching on α
-                        // (an empty sample adds (1 − A)·0), which keeps the loop predictable.
-                        acc.front_to_back(v.truncate(), v.w);
+                    if let Some(u) = unshaded
+                        .as_ref()
+                        .filter(|_| i + 1 < n && (i > 0 || offset >= 1.0))
+                    {
+                        // Unshaded, full-length segments: the tight loop.
+                        let (next, run_taken) =
+                            u.run(&mut acc, i, n - 1, |i| entry_v + dir_v * start(i));
+                        taken += run_taken;
                         if acc.a >= settings.early_termination {
                             break;
                         }
-                        i += 1;
+                        i = next;
                         continue;
                     }
+                    taken += 1;
+                    let s = taps.at(at);
+                    let mut v = lookup(s);
                     if v.w > 0.0 {
                         if i + 1 == n || (i == 0 && offset < 1.0) {
                             // The last segment, and a jittered first one, are shorter:
@@ -399,11 +771,13 @@ pub fn render(
                         }
                         let mut c = v.truncate();
                         if let Some(sh) = &settings.shading {
-                            match normal(grad(pv), delta0) {
+                            match normal(grad(pv, at), delta0) {
                                 Some(nrm) => {
-                                    let to_eye = -ray.dir;
-                                    let l = sh.light.to_light(to_eye);
-                                    c = sh.phong.shade(c / v.w, nrm, l, to_eye) * v.w;
+                                    let lit = lit.get_or_insert_with(|| {
+                                        let to_eye = -ray.dir;
+                                        Lit::new(&sh.phong, sh.light.to_light(to_eye), to_eye)
+                                    });
+                                    c = lit.shade(c / v.w, nrm) * v.w;
                                 }
                                 None if settings.gradient_guard => {}
                                 None => {
@@ -446,4 +820,85 @@ pub fn render(
         },
         stats,
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// The two-pass clearance is the chessboard distance to the nearest visible block,
+        /// checked against the brute-force minimum over all visible blocks.
+        #[test]
+        fn clearance_is_the_chessboard_distance(
+            counts in prop::array::uniform3(1usize..7),
+            seed in any::<u64>(),
+            density in 0.0f64..0.3,
+        ) {
+            let len = counts.iter().product::<usize>();
+            let mut state = seed | 1;
+            let visible: Vec<bool> = (0..len)
+                .map(|_| {
+                    state ^= state << 13;
+                    state ^= state >> 7;
+                    state ^= state << 17;
+                    (state % 1000) as f64 / 1000.0 < density
+                })
+                .collect();
+            let d = clearance(&visible, counts);
+            let xyz = |n: usize| {
+                [n % counts[0], (n / counts[0]) % counts[1], n / (counts[0] * counts[1])]
+            };
+            for (n, &dn) in d.iter().enumerate() {
+                let p = xyz(n);
+                let brute = (0..len)
+                    .filter(|&m| visible[m])
+                    .map(|m| {
+                        let q = xyz(m);
+                        (0..3).map(|a| p[a].abs_diff(q[a])).max().unwrap()
+                    })
+                    .min()
+                    .map_or(u8::MAX, |v| v.min(255) as u8);
+                prop_assert_eq!(dn, brute, "block {:?}", p);
+            }
+        }
+    }
+
+    /// Interpolating the nodes' central differences equals the central difference (offsets
+    /// of one voxel) of the interpolant, inside the grid, with anisotropic spacing. Tolerance
+    /// 1e-5 s per world unit: the two orders of the same linear operations round differently
+    /// (values of order 1).
+    #[test]
+    fn node_gradients_are_the_interpolants_central_differences() {
+        let spacing = Vec3::new(1.0, 0.5, 2.0);
+        let field = ScalarField::from_fn([9, 7, 11], spacing, |i, j, k| {
+            (i as f32 * 0.7).sin() * (j as f32 * 1.3).cos() + 0.01 * (k * k) as f32
+        })
+        .unwrap();
+        let blocks = Blocks::new(&field);
+        let taps = Taps::new(&blocks, field.grid().dims());
+        let nodes = blocks.gradients(&field);
+        let settings = crate::gradient::GradientSettings::default();
+        let mut checked = 0;
+        for k in 0..20 {
+            for j in 0..20 {
+                for i in 0..20 {
+                    let p = Vec3::new(
+                        1.0 + i as f32 * 6.0 / 19.0,
+                        1.0 + j as f32 * 4.0 / 19.0,
+                        1.0 + k as f32 * 8.0 / 19.0,
+                    );
+                    let fast = taps.at4(nodes, taps.locate(p)).truncate();
+                    let reference = gradient(&field, p, &settings);
+                    assert!(
+                        (fast - reference).abs().max_element() < 1e-5,
+                        "at {p}: {fast} vs {reference}"
+                    );
+                    checked += 1;
+                }
+            }
+        }
+        assert_eq!(checked, 8000);
+    }
 }

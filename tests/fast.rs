@@ -179,3 +179,40 @@ fn unsupported_settings_are_refused() {
     }
     assert!(supports(&base));
 }
+
+/// Phong on the real engine CT, and on a field with anisotropic spacing: the fast path reads
+/// ∇s from precomputed node gradients inside the grid (the same central differences, in
+/// another order of the same linear operations) and the reference's clipped one-sided
+/// differences at the faces. Tolerance as for composite (the table's O(δα²)); measured
+/// worst ≤ 2/255 at 512² with `dvrlab compare`.
+#[test]
+fn fast_phong_matches_reference_on_the_engine_and_anisotropic_grids() {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/engine.nrrd");
+    let spec = dvrlab::io::VolumeSpec::parse(path.to_str().unwrap()).unwrap();
+    let (volume, _) = dvrlab::io::load(&spec, &dvrlab::io::LoadOptions::default()).unwrap();
+    let engine = volume.normalized(None).unwrap();
+    let ml = dvrlab::synthetic::marschner_lobb_field(33);
+    let squashed = ScalarField::from_s(
+        ml.grid().dims(),
+        glam::Vec3::new(1.0, 0.6, 1.8),
+        ml.values().to_vec(),
+    )
+    .unwrap();
+    let phong = RenderSettings {
+        shading: Some(Shading {
+            phong: Phong::default(),
+            light: Light::Headlight,
+        }),
+        ..RenderSettings::default()
+    };
+    for (name, field) in [("engine", &engine), ("anisotropic", &squashed)] {
+        for tf in ["ramp", "spectrum"] {
+            let (worst, mean) = compare(field, tf, &phong, 48);
+            assert!(
+                worst < 2.0 / 255.0 && mean < 0.1 / 255.0,
+                "{name}, {tf}: worst {worst}, mean {mean}"
+            );
+        }
+    }
+}
