@@ -538,7 +538,7 @@ pub fn render(
     let spacing = grid.spacing();
     let box_max = grid.box_max();
     let delta0 = grid.delta0();
-    let step_len = settings.step * delta0;
+    let step_len = settings.step_len(delta0);
     let table = corrected_table(lut, step_len, delta0);
     let n_table = lut.entries().len();
     let taps = Taps::new(blocks, dims);

@@ -1088,7 +1088,9 @@ pub fn render_with(
                 return view.background;
             };
             // n = ⌈L/Δ⌉ equal segments, each sampled at its middle.
-            let n = ((t1 - t0) / (view.step * delta0)).ceil().max(1.0) as u32;
+            let n = ((t1 - t0) / (view.step.max(crate::render::MIN_STEP) * delta0))
+                .ceil()
+                .max(1.0) as u32;
             let len = (t1 - t0) / n as f32;
             let entry = ray.origin + ray.dir * t0;
             // Each segment's (premultiplied colour, opacity).

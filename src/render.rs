@@ -149,6 +149,11 @@ pub fn round_u8(v: f32) -> f32 {
 /// 0.01 per channel.
 pub const DEFAULT_EARLY_TERMINATION: f32 = 0.99;
 
+/// The smallest step, in units of Δ₀. A smaller one — zero, negative or NaN included — is
+/// raised to it ([`RenderSettings::step_len`]), so that every ray ends; the CLI refuses steps
+/// below it. A huge step (∞ included) is allowed: each ray is then one segment.
+pub const MIN_STEP: f32 = 1e-3;
+
 impl Default for RenderSettings {
     /// Step 0.5, trilinear, left rule, black background, composite front to back with early
     /// termination at 0.99, no jitter, no shading (central differences, guard on when shading
@@ -179,6 +184,12 @@ impl Default for RenderSettings {
 }
 
 impl RenderSettings {
+    /// The segment length Δ in world units for a grid whose smallest spacing is `delta0`:
+    /// `step`·Δ₀ with the step raised to at least [`MIN_STEP`].
+    pub fn step_len(&self, delta0: f32) -> f32 {
+        self.step.max(MIN_STEP) * delta0
+    }
+
     /// Why the GPU texture slicer (lesson 7) cannot draw these settings, or `None` if it can:
     /// it composites only, without shading, jitter or gradient opacity (the lecture's plain
     /// slicer), through the nearest or trilinear filter.
@@ -531,7 +542,7 @@ pub fn cast_ray(
         };
     };
     let delta0 = grid.delta0();
-    let segments = Segments::new(t_exit - t_entry, settings.step * delta0, offset);
+    let segments = Segments::new(t_exit - t_entry, settings.step_len(delta0), offset);
     // Clamp the entry point onto the box so that rays along an axis start exactly on a face.
     let entry = (ray.origin + ray.dir * t_entry).clamp(lo, hi);
     let sampler = Sampler {
@@ -773,7 +784,7 @@ pub fn probe_ray(
         return Vec::new();
     };
     let delta0 = grid.delta0();
-    let segments = Segments::new(t_exit - t_entry, settings.step * delta0, offset);
+    let segments = Segments::new(t_exit - t_entry, settings.step_len(delta0), offset);
     let entry = (ray.origin + ray.dir * t_entry).clamp(lo, hi);
     let settings = RenderSettings {
         planes: None,
