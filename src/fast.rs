@@ -11,11 +11,18 @@
 //! - **A corrected, premultiplied lookup table.** The reference corrects each sample's α for
 //!   the step with a `powf` and premultiplies its colour; here the table holds
 //!   (α_Δ·rgb, α_Δ) for the nominal step, so a sample is one lerp. Interpolating corrected
-//!   entries differs from correcting the interpolated α by O(δα²) between entries (δα: the
-//!   change of α over one of the 1024 entries), below 1/255 in practice; the ray's last
-//!   segment, and a jittered first one — both shorter — are corrected exactly.
+//!   entries differs from correcting the interpolated α; [`corrected_table`] refines the
+//!   table (m entries per LUT interval) until the difference is within [`TABLE_TOLERANCE`]
+//!   (1/255) at ¼, ½ and ¾ of every interval, and declines where 64 are not enough (an abrupt
+//!   TF at a short step: the correction's (1 − α)^k has a singularity at α = 1), so the
+//!   reference renders. The ray's last segment, and a jittered first one — both shorter —
+//!   are corrected exactly.
 //! - **Direct trilinear taps**: one flat index and three strides instead of eight clamped
 //!   lookups.
+//!
+//! With NaN (empty) voxels the two paths can differ at a sample that lies within rounding of
+//! a NaN cell's face: positions here are stepped in voxel coordinates, the reference's in
+//! world ones, and the NaN policy (any NaN tap makes the sample empty) is discontinuous there.
 //!
 //! Early ray termination is the reference's. [`render`] returns `None` where a setting is
 //! outside the fast path (the caller then renders the reference way).
@@ -443,8 +450,10 @@ impl Unshaded<'_> {
             }
             let s = self.taps.at(cell);
             // x ∈ [0, n − 1]; at x = n − 1 the fraction is 0 and the repeated entry has no
-            // weight. A NaN sample is empty.
-            let x = s.clamp(0.0, 1.0) * self.scale;
+            // weight. A NaN sample is empty: `max` maps it to 0 (where `clamp` would keep
+            // the NaN and make a wild index), and its value is replaced below.
+            #[allow(clippy::manual_clamp)] // clamp keeps a NaN, which would index wildly
+            let x = s.max(0.0).min(1.0) * self.scale;
             let e = trunc(x);
             let v = self.table[e].lerp(self.table[e + 1], x - e as f32);
             let v = if s.is_nan() { Vec4::ZERO } else { v };
@@ -506,19 +515,68 @@ impl Lit {
     }
 }
 
-/// The premultiplied table (α_Δ·rgb, α_Δ) for segments of `step_len` (world units).
-/// The last entry is repeated once, so a lookup's upper neighbour always exists.
-fn corrected_table(lut: &Lut, step_len: f32, delta0: f32) -> Vec<Vec4> {
-    let mut table: Vec<Vec4> = lut
-        .entries()
-        .iter()
-        .map(|v| {
-            let a = opacity_correction(v.w, step_len, delta0);
-            (v.truncate() * a).extend(a)
-        })
-        .collect();
-    table.push(table[table.len() - 1]);
-    table
+/// The largest error the corrected table may make against correcting the interpolated
+/// entry, per channel, checked at three points in every table interval.
+pub const TABLE_TOLERANCE: f32 = 1.0 / 255.0;
+
+/// The most table entries per LUT interval that [`corrected_table`] will use.
+const MAX_REFINE: usize = 64;
+
+/// The premultiplied table (α_Δ·rgb, α_Δ) for segments of `step_len` (world units), with
+/// `m` entries per interval of the LUT, and m: the smallest refinement whose linear
+/// interpolation stays within [`TABLE_TOLERANCE`] of what the reference computes — correct
+/// the interpolated LUT entry — at ¼, ½ and ¾ of every interval. The error of the plain
+/// table (m = 1) is O(δα²·k(k − 1)) for a change δα across an entry and k = Δ/Δ₀, large for
+/// an abrupt TF and long steps; it falls as 1/m². `None` if even [`MAX_REFINE`] is not
+/// enough (the reference then renders). The last entry is repeated once, so a lookup's upper
+/// neighbour always exists.
+pub fn corrected_table(lut: &Lut, step_len: f32, delta0: f32) -> Option<(Vec<Vec4>, usize)> {
+    let e = lut.entries();
+    let n = e.len();
+    // What the reference computes at x ∈ [0, n − 1] (LUT-entry units).
+    let exact = |x: f32| {
+        let i = (x as usize).min(n - 2);
+        let raw = e[i].lerp(e[i + 1], x - i as f32);
+        let a = opacity_correction(raw.w, step_len, delta0);
+        (raw.truncate() * a).extend(a)
+    };
+    let build = |m: usize| -> Vec<Vec4> {
+        let mut table: Vec<Vec4> = (0..=(n - 1) * m)
+            .map(|j| exact(j as f32 / m as f32))
+            .collect();
+        table.push(table[table.len() - 1]);
+        table
+    };
+    let error = |table: &[Vec4], m: usize| -> f32 {
+        (0..(n - 1) * m)
+            .flat_map(|j| [0.25f32, 0.5, 0.75].map(move |t| (j, t)))
+            .map(|(j, t)| {
+                let x = (j as f32 + t) / m as f32;
+                (table[j].lerp(table[j + 1], t) - exact(x))
+                    .abs()
+                    .max_element()
+            })
+            .fold(0.0, f32::max)
+    };
+    let plain = build(1);
+    let e1 = error(&plain, 1);
+    if e1 <= TABLE_TOLERANCE {
+        return Some((plain, 1));
+    }
+    // Where the TF is smooth the error falls as 1/m²; near α = 1 the correction has a
+    // (1 − α)^k singularity (k < 1) and it falls only as m^−k. Start from the smooth estimate
+    // and double.
+    let mut m = ((e1 / TABLE_TOLERANCE).sqrt().ceil() as usize).clamp(2, MAX_REFINE);
+    loop {
+        let table = build(m);
+        if error(&table, m) <= TABLE_TOLERANCE {
+            return Some((table, m));
+        }
+        if m == MAX_REFINE {
+            return None;
+        }
+        m = (2 * m).min(MAX_REFINE);
+    }
 }
 
 /// Renders like [`crate::render::render`], faster, where [`supports`] says so; `None`
@@ -539,8 +597,10 @@ pub fn render(
     let box_max = grid.box_max();
     let delta0 = grid.delta0();
     let step_len = settings.step_len(delta0);
-    let table = corrected_table(lut, step_len, delta0);
+    let (table, refine) = corrected_table(lut, step_len, delta0)?;
     let n_table = lut.entries().len();
+    // Table coordinates: s = 1 maps to the last entry.
+    let table_scale = ((n_table - 1) * refine) as f32;
     let taps = Taps::new(blocks, dims);
     // Per block: may it be seen (composite: any opacity over its s-range).
     let entry = |s: f32| (s.clamp(0.0, 1.0) * (n_table - 1) as f32) as usize;
@@ -562,7 +622,7 @@ pub fn render(
         }
         // x ∈ [0, n − 1]; at x = n − 1 the fraction is 0 and the repeated entry has no
         // weight, which is the reference's value there.
-        let x = s.clamp(0.0, 1.0) * (n_table - 1) as f32;
+        let x = s.clamp(0.0, 1.0) * table_scale;
         let i = x as i32;
         let (lo, hi) = (table[i as usize], table[i as usize + 1]);
         lo.lerp(hi, x - i as f32)
@@ -621,7 +681,7 @@ pub fn render(
         taps,
         visible: &visible,
         table: &table,
-        scale: (n_table - 1) as f32,
+        scale: table_scale,
         until: settings.early_termination,
     });
     let trace = |x: u32, y: u32| -> (Vec3, u64) {
@@ -634,6 +694,12 @@ pub fn render(
             .jitter
             .map_or(1.0, |seed| jitter_offset(seed, x, y));
         let segments = Segments::new(t_exit - t_entry, step_len, offset);
+        if segments.step_len > step_len {
+            // A ray so long that its step was raised (traversal::MAX_SEGMENTS): the table is
+            // for the nominal step, so this ray is the reference's.
+            let r = crate::render::cast_ray(field, lut, &ray, settings, offset);
+            return (r.colour, r.samples as u64);
+        }
         let entry = (ray.origin + ray.dir * t_entry).clamp(Vec3::ZERO, box_max);
         // The ray in voxel coordinates: sample i at entry_v + dir_v·start(i).
         let (entry_v, dir_v) = (entry * inv_spacing, ray.dir * inv_spacing);
@@ -725,7 +791,7 @@ pub fn render(
                     settings.background
                 } else {
                     match settings.scalar_colour {
-                        ScalarColour::Grey => Vec3::splat(max),
+                        ScalarColour::Grey => Vec3::splat(max.clamp(0.0, 1.0)),
                         ScalarColour::Tf => lut.classify(max).truncate(),
                     }
                 };
@@ -863,6 +929,61 @@ mod tests {
                 prop_assert_eq!(dn, brute, "block {:?}", p);
             }
         }
+    }
+
+    /// The corrected table holds its tolerance against what the reference computes, checked
+    /// here at 31 points per interval (the table itself checks three): within 1.5× the
+    /// tolerance (the slack covers the points between the checked ones). A smooth TF at a
+    /// short step needs little or no refinement; an abrupt one at a long step needs more.
+    #[test]
+    fn corrected_table_holds_its_tolerance() {
+        use crate::classification::preset;
+        let abrupt = crate::classification::TransferFunction::new(vec![
+            crate::classification::ControlPoint {
+                s: 0.5,
+                rgba: [0.0, 0.0, 0.0, 0.0],
+            },
+            crate::classification::ControlPoint {
+                s: 0.52,
+                rgba: [1.0, 0.5, 0.2, 1.0],
+            },
+        ])
+        .unwrap();
+        let mut refinements = Vec::new();
+        for (tf, n, k) in [
+            (preset("ramp").unwrap(), 1024, 0.5),
+            (preset("spectrum").unwrap(), 256, 1.0),
+            (preset("peak").unwrap(), 1024, 0.5),
+            (abrupt.clone(), 64, 0.25),
+            (abrupt, 64, 8.0),
+        ] {
+            let lut = tf.lut(n);
+            let Some((table, m)) = corrected_table(&lut, k, 1.0) else {
+                refinements.push(None);
+                continue;
+            };
+            refinements.push(Some(m));
+            let scale = ((n - 1) * m) as f32;
+            for q in 0..=(n - 1) * 31 {
+                let s = q as f32 / ((n - 1) * 31) as f32;
+                let raw = lut.classify(s);
+                let a = opacity_correction(raw.w, k, 1.0);
+                let exact = (raw.truncate() * a).extend(a);
+                let x = s * scale;
+                let i = (x as usize).min(table.len() - 2);
+                let got = table[i].lerp(table[i + 1], x - i as f32);
+                assert!(
+                    (got - exact).abs().max_element() <= 1.5 * TABLE_TOLERANCE,
+                    "n {n}, k {k}, s {s}: {got} vs {exact}"
+                );
+            }
+        }
+        println!("refinements {refinements:?}");
+        assert!(
+            refinements[1] == Some(1),
+            "a smooth TF needs none: {refinements:?}"
+        );
+        assert!(refinements[4].is_none_or(|m| m > 1), "{refinements:?}");
     }
 
     /// Interpolating the nodes' central differences equals the central difference (offsets

@@ -685,8 +685,10 @@ pub fn cast_ray(
                     Mode::Average => max, // a ray of zero length: its one sample
                     _ => sum / hi.length().max(f32::MIN_POSITIVE),
                 };
+                // A cubic filter's lobes (and an interpolation's last rounding) can take s a
+                // little outside [0, 1]; a grey pixel is clamped onto the displayable range.
                 match settings.scalar_colour {
-                    ScalarColour::Grey => Vec3::splat(v),
+                    ScalarColour::Grey => Vec3::splat(v.clamp(0.0, 1.0)),
                     ScalarColour::Tf => tf.classify(v).truncate(),
                 }
             }

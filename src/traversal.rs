@@ -97,6 +97,10 @@ pub enum Order {
     BackToFront,
 }
 
+/// The most segments a ray is cut into (2²⁰): far beyond any sane step (a 4096³ volume's
+/// diagonal at a step of 0.01 voxel is 7·10⁵), so it only bounds degenerate requests.
+pub const MAX_SEGMENTS: u32 = 1 << 20;
+
 /// The segments of one ray: [0, L] (distances from the entry point) cut at `first`,
 /// `first + Δ`, `first + 2Δ`, …; `first` = Δ without jitter, u·Δ with a jitter offset u.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -112,8 +116,12 @@ pub struct Segments {
 impl Segments {
     /// Segments of `step_len` over `length`, the first ending at `offset`·Δ (offset ∈ (0,1];
     /// 1 means no jitter). n = 1 + ⌈(L − u·Δ)/Δ⌉, with a 10⁻⁴Δ tolerance so rounding adds no
-    /// sliver segment.
+    /// sliver segment. A ray never has more than about [`MAX_SEGMENTS`]: where `step_len`
+    /// would give more, Δ is raised to L / `MAX_SEGMENTS` (so every ray ends in bounded time,
+    /// whatever the grid's spacings and the step).
     pub fn new(length: f32, step_len: f32, offset: f32) -> Segments {
+        // At most MAX_SEGMENTS: a longer ray takes a proportionally longer step.
+        let step_len = step_len.max(length / MAX_SEGMENTS as f32);
         let offset = offset.clamp(1e-4, 1.0);
         let rest = ((length - offset * step_len) / step_len - 1e-4)
             .ceil()

@@ -137,9 +137,14 @@ impl Grid {
     }
 
     /// The reference length Δ₀ = the smallest voxel spacing: a transfer function's alpha is
-    /// the opacity of one segment of this length.
+    /// the opacity of one segment of this length. Only axes with two or more nodes count
+    /// (the spacing of a one-node axis spans nothing); with none, the smallest of all.
     pub fn delta0(&self) -> f32 {
-        self.spacing.min_element()
+        (0..3)
+            .filter(|&a| self.dims[a] > 1)
+            .map(|a| self.spacing[a])
+            .reduce(f32::min)
+            .unwrap_or_else(|| self.spacing.min_element())
     }
 
     /// Voxel-index coordinates of a world point (world / spacing; no bounds applied).

@@ -296,6 +296,14 @@ fn nrrd_round_trips_both_endians_and_encodings() {
     let path = write(d.path(), "det.nhdr", b"NRRD0004\ntype: float\ndimension: 3\nsizes: 2 3 4\nendian: little\nencoding: raw\ndata file: data.raw\n");
     let out = dvrlab(&["info", &path]);
     assert!(out.status.success() && String::from_utf8_lossy(&out.stdout).contains("-3 … 8.5"));
+    // A detached header whose data file is missing or short: the message names both files
+    // (found by fuzzing: it used to name the data file only).
+    let path = write(d.path(), "gone.nhdr", b"NRRD0004\ntype: float\ndimension: 3\nsizes: 2 3 4\nendian: little\nencoding: raw\ndata file: missing.raw\n");
+    fails_with(&["info", &path], 1, "missing.raw (the data file of ");
+    fails_with(&["info", &path], 1, "gone.nhdr): ");
+    write(d.path(), "short.raw", &le[..10]);
+    let path = write(d.path(), "short.nhdr", b"NRRD0004\ntype: float\ndimension: 3\nsizes: 2 3 4\nendian: little\nencoding: raw\ndata file: short.raw\n");
+    fails_with(&["info", &path], 1, "short.nhdr): truncated");
 }
 
 #[test]

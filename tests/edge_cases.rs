@@ -45,9 +45,11 @@ fn both(field: &ScalarField, lut: &Lut, cam: &Camera, s: &RenderSettings) -> Ima
         }
     };
     in_range(&reference, "reference");
-    if supports(s) {
-        let blocks = Blocks::new(field);
-        let (fast, _) = fast_render(field, lut, &blocks, cam, s).unwrap();
+    // `None`: the corrected table cannot reach its tolerance, and the reference renders.
+    if let Some((fast, _)) = supports(s)
+        .then(|| fast_render(field, lut, &Blocks::new(field), cam, s))
+        .flatten()
+    {
         in_range(&fast, "fast");
         let tol = if s.mode == Mode::Mip {
             1e-6
@@ -307,9 +309,10 @@ fn zero_area_images() {
         for s in modes() {
             let (img, stats) = render(&field, &lut, &cam, &s, &|_| {});
             assert!(img.pixels.is_empty() && stats.samples == 0);
-            if supports(&s) {
-                let (img, stats) =
-                    fast_render(&field, &lut, &Blocks::new(&field), &cam, &s).unwrap();
+            if let Some((img, stats)) = supports(&s)
+                .then(|| fast_render(&field, &lut, &Blocks::new(&field), &cam, &s))
+                .flatten()
+            {
                 assert!(img.pixels.is_empty() && stats.samples == 0);
             }
         }
@@ -415,4 +418,49 @@ fn all_zero_and_all_one_opacity() {
         }
     }
     assert!(hits > 100);
+}
+
+/// Policy: Δ₀ is the smallest spacing along axes with two or more nodes (a one-node axis
+/// spans nothing), and a ray is cut into at most `traversal::MAX_SEGMENTS` segments — a
+/// longer one takes a longer step — so a render ends in bounded time whatever the spacings
+/// and the step: here 3·10³ world units at the smallest step would be 3·10⁹ segments.
+#[test]
+fn degenerate_grids_end_in_bounded_time() {
+    use dvrlab::traversal::MAX_SEGMENTS;
+    let thin = dvrlab::volume::Grid::new([4, 1, 1], Vec3::new(1e3, 1e3, 1e-3)).unwrap();
+    assert_eq!(
+        thin.delta0(),
+        1e3,
+        "the one-node axes' spacings do not count"
+    );
+    let field = ScalarField::from_fn([4, 3, 3], Vec3::new(1e3, 1e-3, 1e-3), |i, _, _| {
+        i as f32 / 3.0
+    })
+    .unwrap();
+    // A faint TF: A never reaches the termination opacity, so every segment is sampled.
+    let lut = constant_tf([1.0, 1.0, 1.0], 1e-7);
+    let cam = Camera::voxel_columns(AxisView::PosX, [4, 3, 3], field.grid().spacing());
+    let s = RenderSettings {
+        step: 0.0,
+        early_termination: 1.0,
+        ..RenderSettings::default()
+    };
+    for s in [
+        s,
+        RenderSettings {
+            mode: Mode::Mip,
+            ..s
+        },
+    ] {
+        let (img, stats) = render(&field, &lut, &cam, &s, &|_| {});
+        let rays = u64::from(cam.width * cam.height);
+        assert!(
+            stats.samples <= rays * (u64::from(MAX_SEGMENTS) + 2),
+            "{} samples for {rays} rays",
+            stats.samples
+        );
+        assert!(stats.samples >= rays * u64::from(MAX_SEGMENTS) / 2);
+        both(&field, &lut, &cam, &s);
+        assert!(img.pixels.iter().all(|p| p.is_finite()));
+    }
 }

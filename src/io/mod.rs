@@ -119,6 +119,75 @@ pub enum LoadError {
     },
 }
 
+impl LoadError {
+    /// The same error about the detached data file of the NRRD header `header`: its path
+    /// becomes "DATA (the data file of HEADER)", so the message names both files.
+    pub fn in_data_file_of(self, header: &Path) -> LoadError {
+        let relabel = |data: PathBuf| {
+            PathBuf::from(format!(
+                "{} (the data file of {})",
+                data.display(),
+                header.display()
+            ))
+        };
+        match self {
+            LoadError::Io { path, error } => LoadError::Io {
+                path: relabel(path),
+                error,
+            },
+            LoadError::Header { path, message } => LoadError::Header {
+                path: relabel(path),
+                message,
+            },
+            LoadError::Truncated {
+                path,
+                expected,
+                found,
+            } => LoadError::Truncated {
+                path: relabel(path),
+                expected,
+                found,
+            },
+            LoadError::SizeMismatch {
+                path,
+                dims,
+                type_name,
+                expected,
+                found,
+            } => LoadError::SizeMismatch {
+                path: relabel(path),
+                dims,
+                type_name,
+                expected,
+                found,
+            },
+            LoadError::GzipEnded {
+                path,
+                expected,
+                found,
+            } => LoadError::GzipEnded {
+                path: relabel(path),
+                expected,
+                found,
+            },
+            LoadError::Budget {
+                path,
+                voxels,
+                budget,
+            } => LoadError::Budget {
+                path: relabel(path),
+                voxels,
+                budget,
+            },
+            LoadError::Volume { path, error } => LoadError::Volume {
+                path: relabel(path),
+                error,
+            },
+            LoadError::Spec(message) => LoadError::Spec(message),
+        }
+    }
+}
+
 /// What `--volume` names.
 #[derive(Clone, Debug, PartialEq)]
 pub enum VolumeSpec {

@@ -275,14 +275,54 @@ pub(super) fn load(path: &Path, max_voxels: u64) -> Result<(Volume, SourceInfo),
         Some(f) => (path.parent().unwrap_or(Path::new(".")).join(f), 0),
         None => (path.to_path_buf(), header.data_offset),
     };
+    let endian = header.endian.unwrap_or(Endian::Little);
+    let (encoding_name, values) =
+        read_data(&header, &data_path, start, voxels, bytes_needed, endian).map_err(|e| {
+            // A detached file's errors name both files.
+            if header.data_file.is_some() {
+                e.in_data_file_of(path)
+            } else {
+                e
+            }
+        })?;
+    let volume = Volume::new(header.dims, header.spacing, values, header.voxel_type).map_err(
+        |source| LoadError::Volume {
+            path: path.to_path_buf(),
+            error: source,
+        },
+    )?;
+    let endian_name = match endian {
+        Endian::Little => "little-endian",
+        Endian::Big => "big-endian",
+    };
+    let format = format!("NRRD, {encoding_name}, {endian_name}");
+    Ok((
+        volume,
+        SourceInfo {
+            format,
+            notes: header.notes,
+        },
+    ))
+}
+
+/// Reads and decodes the data of `header` from `data_path`, starting at byte `start` (the
+/// end of an attached header, 0 for a detached file).
+fn read_data(
+    header: &Header,
+    data_path: &Path,
+    start: u64,
+    voxels: u64,
+    bytes_needed: u64,
+    endian: Endian,
+) -> Result<(&'static str, Vec<f32>), LoadError> {
+    let data_path = data_path.to_path_buf();
     let data_len = file_len(&data_path)?;
     let dio = |source| LoadError::Io {
         path: data_path.clone(),
         error: source,
     };
     let mut data = BufReader::new(File::open(&data_path).map_err(dio)?);
-    let endian = header.endian.unwrap_or(Endian::Little);
-    let (encoding_name, values) = match header.encoding {
+    Ok(match header.encoding {
         Encoding::Raw => {
             // Line skip first, then byte skip (NRRD's order); byte skip −1 means the data
             // is the last bytes of the file.
@@ -396,25 +436,7 @@ pub(super) fn load(path: &Path, max_voxels: u64) -> Result<(Volume, SourceInfo),
             }
             ("ascii", values)
         }
-    };
-    let volume = Volume::new(header.dims, header.spacing, values, header.voxel_type).map_err(
-        |source| LoadError::Volume {
-            path: path.to_path_buf(),
-            error: source,
-        },
-    )?;
-    let endian_name = match endian {
-        Endian::Little => "little-endian",
-        Endian::Big => "big-endian",
-    };
-    let format = format!("NRRD, {encoding_name}, {endian_name}");
-    Ok((
-        volume,
-        SourceInfo {
-            format,
-            notes: header.notes,
-        },
-    ))
+    })
 }
 
 /// ASCII data is read up to this many bytes (256 MiB).

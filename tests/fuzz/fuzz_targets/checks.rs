@@ -1,0 +1,290 @@
+//! The fuzz targets' checks, one function per target, shared with tests/fuzz_regressions.rs
+//! (which replays every saved input through them on each `cargo test`). Each check must not
+//! panic on any input; its asserts are the oracles.
+#![allow(dead_code)]
+
+use dvrlab::camera::{Camera, Projection, View};
+use dvrlab::classification::{Classify, PRESETS, TransferFunction, preset};
+use dvrlab::illumination::{Light, Phong};
+use dvrlab::integral::Rule;
+use dvrlab::io::{self, Endian, LoadOptions, RawLayout, VolumeSpec};
+use dvrlab::reconstruction::Filter;
+use dvrlab::render::{Classification, RenderSettings, Shading};
+use dvrlab::traversal::Mode;
+use dvrlab::volume::{Volume, VoxelType};
+use glam::Vec3;
+use std::path::{Path, PathBuf};
+
+/// A voxel budget small enough that every accepted input loads in microseconds: bigger
+/// headers must be refused before anything is allocated.
+pub const MAX_VOXELS: u64 = 1 << 12;
+
+/// Writes `bytes` to this process's scratch file with extension `ext` and returns its path.
+pub fn scratch(bytes: &[u8], ext: &str) -> PathBuf {
+    let thread: String = format!("{:?}", std::thread::current().id())
+        .chars()
+        .filter(char::is_ascii_digit)
+        .collect();
+    let name = format!("dvrlab-fuzz-{}-{thread}.{ext}", std::process::id());
+    let path = std::env::temp_dir().join(name);
+    std::fs::write(&path, bytes).expect("the scratch file is writable");
+    path
+}
+
+/// Loads `path` with `options`; an error must name the file, a volume must fill its grid and
+/// survive normalisation, statistics and the fast path's block grid.
+fn load_and_check(path: &Path, options: &LoadOptions) {
+    let spec = VolumeSpec::File(path.to_path_buf());
+    match io::load(&spec, options) {
+        Err(e) => {
+            let message = e.to_string();
+            assert!(
+                message.contains(&*path.to_string_lossy()),
+                "the error names the file: {message}"
+            );
+        }
+        Ok((volume, _)) => {
+            let dims = volume.grid().dims();
+            assert!(dims.iter().product::<usize>() as u64 <= options.max_voxels);
+            assert_eq!(volume.values().len(), dims.iter().product::<usize>());
+            let _ = volume.stats();
+            if let Ok(field) = volume.normalized(None) {
+                assert!(
+                    field
+                        .values()
+                        .iter()
+                        .all(|s| s.is_nan() || (0.0..=1.0).contains(s))
+                );
+                let _ = dvrlab::fast::Blocks::new(&field);
+            }
+        }
+    }
+}
+
+/// NRRD headers and data (raw, gzip, detached files, skips) from arbitrary bytes.
+pub fn nrrd(data: &[u8]) {
+    let path = scratch(data, "nrrd");
+    let options = LoadOptions {
+        max_voxels: MAX_VOXELS,
+        raw: None,
+    };
+    load_and_check(&path, &options);
+}
+
+/// NIfTI-1 files from arbitrary bytes; inputs that start with the gzip magic go through the
+/// `.nii.gz` path.
+pub fn nifti(data: &[u8]) {
+    let ext = if data.starts_with(&[0x1f, 0x8b]) {
+        "nii.gz"
+    } else {
+        "nii"
+    };
+    let path = scratch(data, ext);
+    let options = LoadOptions {
+        max_voxels: MAX_VOXELS,
+        raw: None,
+    };
+    load_and_check(&path, &options);
+}
+
+const TYPES: [&str; 10] = [
+    "int8", "uint8", "int16", "uint16", "int32", "uint32", "int64", "uint64", "float", "double",
+];
+
+/// Headerless raw files: the first bytes choose the layout (dims, type, byte order, spacing,
+/// header bytes), the rest is the file.
+pub fn raw(data: &[u8]) {
+    let Some((head, body)) = data.split_first_chunk::<8>() else {
+        return;
+    };
+    let Some(voxel_type) = VoxelType::from_name(TYPES[head[3] as usize % TYPES.len()]) else {
+        return;
+    };
+    // Dims 0..=32 (a zero must be refused), spacings from 0 and −1 to 255 (bad ones refused).
+    let spacing = |b: u8| if b == 255 { -1.0 } else { f32::from(b) / 16.0 };
+    let layout = RawLayout {
+        dims: [
+            head[0] as usize % 33,
+            head[1] as usize % 33,
+            head[2] as usize % 33,
+        ],
+        voxel_type,
+        endian: if head[4] & 1 == 0 {
+            Endian::Little
+        } else {
+            Endian::Big
+        },
+        spacing: Vec3::new(spacing(head[5]), spacing(head[6]), 1.0),
+        header_bytes: u64::from(head[7] % 16),
+    };
+    let path = scratch(body, "raw");
+    let options = LoadOptions {
+        max_voxels: MAX_VOXELS,
+        raw: Some(layout),
+    };
+    load_and_check(&path, &options);
+}
+
+/// Transfer-function files (JSON) from arbitrary text: parsed or refused with a located
+/// message; a parsed TF evaluates to colours and opacities in [0, 1] everywhere, NaN included,
+/// and its lookup table agrees with it at the table's nodes and survives a round trip.
+pub fn tf(data: &[u8]) {
+    let Ok(text) = std::str::from_utf8(data) else {
+        return;
+    };
+    let tf = match TransferFunction::from_json(text, Some("fuzz.json")) {
+        Ok(tf) => tf,
+        Err(e) => {
+            assert!(!e.to_string().is_empty());
+            return;
+        }
+    };
+    let unit = |v: glam::Vec4| {
+        v.is_finite() && v.cmpge(glam::Vec4::ZERO).all() && v.cmple(glam::Vec4::ONE).all()
+    };
+    for s in [f32::NAN, -1.0, 0.0, 0.25, 0.5, 1.0, 2.0, f32::INFINITY] {
+        assert!(unit(tf.classify(s)), "{s}: {}", tf.classify(s));
+    }
+    let lut = tf.lut(17);
+    for (i, v) in lut.entries().iter().enumerate() {
+        assert!(unit(*v));
+        let s = i as f32 / 16.0;
+        assert!(
+            (*v - tf.classify(s)).abs().max_element() < 1e-6,
+            "entry {i}"
+        );
+    }
+    let again = TransferFunction::from_json(&tf.to_json(), None).expect("its own file parses");
+    assert_eq!(again.to_json(), tf.to_json());
+}
+
+/// The volume → image path on tiny random volumes: any voxel bits (NaN, ±∞, huge), any grid
+/// of up to 5³ nodes with spacings from 1e-3 to 1e3, every mode, filter, rule and a range of
+/// steps, views (the eye inside the box too) and image sizes. The image must be finite and in
+/// [0, 1]; where the fast path applies it must match the reference within its documented
+/// bound (4/255 for composite: the corrected table's interpolation; 1e-6 for MIP: positions
+/// rounded in voxel rather than world coordinates).
+pub fn render(data: &[u8]) {
+    let Some((h, body)) = data.split_first_chunk::<14>() else {
+        return;
+    };
+    // The grid and its values.
+    let dims = [
+        1 + h[0] as usize % 5,
+        1 + h[1] as usize % 5,
+        1 + h[2] as usize % 5,
+    ];
+    // Spacings 1/4 to 4 apart, at a scale from 1e-3 to 1e3 (larger anisotropy and tiny steps
+    // are tests/edge_cases.rs's: they only make rays long, up to traversal::MAX_SEGMENTS).
+    let ratios = [0.25, 1.0, 4.0];
+    let scale = [1e-3, 1.0, 1e3][h[8] as usize % 3];
+    let spacing = Vec3::new(
+        ratios[h[3] as usize % 3],
+        ratios[h[3] as usize / 3 % 3],
+        ratios[h[3] as usize / 9 % 3],
+    ) * scale;
+    let n: usize = dims.iter().product();
+    let values: Vec<f32> = (0..n)
+        .map(|i| {
+            body.get(4 * i..4 * i + 4)
+                .map_or(0.0, |b| f32::from_le_bytes(b.try_into().unwrap()))
+        })
+        .collect();
+    let Ok(volume) = Volume::new(dims, spacing, values, VoxelType::F32) else {
+        return;
+    };
+    let Ok(field) = volume.normalized(None) else {
+        return;
+    };
+    // The settings.
+    let modes = [
+        Mode::Composite,
+        Mode::Composite,
+        Mode::Mip,
+        Mode::Minip,
+        Mode::Average,
+        Mode::Additive,
+        Mode::Threshold { iso: 0.5 },
+        Mode::ThresholdAccumulate { iso: 0.3 },
+    ];
+    let mode = modes[h[4] as usize % modes.len()];
+    let steps = [0.05, 0.5, 1.0, 1.7, 3.0, 1e6, f32::INFINITY, 0.25];
+    let flags = h[5];
+    let settings = RenderSettings {
+        step: steps[h[6] as usize % steps.len()],
+        filter: Filter::ALL[h[7] as usize % 4],
+        rule: Rule::ALL[h[7] as usize / 4 % 3],
+        mode,
+        shading: (flags & 1 != 0).then(|| Shading {
+            phong: Phong::default(),
+            light: Light::Headlight,
+        }),
+        gradient_guard: flags & 2 == 0,
+        jitter: (flags & 4 != 0).then_some(u64::from(h[8])),
+        background: if flags & 8 != 0 {
+            Vec3::new(0.2, 0.4, 0.6)
+        } else {
+            Vec3::ZERO
+        },
+        early_termination: if flags & 16 != 0 { 1.0 } else { 0.99 },
+        classification: if flags & 32 != 0 {
+            Classification::Pre
+        } else {
+            Classification::Post
+        },
+        ..RenderSettings::default()
+    };
+    let Some(tf) = preset(PRESETS[h[9] as usize % PRESETS.len()].name) else {
+        return;
+    };
+    let lut = tf.lut(64 << (h[9] as usize / 16 % 5));
+    // The camera: an orbit view, the eye moved inside the box on request.
+    let size = 1 + u32::from(h[10] % 8);
+    let mut camera = Camera::fit(
+        View::Orbit {
+            azimuth: f32::from(h[11]) * 360.0 / 256.0,
+            elevation: f32::from(h[12]) * 180.0 / 256.0 - 90.0,
+        },
+        if flags & 64 != 0 {
+            Projection::Orthographic
+        } else {
+            Projection::Perspective
+        },
+        field.grid().box_max(),
+        spacing,
+        size,
+        1 + u32::from(h[13] % 8),
+    );
+    if flags & 128 != 0 {
+        camera.eye = field.grid().box_max() * 0.37;
+    }
+    // The checks.
+    let (reference, _) = dvrlab::render::render(&field, &lut, &camera, &settings, &|_| {});
+    for p in &reference.pixels {
+        assert!(
+            p.is_finite() && p.cmpge(Vec3::ZERO).all() && p.cmple(Vec3::ONE).all(),
+            "{p} from {dims:?} {spacing} {:?} {settings:?} {camera:?}",
+            field.values()
+        );
+    }
+    // The fast path is held to the reference on finite fields. With NaN (empty) voxels the
+    // image is discontinuous in the sample positions — a sample within rounding of a NaN
+    // cell's face is empty on one side and not on the other — and the fast path steps in
+    // voxel coordinates where the reference steps in world ones (found by this fuzzer).
+    if dvrlab::fast::supports(&settings) && field.non_finite() == 0 {
+        let blocks = dvrlab::fast::Blocks::new(&field);
+        // `None`: the corrected table cannot reach its tolerance (the reference renders).
+        let Some((fast, _)) = dvrlab::fast::render(&field, &lut, &blocks, &camera, &settings)
+        else {
+            return;
+        };
+        let tol = if mode == Mode::Mip { 1e-6 } else { 4.0 / 255.0 };
+        for (a, b) in fast.pixels.iter().zip(&reference.pixels) {
+            assert!(
+                (*a - *b).abs().max_element() <= tol,
+                "fast {a} vs reference {b} from {dims:?} {spacing} {:?} {settings:?} {camera:?}",
+                field.values()
+            );
+        }
+    }
+}
