@@ -11,6 +11,7 @@ use crate::slicing::{SlicePlanes, Slicing};
 use crate::traversal::Order;
 use crate::volume::ScalarField;
 use glam::{Mat4, Vec3, Vec4};
+use std::sync::{Arc, Mutex};
 use thiserror::Error;
 
 /// The largest single texture or buffer the slicer allocates (1 GiB), whatever the device
@@ -78,6 +79,13 @@ pub enum GpuError {
     /// Reading the image back failed.
     #[error("reading the GPU image back failed: {0}")]
     Readback(String),
+    /// The device is gone (a driver reset, an unplugged GPU, or [`Gpu::lose_device`]); open
+    /// a new one.
+    #[error("the GPU device was lost ({0})")]
+    Lost(String),
+    /// The device reported an error while drawing (a validation or out-of-memory error).
+    #[error("the GPU reported an error: {0}")]
+    Failed(String),
 }
 
 /// A device and queue with what the slicer needs to know about them. Make one with
@@ -92,6 +100,8 @@ pub struct Gpu {
     /// The accumulation target: Rgba32Float where it blends (`FLOAT32_BLENDABLE`), else
     /// Rgba16Float.
     pub target_format: wgpu::TextureFormat,
+    /// Why the device was lost, once it has been (set by its device-lost callback).
+    lost: Arc<Mutex<Option<String>>>,
 }
 
 impl Gpu {
@@ -134,8 +144,57 @@ impl Gpu {
         GPU.get_or_init(|| Gpu::new().ok()).as_ref()
     }
 
-    /// Wraps an existing device; the target format follows its features.
+    /// Why the device was lost, or `None` while it works.
+    pub fn lost(&self) -> Option<String> {
+        self.lost.lock().map_or(None, |l| l.clone())
+    }
+
+    /// Destroys the device, as a driver reset or an unplugged GPU would: every later draw
+    /// answers [`GpuError::Lost`]. For tests of the fallback, and demonstrations of it.
+    pub fn lose_device(&self) {
+        self.device.destroy();
+    }
+
+    /// Runs `draw` inside validation and out-of-memory error scopes: an error the device
+    /// reports becomes [`GpuError::Failed`], a lost device [`GpuError::Lost`], never a panic.
+    fn checked<T>(&self, draw: impl FnOnce() -> Result<T, GpuError>) -> Result<T, GpuError> {
+        if let Some(why) = self.lost() {
+            return Err(GpuError::Lost(why));
+        }
+        let memory = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let validation = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let result = draw();
+        let errors = [
+            pollster::block_on(validation.pop()),
+            pollster::block_on(memory.pop()),
+        ];
+        if let Some(why) = self.lost() {
+            return Err(GpuError::Lost(why));
+        }
+        match errors.into_iter().flatten().next() {
+            Some(e) => Err(GpuError::Failed(e.to_string())),
+            None => result,
+        }
+    }
+
+    /// Wraps an existing device; the target format follows its features. Its device-lost
+    /// callback and uncaptured-error handler become this wrapper's (errors outside the
+    /// slicer's scopes are reported to stderr instead of panicking).
     pub fn from_device(device: wgpu::Device, queue: wgpu::Queue, info: String) -> Gpu {
+        let lost = Arc::new(Mutex::new(None));
+        let flag = lost.clone();
+        device.set_device_lost_callback(move |reason, message| {
+            if let Ok(mut l) = flag.lock() {
+                *l = Some(if message.is_empty() {
+                    format!("{reason:?}")
+                } else {
+                    format!("{reason:?}: {message}")
+                });
+            }
+        });
+        device.on_uncaptured_error(Arc::new(|e: wgpu::Error| {
+            eprintln!("dvrlab: GPU error outside a draw: {e}");
+        }));
         let target_format = if device
             .features()
             .contains(wgpu::Features::FLOAT32_BLENDABLE)
@@ -149,6 +208,7 @@ impl Gpu {
             queue,
             info,
             target_format,
+            lost,
         }
     }
 }
@@ -335,7 +395,7 @@ impl<'g> SliceRenderer<'g> {
                     .into(),
             ));
         }
-        Self::upload(gpu, field, Classes::Lut(lut), classification)
+        gpu.checked(|| Self::upload(gpu, field, Classes::Lut(lut), classification))
     }
 
     /// Uploads `field` as s and the pre-integration `table` (an n×n Rgba32Float texture) for
@@ -347,12 +407,14 @@ impl<'g> SliceRenderer<'g> {
         field: &ScalarField,
         table: &crate::preintegration::PreIntegrated,
     ) -> Result<SliceRenderer<'g>, GpuError> {
-        Self::upload(
-            gpu,
-            field,
-            Classes::Table(table),
-            Classification::PreIntegrated,
-        )
+        gpu.checked(|| {
+            Self::upload(
+                gpu,
+                field,
+                Classes::Table(table),
+                Classification::PreIntegrated,
+            )
+        })
     }
 
     fn upload(
@@ -583,6 +645,15 @@ impl<'g> SliceRenderer<'g> {
     /// [`crate::render::render`] with the same planes samples exactly the same points.
     /// Returns the image and the slice count.
     pub fn render(
+        &self,
+        camera: &Camera,
+        settings: &SliceSettings,
+    ) -> Result<(Image, u32), GpuError> {
+        self.gpu.checked(|| self.render_unchecked(camera, settings))
+    }
+
+    /// [`SliceRenderer::render`] without the error scopes.
+    fn render_unchecked(
         &self,
         camera: &Camera,
         settings: &SliceSettings,

@@ -110,6 +110,8 @@ struct Export {
 enum Task {
     Frame(Box<Job>),
     Export(Export),
+    /// Destroy the worker's GPU device ([`Viewer::lose_gpu_device`]).
+    LoseGpu,
 }
 
 /// What comes back to the UI thread.
@@ -202,7 +204,7 @@ impl GpuSlot {
                     Some(table) => SliceRenderer::preintegrated(gpu, field, table),
                     None => SliceRenderer::new(gpu, field, &pass.tf.lut, s.classification),
                 }
-                .map_err(|e| e.to_string())?;
+                .map_err(|e| self.failed(gpu, e))?;
                 if self.slicers.len() == 2 {
                     self.slicers.remove(0);
                 }
@@ -228,11 +230,27 @@ impl GpuSlot {
                 pass.rays.resolve(&image, camera.width, camera.height),
                 format!("GPU: {count} slices on {}", gpu.info),
             )),
-            Err(e) => {
-                // A lost or failing device: drop the slicers so the next frame uploads anew.
-                self.slicers.clear();
-                Err(e.to_string())
-            }
+            Err(e) => Err(self.failed(gpu, e)),
+        }
+    }
+
+    /// After a GPU error: drop the slicers so the next frame uploads anew, and where the
+    /// device is lost, the device too, so the next frame opens a new one. The message for
+    /// the frame drawn on the CPU instead.
+    fn failed(&mut self, gpu: &crate::gpu::Gpu, e: crate::gpu::GpuError) -> String {
+        self.slicers.clear();
+        if gpu.lost().is_some() {
+            self.gpu = None;
+            format!("{e}; a new device opens on the next frame")
+        } else {
+            e.to_string()
+        }
+    }
+
+    /// Destroys the device, if one is open.
+    fn lose(&mut self) {
+        if let Some(Ok(gpu)) = &self.gpu {
+            gpu.lose_device();
         }
     }
 }
@@ -320,6 +338,10 @@ impl Worker {
                     renderer,
                     compare,
                 })));
+            }
+            Task::LoseGpu => {
+                #[cfg(feature = "gpu")]
+                self.gpu.lose();
             }
             Task::Export(export) => {
                 let n = export.views.len();
@@ -640,6 +662,14 @@ impl Viewer {
                 }
             }
         }
+    }
+
+    /// Destroys the render worker's GPU device, as a driver reset or an unplugged GPU would:
+    /// the next GPU frame is drawn on the CPU with the reason under the image, and the one
+    /// after opens a new device. (The lost-device test uses it; it also demonstrates the
+    /// fallback.)
+    pub fn lose_gpu_device(&mut self) {
+        self.submit(Task::LoseGpu);
     }
 
     /// Selects a transfer-function preset (what the classification panel does); unknown names

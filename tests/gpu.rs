@@ -445,3 +445,39 @@ fn preintegrated_slicing_matches_cpu_planes() {
         .unwrap_err();
     assert!(err.to_string().contains("2-D slicer"), "{err}");
 }
+
+/// A lost device is an error, never a panic: once the device is destroyed (as a driver reset
+/// would), drawing with a slicer made before and making a new one both answer
+/// `GpuError::Lost`, and a new `Gpu` works again.
+#[test]
+fn a_lost_device_is_an_error() {
+    use dvrlab::gpu::{GpuError, SliceRenderer};
+    let Some(gpu) = gpu() else { return };
+    let field = ml();
+    let lut = preset(DEFAULT_PRESET).unwrap().lut(256);
+    let cam = camera(&field, Projection::Perspective);
+    let s = settings(Slicing::ViewAligned, 32);
+    let slicer = SliceRenderer::new(&gpu, &field, &lut, Classification::Post).unwrap();
+    let before = slicer.render(&cam, &s).unwrap().0;
+    assert!(gpu.lost().is_none());
+    gpu.lose_device();
+    assert!(
+        matches!(slicer.render(&cam, &s), Err(GpuError::Lost(_))),
+        "drawing on a destroyed device"
+    );
+    assert!(matches!(
+        SliceRenderer::new(&gpu, &field, &lut, Classification::Post),
+        Err(GpuError::Lost(_))
+    ));
+    let again = Gpu::new().unwrap();
+    let after = SliceRenderer::new(&again, &field, &lut, Classification::Post)
+        .unwrap()
+        .render(&cam, &s)
+        .unwrap()
+        .0;
+    let (mean, p99) = error_stats(&before, &after);
+    assert!(
+        p99 <= 1.0 && before.pixels.iter().any(|p| p.x > 0.2),
+        "a new device draws the same image: mean {mean}, p99 {p99} (1/255)"
+    );
+}

@@ -479,6 +479,56 @@ fn gpu_backend_in_the_viewer() {
     );
 }
 
+/// A lost GPU device (destroyed as a driver reset would) never takes the viewer down: the
+/// next frame is drawn on the CPU with the reason under the image — the same image the CPU
+/// draws — and the frame after that opens a new device and is the GPU's again.
+#[test]
+fn lost_gpu_device_falls_back_and_recovers() {
+    use dvrlab::viewer::{Backend, Sampling};
+    if let Err(e) = dvrlab::gpu::Gpu::new() {
+        if std::env::var_os("DVRLAB_REQUIRE_GPU").is_some_and(|v| v == "1") {
+            panic!("DVRLAB_REQUIRE_GPU=1 but {e}");
+        }
+        return eprintln!("skipped: {e}");
+    }
+    // A frame is drawn when the state changes; 64 and 65 slices alternate to ask for one.
+    let mut v = viewer();
+    v.state.sampling = Sampling::Planes(dvrlab::slicing::Slicing::ViewAligned);
+    v.state.slices = 65;
+    v.update_frames();
+    let cpu = v.frame.as_ref().unwrap().image.clone();
+    v.state.backend = Backend::Gpu;
+    v.state.slices = 64;
+    v.update_frames();
+    let renderer = v.frame.as_ref().unwrap().renderer.clone();
+    assert!(renderer.starts_with("GPU: 64 slices"), "{renderer}");
+    v.lose_gpu_device();
+    v.state.slices = 65;
+    v.update_frames();
+    let frame = v.frame.as_ref().unwrap();
+    assert!(
+        frame
+            .renderer
+            .starts_with("CPU (the GPU failed: the GPU device was lost (Destroyed)")
+            && frame
+                .renderer
+                .contains("a new device opens on the next frame"),
+        "{}",
+        frame.renderer
+    );
+    assert_eq!(
+        frame.image.pixels, cpu.pixels,
+        "the fallback is the CPU's image"
+    );
+    v.state.slices = 64;
+    v.update_frames();
+    let renderer = &v.frame.as_ref().unwrap().renderer;
+    assert!(
+        renderer.starts_with("GPU: 64 slices"),
+        "recovered: {renderer}"
+    );
+}
+
 /// Lesson 8's presets load the demo's artifact as A and its remedy as B: for the
 /// classification demo, post-classified against pre-integrated, 128 view-aligned slices; the
 /// frame then carries A's image and a finite PSNR, and B's command names pre-integration.
