@@ -73,6 +73,7 @@ fn gpu_tables(field: &dvrlab::volume::ScalarField, cam: &Camera) {
             order: Order::FrontToBack,
             background: glam::Vec3::ZERO,
             target: dvrlab::gpu::Target::Float,
+            clip: dvrlab::clipping::Clip::default(),
         };
         let img = match render_slices(&gpu, field, &lut, cam, &s) {
             Ok((img, _)) => img,

@@ -24,6 +24,12 @@ struct Params {
     options: vec4<u32>,
     // x: pre-integrated: the table's segment length d, world units.
     table: vec4<f32>,
+    // Clipping. xyz: the crop box's low corner (world); w: 1 if there is a crop box.
+    crop_lo: vec4<f32>,
+    // xyz: the crop box's high corner; w: 1 if there is a clipping plane.
+    crop_hi: vec4<f32>,
+    // xyz: the plane's unit normal N; w: D. The half-space N·x ≤ D is kept.
+    clip_plane: vec4<f32>,
 };
 
 @group(0) @binding(0) var<uniform> params: Params;
@@ -159,6 +165,14 @@ fn preintegrated(s_front: f32, s_back: f32) -> vec4<f32> {
 // ANCHOR: fragment
 @fragment
 fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
+    // Clipping: a fragment outside the crop box or the kept half-space adds nothing.
+    if params.crop_lo.w > 0.5
+        && (any(in.world < params.crop_lo.xyz) || any(in.world > params.crop_hi.xyz)) {
+        discard;
+    }
+    if params.crop_hi.w > 0.5 && dot(params.clip_plane.xyz, in.world) > params.clip_plane.w {
+        discard;
+    }
     let p = in.world / params.spacing.xyz;
     // The segment this slice stands for: the plane spacing along this fragment's ray.
     var dir = params.forward.xyz;

@@ -115,6 +115,7 @@ pub fn gpu_slicing(
         order: crate::traversal::Order::FrontToBack,
         background: glam::Vec3::ZERO,
         target: crate::gpu::Target::Float,
+        clip: crate::clipping::Clip::default(),
     };
     renderer.render(&cam, &settings)?;
     let mut times = Vec::with_capacity(frames);

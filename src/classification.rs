@@ -168,19 +168,46 @@ struct TfFile {
     version: Option<u32>,
     #[allow(dead_code)]
     name: Option<String>,
-    points: Points,
+    points: Option<Points>,
+    window: Option<Window>,
 }
 
 #[derive(Serialize)]
 struct TfFileOut<'a> {
     version: u32,
-    points: &'a [ControlPoint],
+    #[serde(skip_serializing_if = "Option::is_none")]
+    window: Option<Window>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    points: Option<&'a [ControlPoint]>,
 }
+
+/// A window/level transfer function's window, in s units: s from `centre − width/2` to
+/// `centre + width/2` maps linearly onto grey 0 → 1 and opacity 0 → 1 (clamped outside), as
+/// a clinical viewer's window and level map values onto the display.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Window {
+    /// The window's centre C (the level), s units.
+    pub centre: f32,
+    /// The window's width W > 0, s units.
+    pub width: f32,
+}
+
+/// Clinical CT windows (centre, width) in Hounsfield units, for data whose values are HU:
+/// `--window-preset NAME` maps one onto s through the volume's range.
+pub const WINDOW_PRESETS: &[(&str, f64, f64)] = &[
+    ("brain", 40.0, 80.0),
+    ("soft-tissue", 40.0, 400.0),
+    ("lung", -600.0, 1500.0),
+    ("bone", 400.0, 1800.0),
+];
 
 /// A piecewise-linear transfer function over s ∈ [0, 1]. Valid by construction.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TransferFunction {
     points: Vec<ControlPoint>,
+    /// The window this TF was made from, if it is a window/level TF (kept for its file).
+    window: Option<Window>,
 }
 
 impl TransferFunction {
@@ -197,7 +224,57 @@ impl TransferFunction {
         for w in points.windows(2) {
             check_order(&w[0], &w[1]).map_err(TfError::Invalid)?;
         }
-        Ok(TransferFunction { points })
+        Ok(TransferFunction {
+            points,
+            window: None,
+        })
+    }
+
+    // ANCHOR: window
+    /// The window/level TF of `window`: grey and opacity v(s) = clamp((s − C + W/2)/W, 0, 1),
+    /// as control points at 0, the window's ends inside [0, 1], and 1. A width that is not a
+    /// finite number > 0, or a centre that is not finite, is refused.
+    pub fn window(window: Window) -> Result<TransferFunction, TfError> {
+        let Window { centre, width } = window;
+        if !(width.is_finite() && width > 0.0) {
+            return Err(TfError::Invalid(format!(
+                "window width {width}: it must be a finite number > 0"
+            )));
+        }
+        if !centre.is_finite() {
+            return Err(TfError::Invalid(format!(
+                "window centre {centre}: it must be a finite number"
+            )));
+        }
+        let (lo, hi) = (centre - width / 2.0, centre + width / 2.0);
+        // Exactly 0 and 1 at and beyond the ends (in f32, (hi − lo)/W need not be 1, and an
+        // opacity a hair below 1 is far from opaque for a short segment).
+        let v = |s: f32| {
+            if s <= lo {
+                0.0
+            } else if s >= hi {
+                1.0
+            } else {
+                ((s - lo) / width).clamp(0.0, 1.0)
+            }
+        };
+        let mut at: Vec<f32> = vec![0.0];
+        at.extend([lo, hi].into_iter().filter(|&s| s > 0.0 && s < 1.0));
+        at.push(1.0);
+        at.dedup();
+        let points = at
+            .into_iter()
+            .map(|s| ControlPoint { s, rgba: [v(s); 4] })
+            .collect();
+        let mut tf = TransferFunction::new(points)?;
+        tf.window = Some(window);
+        Ok(tf)
+    }
+    // ANCHOR_END: window
+
+    /// The window this TF was made from ([`TransferFunction::window`]), if any.
+    pub fn window_of(&self) -> Option<Window> {
+        self.window
     }
 
     /// The control points, in order.
@@ -231,7 +308,20 @@ impl TransferFunction {
                 message: format!("version {v} is not supported (this build reads version 1)"),
             });
         }
-        TransferFunction::new(parsed.points.0)
+        match (parsed.points, parsed.window) {
+            (Some(points), None) => TransferFunction::new(points.0),
+            (None, Some(window)) => TransferFunction::window(window),
+            (points, _) => Err(TfError::Parse {
+                file: file.map(|f| format!(" {f}")).unwrap_or_default(),
+                line: 1,
+                column: 1,
+                message: if points.is_some() {
+                    "a TF file holds either \"points\" or a \"window\", not both".into()
+                } else {
+                    "a TF file needs \"points\" or a \"window\"".into()
+                },
+            }),
+        }
     }
 
     /// Reads a TF file.
@@ -247,7 +337,8 @@ impl TransferFunction {
     pub fn to_json(&self) -> String {
         let out = TfFileOut {
             version: TF_FORMAT_VERSION,
-            points: &self.points,
+            window: self.window,
+            points: self.window.is_none().then_some(&self.points[..]),
         };
         serde_json::to_string_pretty(&out).expect("plain numbers always serialise")
     }

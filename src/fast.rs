@@ -690,6 +690,22 @@ pub fn render(
         let Some((t_entry, t_exit)) = ray.box_interval(Vec3::ZERO, box_max) else {
             return (settings.background, 0);
         };
+        // Clipping as the reference clips; a capped ray is the reference's.
+        let (t_entry, t_exit) = if settings.clip.is_none() {
+            (t_entry, t_exit)
+        } else {
+            match settings.clip.interval(grid, &ray, t_entry, t_exit) {
+                None => return (settings.background, 0),
+                Some(c) if c.through_plane && settings.clip.cap => {
+                    let offset = settings
+                        .jitter
+                        .map_or(1.0, |seed| jitter_offset(seed, x, y));
+                    let r = crate::render::cast_ray(field, lut, &ray, settings, offset);
+                    return (r.colour, r.samples as u64);
+                }
+                Some(c) => (c.t_entry, c.t_exit),
+            }
+        };
         let offset = settings
             .jitter
             .map_or(1.0, |seed| jitter_offset(seed, x, y));

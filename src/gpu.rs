@@ -240,6 +240,8 @@ pub struct SliceSettings {
     pub background: Vec3,
     /// The accumulation target.
     pub target: Target,
+    /// The crop box and clipping plane (fragments outside are discarded; no cap).
+    pub clip: crate::clipping::Clip,
 }
 
 /// The clip-space transform of `camera`: x and y map the image plane's half extents to ±1
@@ -347,7 +349,7 @@ pub fn blend_state(order: Order) -> wgpu::BlendState {
 
 /// Size of the shader's `Params` uniform: a 4×4 matrix, four vec4<f32>, two vec4<u32> and
 /// one more vec4<f32>.
-const PARAMS_BYTES: u64 = 64 + 4 * 16 + 2 * 16 + 16;
+const PARAMS_BYTES: u64 = 64 + 4 * 16 + 2 * 16 + 16 + 3 * 16;
 
 /// What classifies the fragments: a LUT (post- or pre-classification) or a pre-integration
 /// table, uploaded into the same 2-D texture binding (n×1 or n×n).
@@ -676,6 +678,11 @@ impl<'g> SliceRenderer<'g> {
                 "the {name} filter (nearest and trilinear only)"
             )));
         }
+        if settings.clip.cap {
+            return Err(GpuError::Unsupported(
+                "a capped clipping plane (the CPU draws caps)".into(),
+            ));
+        }
         if settings.classification != self.classification {
             return Err(GpuError::Unsupported(
                 "changing the classification of an uploaded volume".into(),
@@ -736,6 +743,31 @@ impl<'g> SliceRenderer<'g> {
         ];
         bytes.extend_from_slice(bytemuck::cast_slice(&uints));
         bytes.extend_from_slice(bytemuck::cast_slice(&[self.table_length, 0.0, 0.0, 0.0]));
+        // Clipping: fragments outside the crop box or the kept half-space are discarded.
+        let (crop_lo, crop_hi) = settings
+            .clip
+            .crop
+            .map_or((Vec3::ZERO, Vec3::ZERO), |c| c.world(grid));
+        let plane = settings.clip.plane;
+        let n = plane.map_or(Vec3::ZERO, |p| p.normal);
+        bytes.extend_from_slice(bytemuck::cast_slice(&[
+            crop_lo.x,
+            crop_lo.y,
+            crop_lo.z,
+            if settings.clip.crop.is_some() {
+                1.0
+            } else {
+                0.0
+            },
+            crop_hi.x,
+            crop_hi.y,
+            crop_hi.z,
+            if plane.is_some() { 1.0 } else { 0.0 },
+            n.x,
+            n.y,
+            n.z,
+            plane.map_or(0.0, |p| p.d),
+        ]));
         gpu.queue.write_buffer(&self.uniforms, 0, &bytes);
 
         // Proxy geometry: each plane's polygon as a triangle fan, in blending order.

@@ -691,6 +691,7 @@ fn slice_render(
             order: crate::traversal::Order::FrontToBack,
             background: Vec3::ZERO,
             target: crate::gpu::Target::Float,
+            clip: crate::clipping::Clip::default(),
         };
         if let Ok((img, _)) =
             crate::gpu::render_slices(gpu, field, &tf.lut(1024), cam, &settings)

@@ -13,6 +13,7 @@
 pub mod bench;
 pub mod camera;
 pub mod classification;
+pub mod clipping;
 pub mod compositing;
 pub mod demos;
 pub mod fast;

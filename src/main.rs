@@ -5,7 +5,10 @@
 use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
 use dvrlab::camera::{AxisView, Camera, Projection, View};
-use dvrlab::classification::{DEFAULT_PRESET, PRESETS, TransferFunction};
+use dvrlab::classification::{
+    DEFAULT_PRESET, PRESETS, TransferFunction, WINDOW_PRESETS, Window,
+};
+use dvrlab::clipping::{self, Clip};
 use dvrlab::gradient::{Estimator, GradientSettings};
 use dvrlab::illumination::{Light, Phong};
 use dvrlab::integral::Rule;
@@ -276,6 +279,26 @@ struct RenderArgs {
     /// With the guard on, tint the pixels it saved halfway to magenta (where it acted).
     #[arg(long)]
     highlight_guarded: bool,
+    /// Crop box in voxel indices, inclusive: X0,X1,Y0,Y1,Z0,Z1 (the image keeps the whole
+    /// volume's framing).
+    #[arg(long)]
+    crop: Option<String>,
+    /// Clipping plane NX,NY,NZ,D in world coordinates: the half-space N·x ≤ D is kept.
+    #[arg(long, allow_hyphen_values = true)]
+    clip_plane: Option<String>,
+    /// Paint the clipping plane's cut face with the TF's colour of s there, opaque (a capped
+    /// slice; composite mode).
+    #[arg(long)]
+    cap: bool,
+    /// A window/level transfer function instead of --tf: centre and width C,W in s units
+    /// (--range sets the data range first); grey and opacity rise from 0 at C − W/2 to 1 at
+    /// C + W/2.
+    #[arg(long, allow_hyphen_values = true)]
+    window: Option<String>,
+    /// A clinical CT window in Hounsfield units (brain, soft-tissue, lung, bone), mapped onto
+    /// s through the data range (give --range in HU for CT data).
+    #[arg(long)]
+    window_preset: Option<String>,
     /// Scale opacity by min(1, ‖∇s‖·Δ₀ / G): boundaries stand out, plateaus fade (off by default).
     #[arg(long)]
     gradient_opacity: Option<f32>,
@@ -468,14 +491,59 @@ fn run_render(args: &RenderArgs) -> Result<()> {
         Some(v) => View::Axis(AxisView::from_name(v).expect("clap checked the name")),
         None => View::Orbit { azimuth, elevation },
     };
-    let tf = TransferFunction::preset_or_file(args.tf.as_deref().unwrap_or(DEFAULT_PRESET))?;
+    let plane = args
+        .clip_plane
+        .as_deref()
+        .map(clipping::parse_plane)
+        .transpose()
+        .map_err(anyhow::Error::msg)?;
+    if let Some(text) = &args.crop {
+        // The syntax and the order now; the grid's extent once the volume is loaded.
+        clipping::parse_crop(text, [usize::MAX; 3]).map_err(anyhow::Error::msg)?;
+    }
+    if args.cap && plane.is_none() {
+        bail!("--cap needs --clip-plane (it paints the plane's cut face)");
+    }
+    let window_preset = match &args.window_preset {
+        Some(name) => Some(*WINDOW_PRESETS.iter().find(|p| p.0 == name).with_context(
+            || {
+                let names: Vec<&str> = WINDOW_PRESETS.iter().map(|p| p.0).collect();
+                format!(
+                    "unknown --window-preset {name:?}; one of {}",
+                    names.join(", ")
+                )
+            },
+        )?),
+        None => None,
+    };
+    let mut tf = match (&args.window, window_preset) {
+        (Some(_), Some(_)) => bail!("--window and --window-preset: give one"),
+        (Some(_), _) | (_, Some(_)) if args.tf.is_some() => {
+            bail!("--window and --window-preset make the transfer function: drop --tf")
+        }
+        (Some(text), None) => {
+            let v: Vec<f32> = text
+                .split(',')
+                .map(|w| w.trim().parse::<f32>())
+                .collect::<Result<_, _>>()
+                .ok()
+                .filter(|v: &Vec<f32>| v.len() == 2)
+                .with_context(|| format!("--window {text:?}: expected two numbers C,W"))?;
+            TransferFunction::window(Window {
+                centre: v[0],
+                width: v[1],
+            })
+            .map_err(|e| anyhow::anyhow!("--window: {e}"))?
+        }
+        _ => TransferFunction::preset_or_file(args.tf.as_deref().unwrap_or(DEFAULT_PRESET))?,
+    };
     let filter = Filter::from_name(&args.filter).expect("clap checked the name");
     let rule = Rule::from_name(&args.rule).expect("clap checked the name");
     let projection = match (args.projection.as_deref(), view) {
         (Some("ortho"), _) | (None, View::Axis(_)) => Projection::Orthographic,
         _ => Projection::Perspective,
     };
-    let settings = traversal_settings(args, filter, rule)?;
+    let mut settings = traversal_settings(args, filter, rule)?;
     let rays = RaySampling::from_flags(args.supersample, args.image_scale).with_context(|| {
         format!(
             "--supersample K needs K ≥ 1 and --image-scale F needs F in (0, 1], not both changed; got {} and {}",
@@ -500,6 +568,26 @@ fn run_render(args: &RenderArgs) -> Result<()> {
     }
     let (volume, _) = args.load.load(&args.volume)?;
     let field = volume.normalized(args.range)?;
+    let crop = args
+        .crop
+        .as_deref()
+        .map(|text| clipping::parse_crop(text, field.grid().dims()))
+        .transpose()
+        .map_err(anyhow::Error::msg)?;
+    settings.clip = Clip {
+        crop,
+        plane,
+        cap: args.cap,
+    };
+    if let Some((_, centre, width)) = window_preset {
+        // Data units onto s through the normalisation range.
+        let (lo, hi) = field.range();
+        tf = TransferFunction::window(Window {
+            centre: ((centre - lo) / (hi - lo)) as f32,
+            width: (width / (hi - lo)) as f32,
+        })
+        .map_err(|e| anyhow::anyhow!("--window-preset: {e}"))?;
+    }
     let field = match args.quantize {
         Some(bits) => field.quantized(bits).expect("bits checked"),
         None => field,
@@ -863,6 +951,7 @@ fn render_gpu(
         } else {
             Target::Float
         },
+        clip: settings.clip,
     };
     let start = std::time::Instant::now();
     let renderer = match &classifier.table {

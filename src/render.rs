@@ -89,6 +89,9 @@ pub struct RenderSettings {
     /// proxy geometry) instead of at segments; each sample stands for the plane spacing along
     /// the ray.
     pub planes: Option<SlicePlanes>,
+    /// The crop box and clipping plane, and whether the plane's cut is capped
+    /// ([`crate::clipping`]); `Clip::default()` cuts nothing.
+    pub clip: crate::clipping::Clip,
 }
 
 /// When the transfer function is applied.
@@ -179,6 +182,7 @@ impl Default for RenderSettings {
             opacity_correction: true,
             buffer: Buffer::F32,
             planes: None,
+            clip: crate::clipping::Clip::default(),
         }
     }
 }
@@ -541,6 +545,21 @@ pub fn cast_ray(
             hit: None,
         };
     };
+    // Clipping (the crop box, the plane) cuts the interval analytically.
+    let (t_entry, t_exit, cap) = if settings.clip.is_none() {
+        (t_entry, t_exit, false)
+    } else {
+        match settings.clip.interval(grid, ray, t_entry, t_exit) {
+            Some(c) => (c.t_entry, c.t_exit, c.through_plane && settings.clip.cap),
+            None => {
+                return RayResult {
+                    colour: background,
+                    samples: 0,
+                    hit: None,
+                };
+            }
+        }
+    };
     let delta0 = grid.delta0();
     let segments = Segments::new(t_exit - t_entry, settings.step_len(delta0), offset);
     // Clamp the entry point onto the box so that rays along an axis start exactly on a face.
@@ -553,6 +572,18 @@ pub fn cast_ray(
         delta0,
         guarded: Default::default(),
     };
+    // The cap: a ray entering through the clipping plane meets the cut face first, painted
+    // opaque with the TF's colour of s there wherever the TF is not transparent.
+    if cap && settings.mode == Mode::Composite {
+        let rgba = tf.classify(sampler.s(entry));
+        if rgba.w > 0.0 {
+            return RayResult {
+                colour: rgba.truncate(),
+                samples: 1,
+                hit: None,
+            };
+        }
+    }
     // The pixel: magenta where the guard was off and needed, tinted where it acted if asked.
     let pixel = |colour: Vec3, guard_hit: bool| {
         if guard_hit {
@@ -785,6 +816,10 @@ pub fn probe_ray(
     let Some((t_entry, t_exit)) = ray.box_interval(lo, hi) else {
         return Vec::new();
     };
+    let Some(kept) = settings.clip.interval(grid, ray, t_entry, t_exit) else {
+        return Vec::new();
+    };
+    let (t_entry, t_exit) = (kept.t_entry, kept.t_exit);
     let delta0 = grid.delta0();
     let segments = Segments::new(t_exit - t_entry, settings.step_len(delta0), offset);
     let entry = (ray.origin + ray.dir * t_entry).clamp(lo, hi);

@@ -416,6 +416,7 @@ impl ViewState {
             order: settings.order,
             background: settings.background,
             target: Target::Float,
+            clip: settings.clip,
         };
         let (image, _) = renderer.render(&self.rays.ray_camera(&camera), &s)?;
         Ok(self.rays.resolve(&image, camera.width, camera.height))

@@ -221,6 +221,7 @@ impl GpuSlot {
             order: s.order,
             background: s.background,
             target: Target::Float,
+            clip: s.clip,
         };
         match self.slicers[index]
             .3

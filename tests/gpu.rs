@@ -125,6 +125,7 @@ fn settings(slicing: Slicing, slices: u32) -> SliceSettings {
         order: Order::FrontToBack,
         background: Vec3::new(0.1, 0.1, 0.2),
         target: dvrlab::gpu::Target::Float,
+        clip: dvrlab::clipping::Clip::default(),
     }
 }
 
