@@ -669,7 +669,6 @@ fn run_render(args: &RenderArgs) -> Result<()> {
             rays,
         );
     }
-    let mut settings = settings;
     if let (Some(sl), Some(n)) = (slicing, slices) {
         if settings.mode != Mode::Composite {
             bail!("--sampling {} needs --mode composite", args.sampling);
