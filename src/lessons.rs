@@ -123,10 +123,20 @@ pub const LESSONS: &[Lesson] = &[
                 caption: "Marschner–Lobb under each preset",
             },
         ],
-        toggles: &[Toggle {
-            label: "Transfer function",
-            flag: "--tf",
-        }],
+        toggles: &[
+            Toggle {
+                label: "Transfer function",
+                flag: "--tf",
+            },
+            Toggle {
+                label: "Window/level",
+                flag: "--window",
+            },
+            Toggle {
+                label: "CT window preset",
+                flag: "--window-preset",
+            },
+        ],
     },
     Lesson {
         number: 3,
@@ -235,7 +245,7 @@ pub const LESSONS: &[Lesson] = &[
         number: 6,
         title: "Compositing and ray traversal",
         stage: Stage::Traversal,
-        modules: &["traversal", "compositing", "render"],
+        modules: &["traversal", "compositing", "render", "clipping"],
         program: "lesson06_traversal",
         figures: &[
             Figure {
@@ -245,6 +255,10 @@ pub const LESSONS: &[Lesson] = &[
             Figure {
                 file: "jitter.png",
                 caption: "a narrow opacity peak at a coarse step (2 Δ₀): wood-grain banding, the noise jitter trades it for, and a fine-step reference",
+            },
+            Figure {
+                file: "clipping.png",
+                caption: "cutting Marschner–Lobb 41³ open: a crop box, a clipping plane, the plane with its cap, and a window/level transfer function",
             },
         ],
         toggles: &[
@@ -267,6 +281,18 @@ pub const LESSONS: &[Lesson] = &[
             Toggle {
                 label: "Order",
                 flag: "--order",
+            },
+            Toggle {
+                label: "Crop box",
+                flag: "--crop",
+            },
+            Toggle {
+                label: "Clipping plane",
+                flag: "--clip-plane",
+            },
+            Toggle {
+                label: "Cap",
+                flag: "--cap",
             },
         ],
     },
@@ -666,7 +692,72 @@ pub fn figures(lesson: &Lesson) -> Vec<image::RgbImage> {
                     ),
                 ),
             ];
-            vec![plot::panels(&panels), plot::panels(&jitter)]
+            // Cutting the volume open (Marschner–Lobb 41³, nodes 0…40, world = index).
+            let n = synthetic::ML_DEFAULT_N;
+            let dims = [n; 3];
+            let crop = crate::clipping::CropBox::new([0, 0, 0], [40, 20, 40], dims)
+                .expect("inside the grid");
+            let plane = crate::clipping::ClipPlane::new(glam::Vec3::new(1.0, 1.0, 0.0), 30.0)
+                .expect("a direction");
+            let cut = |clip: crate::clipping::Clip| RenderSettings {
+                clip,
+                ..RenderSettings::default()
+            };
+            let none = crate::clipping::Clip::default();
+            let window = TransferFunction::window(crate::classification::Window {
+                centre: 0.6,
+                width: 0.3,
+            })
+            .expect("a valid window");
+            let clipping = vec![
+                (
+                    "whole".to_string(),
+                    ml_render_with(&spectrum, &cut(none), 200),
+                ),
+                (
+                    "crop y <= 20".to_string(),
+                    ml_render_with(
+                        &spectrum,
+                        &cut(crate::clipping::Clip {
+                            crop: Some(crop),
+                            ..none
+                        }),
+                        200,
+                    ),
+                ),
+                (
+                    "plane x + y <= 30".to_string(),
+                    ml_render_with(
+                        &spectrum,
+                        &cut(crate::clipping::Clip {
+                            plane: Some(plane),
+                            ..none
+                        }),
+                        200,
+                    ),
+                ),
+                (
+                    "plane, capped".to_string(),
+                    ml_render_with(
+                        &spectrum,
+                        &cut(crate::clipping::Clip {
+                            plane: Some(plane),
+                            cap: true,
+                            ..none
+                        }),
+                        200,
+                    ),
+                ),
+                (
+                    "window C 0.6, W 0.3".to_string(),
+                    ml_render_with(&window, &cut(none), 200),
+                ),
+            ];
+            vec![
+                plot::panels(&panels),
+                plot::panels(&jitter),
+                plot::panels(&clipping),
+            ]
         }
     }
 }

@@ -210,6 +210,8 @@ impl RenderSettings {
             )
         } else if !matches!(self.filter, Filter::Nearest | Filter::Trilinear) {
             Some("reconstructs with the nearest or trilinear filter only")
+        } else if self.clip.cap {
+            Some("clips but draws no cap (the CPU draws capped slices)")
         } else {
             None
         }

@@ -275,6 +275,21 @@ impl ViewState {
         if !s.opacity_correction && s.mode == Mode::Composite {
             a.push("--no-opacity-correction".into());
         }
+        if let Some(c) = s.clip.crop {
+            a.push("--crop".into());
+            a.push(format!(
+                "{},{},{},{},{},{}",
+                c.lo[0], c.hi[0], c.lo[1], c.hi[1], c.lo[2], c.hi[2]
+            ));
+        }
+        if let Some(p) = s.clip.plane {
+            a.push("--clip-plane".into());
+            let n = p.normal;
+            a.push(format!("{},{},{},{}", n.x, n.y, n.z, p.d));
+            if s.clip.cap && s.mode == Mode::Composite {
+                a.push("--cap".into());
+            }
+        }
         match self.rays {
             RaySampling::PerPixel | RaySampling::Supersample(0 | 1) => {}
             RaySampling::Supersample(k) => {

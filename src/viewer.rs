@@ -3,7 +3,10 @@
 //! writes the lesson gallery instead, so `cargo run --release` is never a dead end.
 
 use crate::camera::{AxisView, Camera};
-use crate::classification::{PRESETS, TransferFunction, preset};
+use crate::classification::{
+    DEFAULT_PRESET, PRESETS, TransferFunction, WINDOW_PRESETS, Window, preset,
+};
+use crate::clipping::{ClipPlane, CropBox};
 use crate::gradient::Estimator;
 use crate::illumination::{Light, Phong};
 use crate::integral::Rule;
@@ -673,6 +676,29 @@ impl Viewer {
         self.submit(Task::LoseGpu);
     }
 
+    /// A right-drag by (`dx`, `dy`) image widths/heights on a window/level TF: right moves
+    /// the level (the window's centre) up by dx, down narrows the window by a factor e^dy.
+    /// Another TF first becomes the window/level TF of its full range.
+    pub fn drag_window(&mut self, dx: f32, dy: f32) {
+        let w = self.state.tf.window_of().unwrap_or(Window {
+            centre: 0.5,
+            width: 1.0,
+        });
+        self.set_window(Window {
+            centre: (w.centre + dx).clamp(-1.0, 2.0),
+            width: (w.width * (-dy).exp()).clamp(1e-3, 4.0),
+        });
+    }
+
+    /// Makes the TF the window/level TF of `w` (the classification panel's sliders and the
+    /// right-drag); a window that is not valid changes nothing.
+    pub fn set_window(&mut self, w: Window) {
+        if let Ok(tf) = TransferFunction::window(w) {
+            self.state.tf = tf;
+            self.state.tf_name = "window".into();
+        }
+    }
+
     /// Selects a transfer-function preset (what the classification panel does); unknown names
     /// change nothing.
     pub fn select_tf(&mut self, name: &str) {
@@ -1241,6 +1267,55 @@ impl Viewer {
         ui.add(egui::Label::new(egui::RichText::new(&command).monospace().small()).wrap());
     }
 
+    /// The compositing lesson's cut: a crop box (a low and a high node per axis), a clipping
+    /// plane (its normal's direction and its offset from the box centre) and its cap.
+    fn clip_controls(&mut self, ui: &mut egui::Ui) {
+        let grid = *self.loaded.field.grid();
+        let dims = grid.dims();
+        let clip = &mut self.state.settings.clip;
+        ui.separator();
+        ui.label("Cut the volume open");
+        let mut crop_on = clip.crop.is_some();
+        ui.checkbox(&mut crop_on, "crop box (voxel indices)");
+        if crop_on {
+            let mut c = clip.crop.unwrap_or(CropBox::full(dims));
+            for (a, name) in ["x", "y", "z"].into_iter().enumerate() {
+                let last = dims[a] - 1;
+                ui.horizontal(|ui| {
+                    ui.add(egui::Slider::new(&mut c.lo[a], 0..=last).text(format!("{name}₀")));
+                    ui.add(egui::Slider::new(&mut c.hi[a], 0..=last).text(format!("{name}₁")));
+                });
+                c.hi[a] = c.hi[a].max(c.lo[a]);
+            }
+            clip.crop = CropBox::new(c.lo, c.hi, dims).ok();
+        } else {
+            clip.crop = None;
+        }
+        let mut plane_on = clip.plane.is_some();
+        ui.checkbox(&mut plane_on, "clipping plane (keeps N·x ≤ D)");
+        if plane_on {
+            let centre = 0.5 * grid.box_max();
+            let radius = (0.5 * grid.box_max().length()).max(f32::MIN_POSITIVE);
+            let p = clip.plane.unwrap_or(ClipPlane {
+                normal: glam::Vec3::X,
+                d: glam::Vec3::X.dot(centre),
+            });
+            let mut azimuth = p.normal.y.atan2(p.normal.x).to_degrees();
+            let mut elevation = p.normal.z.clamp(-1.0, 1.0).asin().to_degrees();
+            let mut offset = (p.d - p.normal.dot(centre)) / radius;
+            ui.add(egui::Slider::new(&mut azimuth, -180.0..=180.0).text("normal azimuth °"));
+            ui.add(egui::Slider::new(&mut elevation, -90.0..=90.0).text("normal elevation °"));
+            ui.add(egui::Slider::new(&mut offset, -1.0..=1.0).text("offset from the centre"));
+            let (az, el) = (azimuth.to_radians(), elevation.to_radians());
+            let n = glam::Vec3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin());
+            clip.plane = ClipPlane::new(n, n.dot(centre) + offset * radius).ok();
+            ui.checkbox(&mut clip.cap, "cap the cut (show the data on it)");
+        } else {
+            clip.plane = None;
+            clip.cap = false;
+        }
+    }
+
     fn lesson_controls(&mut self, ui: &mut egui::Ui, stage: Stage) {
         let tf_name = self.state.tf_name.clone();
         let s = &mut self.state.settings;
@@ -1286,6 +1361,43 @@ impl Viewer {
                 }
                 if chosen != tf_name {
                     self.select_tf(&chosen);
+                }
+                // Window/level: a linear grey and opacity ramp over a window of s.
+                let current = self.state.tf.window_of();
+                let mut on = current.is_some();
+                ui.checkbox(&mut on, "window/level (right-drag on the image)")
+                    .on_hover_text("grey and opacity rise linearly across the window");
+                match (on, current) {
+                    (true, Some(mut w)) => {
+                        ui.add(egui::Slider::new(&mut w.centre, -0.5..=1.5).text("level C"));
+                        ui.add(
+                            egui::Slider::new(&mut w.width, 1e-3..=2.0)
+                                .logarithmic(true)
+                                .text("window W"),
+                        );
+                        let (lo, hi) = self.loaded.field.range();
+                        egui::ComboBox::from_label("CT window (HU)")
+                            .selected_text("preset…")
+                            .show_ui(ui, |ui| {
+                                for &(name, c, width) in WINDOW_PRESETS {
+                                    if ui.button(format!("{name} ({c}, {width})")).clicked() {
+                                        w = Window {
+                                            centre: ((c - lo) / (hi - lo)) as f32,
+                                            width: (width / (hi - lo)) as f32,
+                                        };
+                                    }
+                                }
+                            });
+                        if Some(w) != current {
+                            self.set_window(w);
+                        }
+                    }
+                    (true, None) => self.set_window(Window {
+                        centre: 0.5,
+                        width: 1.0,
+                    }),
+                    (false, Some(_)) => self.select_tf(DEFAULT_PRESET),
+                    (false, None) => {}
                 }
                 self.tf_editor(ui);
             }
@@ -1395,6 +1507,7 @@ impl Viewer {
                 } else {
                     Order::FrontToBack
                 };
+                self.clip_controls(ui);
             }
             Stage::Errors => self.error_controls(ui),
             Stage::Hardware => {
@@ -1739,9 +1852,13 @@ impl Viewer {
         });
         let rect = response.rect;
         self.overlay(ui, rect);
-        // Drag orbits (a coarse frame while moving), the wheel zooms, a click probes.
+        // Drag orbits (a coarse frame while moving), a right-drag sets the window and level
+        // of a window/level TF as clinical viewers do, the wheel zooms, a click probes.
         self.dragging = response.dragged();
-        if response.dragged() {
+        if response.dragged_by(egui::PointerButton::Secondary) {
+            let d = response.drag_delta();
+            self.drag_window(d.x / rect.width(), d.y / rect.height());
+        } else if response.dragged() {
             let d = response.drag_delta();
             self.state.axis = None;
             self.state.azimuth =

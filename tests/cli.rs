@@ -1010,3 +1010,68 @@ fn images_are_identical_for_any_thread_count() {
         "--threads must be 1 to 1024",
     );
 }
+
+/// Clipping and window/level from the command line: each renders a lit image, and a crop box
+/// equal to the volume writes the same PNG as none; every bad input is one clear line.
+#[test]
+fn clipping_and_window_flags() {
+    let d = temp();
+    for extra in [
+        &["--crop", "2,18,0,20,5,15"][..],
+        &["--clip-plane", "1,1,0,20"],
+        &["--clip-plane", "-1,0,0,-8", "--cap"],
+        &["--window", "0.5,0.4"],
+        &[
+            "--window",
+            "0.6,0.3",
+            "--crop",
+            "0,20,0,10,0,20",
+            "--mode",
+            "mip",
+        ],
+    ] {
+        renders_lit(d.path(), "48x48", extra);
+    }
+    let png = |extra: &[&str]| {
+        let mut args = vec!["--size", "40x40"];
+        args.extend_from_slice(extra);
+        assert!(
+            render_to(d.path(), "marschner-lobb:21", &args)
+                .status
+                .success()
+        );
+        std::fs::read(d.path().join("out.png")).unwrap()
+    };
+    assert_eq!(
+        png(&[]),
+        png(&["--crop", "0,20,0,20,0,20"]),
+        "a whole-volume crop"
+    );
+    assert_ne!(png(&[]), png(&["--crop", "0,10,0,20,0,20"]), "a real crop");
+    // The window preset maps Hounsfield units through the data range.
+    renders_lit(
+        d.path(),
+        "48x48",
+        &["--window-preset", "bone", "--range", "-1024,3071"],
+    );
+    for (args, needle) in [
+        (&["--crop", "5,4,0,9,0,9"][..], "crop box: x 5 > 4"),
+        (&["--crop", "1,2,3"], "six whole numbers"),
+        (
+            &["--crop", "0,5,0,5,30,40"],
+            "lies outside the volume's nodes 0…20",
+        ),
+        (&["--clip-plane", "0,0,0,1"], "has no direction"),
+        (&["--clip-plane", "1,0,0"], "four numbers"),
+        (&["--cap"], "--cap needs --clip-plane"),
+        (&["--window", "0.5,0"], "window width 0"),
+        (&["--window", "0.5,-2"], "must be a finite number > 0"),
+        (&["--window", "0.5"], "two numbers C,W"),
+        (&["--window", "0.5,0.2", "--tf", "ramp"], "drop --tf"),
+        (&["--window-preset", "liver"], "unknown --window-preset"),
+    ] {
+        let mut all = vec!["render", "--volume", "marschner-lobb:21", "--size", "8x8"];
+        all.extend_from_slice(args);
+        fails_with(&all, 1, needle);
+    }
+}

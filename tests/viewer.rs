@@ -607,3 +607,58 @@ fn a_students_stage_renders_in_the_viewer() {
     v.update_frames();
     assert_ne!(v.frame.as_ref().unwrap().image, good);
 }
+
+/// Window/level and the cut in the viewer: a right-drag makes and moves a window/level TF
+/// (right raises the level, down narrows the window), the cut's settings reach the frame, and
+/// the export command reproduces both (`--crop`, `--clip-plane`, `--cap`, and a TF file that
+/// records the window).
+#[test]
+fn window_level_and_the_cut() {
+    use dvrlab::classification::Window;
+    use dvrlab::clipping::{Clip, ClipPlane, CropBox};
+    let mut v = viewer();
+    v.update_frames();
+    let plain = v.frame.as_ref().unwrap().image.clone();
+    v.drag_window(0.0, 0.0);
+    assert_eq!(
+        v.state.tf.window_of(),
+        Some(Window {
+            centre: 0.5,
+            width: 1.0
+        }),
+        "a right-drag starts from the full range"
+    );
+    v.drag_window(0.1, 0.5);
+    let w = v.state.tf.window_of().unwrap();
+    assert!((w.centre - 0.6).abs() < 1e-6 && (w.width - (-0.5f32).exp()).abs() < 1e-6);
+    v.update_frames();
+    let windowed = v.frame.as_ref().unwrap().image.clone();
+    assert!(
+        windowed.psnr(&plain).unwrap() < 40.0,
+        "the window changes the image"
+    );
+    let dims = [21, 21, 21];
+    v.state.settings.clip = Clip {
+        crop: Some(CropBox::new([0, 0, 0], [20, 10, 20], dims).unwrap()),
+        plane: Some(ClipPlane::new(glam::Vec3::new(1.0, 0.0, 0.0), 12.0).unwrap()),
+        cap: true,
+    };
+    v.update_frames();
+    let cut = v.frame.as_ref().unwrap().image.clone();
+    assert!(
+        cut.psnr(&windowed).unwrap() < 40.0,
+        "the cut changes the image"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("x.png");
+    let out = out.to_str().unwrap();
+    let command = v.state.command_line(out, 64).join(" ");
+    assert!(
+        command.contains("--crop 0,20,0,10,0,20")
+            && command.contains("--clip-plane 1,0,0,12 --cap"),
+        "{command}"
+    );
+    let (tf_path, tf_json) = v.state.tf_export(out).expect("a window TF is exported");
+    assert!(tf_json.contains("\"window\""), "{tf_json}");
+    assert!(command.contains(&*tf_path.to_string_lossy()), "{command}");
+}
