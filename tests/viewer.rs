@@ -15,6 +15,21 @@ fn harness(viewer: Viewer) -> Harness<'static, Viewer> {
         .build_ui_state(|ui, v: &mut Viewer| v.ui(ui), viewer)
 }
 
+/// Whether a GPU adapter opens; without one the GPU tests say why and skip, unless
+/// DVRLAB_REQUIRE_GPU=1 (CI), which makes that a failure.
+fn gpu_available() -> bool {
+    match dvrlab::gpu::Gpu::new() {
+        Ok(_) => true,
+        Err(e) if std::env::var_os("DVRLAB_REQUIRE_GPU").is_some_and(|v| v == "1") => {
+            panic!("DVRLAB_REQUIRE_GPU=1 but {e}")
+        }
+        Err(e) => {
+            eprintln!("skipped: {e}");
+            false
+        }
+    }
+}
+
 fn viewer() -> Viewer {
     // Inline rendering: every frame is ready when `run` returns; no timings in the window.
     let mut v = Viewer::new("marschner-lobb:21", false, None).unwrap();
@@ -431,11 +446,8 @@ fn loads_run_off_the_ui_thread() {
 #[test]
 fn gpu_backend_in_the_viewer() {
     use dvrlab::viewer::{Backend, Sampling};
-    if let Err(e) = dvrlab::gpu::Gpu::new() {
-        if std::env::var_os("DVRLAB_REQUIRE_GPU").is_some_and(|v| v == "1") {
-            panic!("DVRLAB_REQUIRE_GPU=1 but {e}");
-        }
-        return eprintln!("skipped: {e}");
+    if !gpu_available() {
+        return;
     }
     let mut v = viewer();
     v.state.sampling = Sampling::Planes(dvrlab::slicing::Slicing::ViewAligned);
@@ -485,11 +497,8 @@ fn gpu_backend_in_the_viewer() {
 #[test]
 fn lost_gpu_device_falls_back_and_recovers() {
     use dvrlab::viewer::{Backend, Sampling};
-    if let Err(e) = dvrlab::gpu::Gpu::new() {
-        if std::env::var_os("DVRLAB_REQUIRE_GPU").is_some_and(|v| v == "1") {
-            panic!("DVRLAB_REQUIRE_GPU=1 but {e}");
-        }
-        return eprintln!("skipped: {e}");
+    if !gpu_available() {
+        return;
     }
     // A frame is drawn when the state changes; 64 and 65 slices alternate to ask for one.
     let mut v = viewer();
