@@ -520,7 +520,7 @@ impl Lit {
 pub const TABLE_TOLERANCE: f32 = 1.0 / 255.0;
 
 /// The most table entries per LUT interval that [`corrected_table`] will use.
-const MAX_REFINE: usize = 64;
+pub const MAX_REFINE: usize = 64;
 
 /// The premultiplied table (α_Δ·rgb, α_Δ) for segments of `step_len` (world units), with
 /// `m` entries per interval of the LUT, and m: the smallest refinement whose linear
