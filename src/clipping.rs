@@ -166,20 +166,23 @@ impl Clip {
     }
 
     // ANCHOR: clip_interval
-    /// Clips a ray's interval [t_entry, t_exit] inside the volume's box to the crop box and the
-    /// kept half-space, analytically: the crop box is one more slab test, the plane cuts the
-    /// line at t* = (D − N·o)/(N·d) and keeps the side where N·x ≤ D. `None` where nothing
-    /// is left.
+    /// Clips a ray's interval [t_entry, t_exit] inside the volume's box to the crop box (grown
+    /// by `margin` world units on every side) and the kept half-space, analytically: the crop
+    /// box is one more slab test, the plane cuts the line at t* = (D − N·o)/(N·d) and keeps
+    /// the side where N·x ≤ D. `None` where nothing is left. Plane sampling passes the
+    /// slicer's face margin, so a slice lying exactly on a crop face is kept, as the slicer
+    /// keeps it.
     pub fn interval(
         &self,
         grid: &Grid,
         ray: &Ray,
-        t_entry: f32,
-        t_exit: f32,
+        (t_entry, t_exit): (f32, f32),
+        margin: f32,
     ) -> Option<Clipped> {
         let (mut t0, mut t1) = (t_entry, t_exit);
         if let Some(crop) = &self.crop {
             let (lo, hi) = crop.world(grid);
+            let (lo, hi) = (lo - Vec3::splat(margin), hi + Vec3::splat(margin));
             let (c0, c1) = ray.box_interval(lo, hi)?;
             (t0, t1) = (t0.max(c0), t1.min(c1));
         }
@@ -266,20 +269,20 @@ mod tests {
             plane: Some(ClipPlane::new(Vec3::X, 4.0).unwrap()),
             ..Clip::default()
         };
-        let c = keep_low.interval(&grid, &r, 0.0, 10.0).unwrap();
+        let c = keep_low.interval(&grid, &r, (0.0, 10.0), 0.0).unwrap();
         assert_eq!((c.t_entry, c.t_exit, c.through_plane), (0.0, 4.0, false));
         let keep_high = Clip {
             plane: Some(ClipPlane::new(-2.0 * Vec3::X, -8.0).unwrap()),
             ..Clip::default()
         };
-        let c = keep_high.interval(&grid, &r, 0.0, 10.0).unwrap();
+        let c = keep_high.interval(&grid, &r, (0.0, 10.0), 0.0).unwrap();
         assert_eq!((c.t_entry, c.t_exit, c.through_plane), (4.0, 10.0, true));
         // Parallel to the plane: all or nothing.
         let side = Clip {
             plane: Some(ClipPlane::new(Vec3::Y, 0.25).unwrap()),
             ..Clip::default()
         };
-        assert!(side.interval(&grid, &r, 0.0, 10.0).is_none());
+        assert!(side.interval(&grid, &r, (0.0, 10.0), 0.0).is_none());
     }
 
     /// The crop box is a slab test in world units (indices × spacing).
@@ -292,7 +295,7 @@ mod tests {
             ..Clip::default()
         };
         let r = ray([-1.0, 2.0, 2.0], [1.0, 0.0, 0.0]);
-        let c = clip.interval(&grid, &r, 1.0, 6.0).unwrap();
+        let c = clip.interval(&grid, &r, (1.0, 6.0), 0.0).unwrap();
         assert!((c.t_entry - 2.0).abs() < 1e-6 && (c.t_exit - 4.0).abs() < 1e-6);
     }
 

@@ -359,9 +359,7 @@ impl<'b> Taps<'b> {
     #[inline(always)]
     fn locate(&self, p: Vec3) -> Located {
         // Truncation is floor for p ≥ 0 (and avoids a libm call where the CPU baseline has no
-        // rounding instruction); p below 0 clamps to the first cell, as the reference. The
-        // cell index fits an i32 (grids are far below 2³¹ nodes per axis), whose conversion
-        // is one instruction.
+        // rounding instruction); p below 0 clamps to the first cell, as the reference.
         let cell = p.max(Vec3::ZERO).min(self.last);
         let (i, j, k) = (trunc(cell.x), trunc(cell.y), trunc(cell.z));
         let f = (p - Vec3::new(i as f32, j as f32, k as f32)).clamp(Vec3::ZERO, Vec3::ONE);
@@ -414,6 +412,20 @@ impl<'b> Taps<'b> {
     }
 }
 
+/// The corrected table's (α_Δ·rgb, α_Δ) at s, interpolated between the two entries around
+/// x = s·`scale` (`scale` = entries − 2: the last entry is repeated, so at s = 1 the fraction
+/// is 0 and the repeat has no weight). A NaN sample is empty.
+#[inline(always)]
+fn table_lookup(table: &[Vec4], scale: f32, s: f32) -> Vec4 {
+    // `max` maps a NaN to 0 (`clamp` would keep it and make a wild index); its value is
+    // replaced below, without a branch.
+    #[allow(clippy::manual_clamp)]
+    let x = s.max(0.0).min(1.0) * scale;
+    let e = trunc(x);
+    let v = table[e].lerp(table[e + 1], x - e as f32);
+    if s.is_nan() { Vec4::ZERO } else { v }
+}
+
 /// The unshaded compositing loop's inputs, copied out of the settings so that they stay in
 /// registers.
 struct Unshaded<'a> {
@@ -421,7 +433,7 @@ struct Unshaded<'a> {
     visible: &'a [bool],
     /// The corrected table, its last entry repeated.
     table: &'a [Vec4],
-    /// Entries − 1: s = 1 maps to the last entry.
+    /// [`table_lookup`]'s scale.
     scale: f32,
     /// The early-termination opacity.
     until: f32,
@@ -448,15 +460,7 @@ impl Unshaded<'_> {
             if !self.visible[cell.block] {
                 break;
             }
-            let s = self.taps.at(cell);
-            // x ∈ [0, n − 1]; at x = n − 1 the fraction is 0 and the repeated entry has no
-            // weight. A NaN sample is empty: `max` maps it to 0 (where `clamp` would keep
-            // the NaN and make a wild index), and its value is replaced below.
-            #[allow(clippy::manual_clamp)] // clamp keeps a NaN, which would index wildly
-            let x = s.max(0.0).min(1.0) * self.scale;
-            let e = trunc(x);
-            let v = self.table[e].lerp(self.table[e + 1], x - e as f32);
-            let v = if s.is_nan() { Vec4::ZERO } else { v };
+            let v = table_lookup(self.table, self.scale, self.taps.at(cell));
             let t = 1.0 - a;
             c += t * v.truncate();
             a += t * v.w;
@@ -467,51 +471,6 @@ impl Unshaded<'_> {
         }
         *acc = Accumulator { c, a };
         (i, (i - start) as u64)
-    }
-}
-
-/// Phong shading for one ray: [`crate::illumination::Phong::shade`] with the ray's light and
-/// eye directions normalised once, and an integer shininess raised by multiplication.
-struct Lit {
-    phong: crate::illumination::Phong,
-    l: Vec3,
-    v: Vec3,
-}
-
-impl Lit {
-    fn new(phong: &crate::illumination::Phong, to_light: Vec3, to_eye: Vec3) -> Lit {
-        Lit {
-            phong: *phong,
-            l: to_light.normalize_or_zero(),
-            v: to_eye.normalize_or_zero(),
-        }
-    }
-
-    /// The shaded colour for a unit normal `n`, as `Phong::shade` computes it.
-    #[inline(always)]
-    fn shade(&self, rgb: Vec3, n: Vec3) -> Vec3 {
-        let p = &self.phong;
-        let ambient = p.i_a * p.k_d;
-        let n = if p.two_sided && n.dot(self.v) < 0.0 {
-            -n
-        } else {
-            n
-        };
-        let n_dot_l = n.dot(self.l);
-        let (diffuse, specular) =
-            if n_dot_l <= 0.0 || self.l == Vec3::ZERO || self.v == Vec3::ZERO {
-                (0.0, 0.0)
-            } else {
-                let r = 2.0 * n_dot_l * n - self.l;
-                let base = r.dot(self.v).max(0.0);
-                let power = if p.n.fract() == 0.0 && p.n <= 64.0 {
-                    base.powi(p.n as i32)
-                } else {
-                    base.powf(p.n)
-                };
-                (p.i_p * p.k_d * n_dot_l, p.i_p * p.k_s * power)
-            };
-        (rgb * (ambient + diffuse) + Vec3::splat(specular)).clamp(Vec3::ZERO, Vec3::ONE)
     }
 }
 
@@ -616,17 +575,7 @@ pub fn render(
         .collect();
     let clear = clearance(&visible, blocks.counts);
     let (group_max, groups) = blocks.group_max();
-    let lookup = |s: f32| -> Vec4 {
-        if s.is_nan() {
-            return Vec4::ZERO;
-        }
-        // x ∈ [0, n − 1]; at x = n − 1 the fraction is 0 and the repeated entry has no
-        // weight, which is the reference's value there.
-        let x = s.clamp(0.0, 1.0) * table_scale;
-        let i = x as i32;
-        let (lo, hi) = (table[i as usize], table[i as usize + 1]);
-        lo.lerp(hi, x - i as f32)
-    };
+    let lookup = |s: f32| table_lookup(&table, table_scale, s);
     let inv_spacing = spacing.recip();
     let central = settings.gradient.estimator == crate::gradient::Estimator::Central
         && settings.gradient.filter == Filter::Trilinear;
@@ -694,7 +643,7 @@ pub fn render(
         let (t_entry, t_exit) = if settings.clip.is_none() {
             (t_entry, t_exit)
         } else {
-            match settings.clip.interval(grid, &ray, t_entry, t_exit) {
+            match settings.clip.interval(grid, &ray, (t_entry, t_exit), 0.0) {
                 None => return (settings.background, 0),
                 Some(c) if c.through_plane && settings.clip.cap => {
                     let offset = settings
@@ -816,7 +765,8 @@ pub fn render(
             _ => {
                 let mut acc = Accumulator::default();
                 let mut guard_hit = false;
-                let mut lit: Option<Lit> = None;
+                // The ray's unit light and eye directions, once it meets a lit sample.
+                let mut lit: Option<(Vec3, Vec3)> = None;
                 let mut i = 0;
                 while i < n {
                     let pv = entry_v + dir_v * start(i);
@@ -855,11 +805,12 @@ pub fn render(
                         if let Some(sh) = &settings.shading {
                             match normal(grad(pv, at), delta0) {
                                 Some(nrm) => {
-                                    let lit = lit.get_or_insert_with(|| {
+                                    let (l, e) = *lit.get_or_insert_with(|| {
                                         let to_eye = -ray.dir;
-                                        Lit::new(&sh.phong, sh.light.to_light(to_eye), to_eye)
+                                        let l = sh.light.to_light(to_eye);
+                                        (l.normalize_or_zero(), to_eye.normalize_or_zero())
                                     });
-                                    c = lit.shade(c / v.w, nrm) * v.w;
+                                    c = sh.phong.shade_unit(c / v.w, nrm, l, e) * v.w;
                                 }
                                 None if settings.gradient_guard => {}
                                 None => {
@@ -915,20 +866,11 @@ mod tests {
         #[test]
         fn clearance_is_the_chessboard_distance(
             counts in prop::array::uniform3(1usize..7),
-            seed in any::<u64>(),
-            density in 0.0f64..0.3,
+            cells in prop::collection::vec(prop::bool::weighted(0.15), 216),
         ) {
             let len = counts.iter().product::<usize>();
-            let mut state = seed | 1;
-            let visible: Vec<bool> = (0..len)
-                .map(|_| {
-                    state ^= state << 13;
-                    state ^= state >> 7;
-                    state ^= state << 17;
-                    (state % 1000) as f64 / 1000.0 < density
-                })
-                .collect();
-            let d = clearance(&visible, counts);
+            let visible = &cells[..len];
+            let d = clearance(visible, counts);
             let xyz = |n: usize| {
                 [n % counts[0], (n / counts[0]) % counts[1], n / (counts[0] * counts[1])]
             };

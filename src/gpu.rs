@@ -744,10 +744,13 @@ impl<'g> SliceRenderer<'g> {
         bytes.extend_from_slice(bytemuck::cast_slice(&uints));
         bytes.extend_from_slice(bytemuck::cast_slice(&[self.table_length, 0.0, 0.0, 0.0]));
         // Clipping: fragments outside the crop box or the kept half-space are discarded.
-        let (crop_lo, crop_hi) = settings
-            .clip
-            .crop
-            .map_or((Vec3::ZERO, Vec3::ZERO), |c| c.world(grid));
+        // The crop box grown by the face margin, as the proxy polygons are (and as the CPU's
+        // plane sampling grows it): a slice exactly on a crop face is kept.
+        let margin = Vec3::splat(crate::slicing::FACE_MARGIN * grid.delta0());
+        let (crop_lo, crop_hi) = settings.clip.crop.map_or((Vec3::ZERO, Vec3::ZERO), |c| {
+            let (lo, hi) = c.world(grid);
+            (lo - margin, hi + margin)
+        });
         let plane = settings.clip.plane;
         let n = plane.map_or(Vec3::ZERO, |p| p.normal);
         bytes.extend_from_slice(bytemuck::cast_slice(&[

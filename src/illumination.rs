@@ -70,6 +70,33 @@ impl Phong {
         let t = self.terms(normal, to_light, to_eye);
         (rgb * (t.ambient + t.diffuse) + Vec3::splat(t.specular)).clamp(Vec3::ZERO, Vec3::ONE)
     }
+
+    /// [`Phong::shade`] for directions already normalised — `normal` unit, `to_light` and
+    /// `to_eye` unit or zero (none) — as the fast path calls it once per sample with the
+    /// ray's directions normalised once; a whole-number shininess up to 64 is raised by
+    /// multiplication. Agrees with `shade` to 1e-5 (tested).
+    pub fn shade_unit(&self, rgb: Vec3, normal: Vec3, to_light: Vec3, to_eye: Vec3) -> Vec3 {
+        let ambient = self.i_a * self.k_d;
+        let n = if self.two_sided && normal.dot(to_eye) < 0.0 {
+            -normal
+        } else {
+            normal
+        };
+        let n_dot_l = n.dot(to_light);
+        let (diffuse, specular) = if n_dot_l <= 0.0 || to_eye == Vec3::ZERO {
+            (0.0, 0.0)
+        } else {
+            let r = 2.0 * n_dot_l * n - to_light;
+            let base = r.dot(to_eye).max(0.0);
+            let power = if self.n.fract() == 0.0 && self.n <= 64.0 {
+                base.powi(self.n as i32)
+            } else {
+                base.powf(self.n)
+            };
+            (self.i_p * self.k_d * n_dot_l, self.i_p * self.k_s * power)
+        };
+        (rgb * (ambient + diffuse) + Vec3::splat(specular)).clamp(Vec3::ZERO, Vec3::ONE)
+    }
 }
 
 // ANCHOR: phong_terms
@@ -148,6 +175,28 @@ impl Light {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::labs::{direction, phong};
+    use proptest::prelude::*;
+
+    proptest! {
+        /// The fast path's `shade_unit` is `shade` for unit directions (tolerance 1e-5: powi
+        /// against powf, and one normalisation fewer), a zero light or eye included.
+        #[test]
+        fn shade_unit_is_shade(
+            p in phong(),
+            n in direction(),
+            l in direction(),
+            v in direction(),
+            rgb in prop::array::uniform3(0.0f32..=1.0),
+            none in 0u8..4,
+        ) {
+            let (n, rgb) = (n.normalize(), Vec3::from_array(rgb));
+            let l = if none == 1 { Vec3::ZERO } else { l.normalize() };
+            let v = if none == 2 { Vec3::ZERO } else { v.normalize() };
+            let (a, b) = (p.shade(rgb, n, l, v), p.shade_unit(rgb, n, l, v));
+            prop_assert!((a - b).abs().max_element() < 1e-5, "{a} vs {b}");
+        }
+    }
 
     #[test]
     fn headlight_on_a_facing_surface_is_full_diffuse() {

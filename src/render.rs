@@ -551,7 +551,7 @@ pub fn cast_ray(
     let (t_entry, t_exit, cap) = if settings.clip.is_none() {
         (t_entry, t_exit, false)
     } else {
-        match settings.clip.interval(grid, ray, t_entry, t_exit) {
+        match settings.clip.interval(grid, ray, (t_entry, t_exit), grow.x) {
             Some(c) => (c.t_entry, c.t_exit, c.through_plane && settings.clip.cap),
             None => {
                 return RayResult {
@@ -818,7 +818,7 @@ pub fn probe_ray(
     let Some((t_entry, t_exit)) = ray.box_interval(lo, hi) else {
         return Vec::new();
     };
-    let Some(kept) = settings.clip.interval(grid, ray, t_entry, t_exit) else {
+    let Some(kept) = settings.clip.interval(grid, ray, (t_entry, t_exit), 0.0) else {
         return Vec::new();
     };
     let (t_entry, t_exit) = (kept.t_entry, kept.t_exit);

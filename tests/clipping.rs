@@ -366,49 +366,58 @@ fn cpu_and_gpu_clip_the_same_pixels() {
         cap: false,
     };
     let slices = 90;
-    let settings = |clip: Clip| SliceSettings {
-        slicing: Slicing::ViewAligned,
-        slices,
-        filter: Filter::Trilinear,
-        classification: Classification::Post,
-        order: Order::FrontToBack,
-        background: Vec3::new(0.1, 0.1, 0.2),
-        target: Target::Float,
-        clip,
-    };
-    let cpu = |clip: Clip| {
-        let s = RenderSettings {
+    // Both slicers share the fragment shader's discard: the 3-D (view-aligned) and the 2-D
+    // (axis-aligned stacks) one.
+    for slicing in [Slicing::ViewAligned, Slicing::AxisAligned] {
+        let settings = |clip: Clip| SliceSettings {
+            slicing,
+            slices,
+            filter: Filter::Trilinear,
+            classification: Classification::Post,
+            order: Order::FrontToBack,
             background: Vec3::new(0.1, 0.1, 0.2),
-            early_termination: 1.0,
-            planes: Some(SlicePlanes::new(
-                Slicing::ViewAligned,
-                &cam,
-                g.box_max(),
-                g.dims(),
-                slices,
-            )),
+            target: Target::Float,
             clip,
-            ..RenderSettings::default()
         };
-        draw(&field, &lut, &cam, &s)
-    };
-    let (gpu_img, _) = render_slices(&gpu, &field, &lut, &cam, &settings(clip)).unwrap();
-    let cpu_img = cpu(clip);
-    let mut d: Vec<f32> = gpu_img
-        .pixels
-        .iter()
-        .zip(&cpu_img.pixels)
-        .flat_map(|(a, b)| (*a - *b).abs().to_array())
-        .map(|v| v * 255.0)
-        .collect();
-    let mean = d.iter().sum::<f32>() / d.len() as f32;
-    d.sort_by(f32::total_cmp);
-    let p99 = d[d.len() * 99 / 100];
-    println!("clipped, GPU vs CPU planes: mean {mean:.3}/255, p99 {p99:.3}/255");
-    assert!(mean <= 0.25 && p99 <= 1.5, "mean {mean}, p99 {p99}");
-    let unclipped = cpu(Clip::default());
-    assert!(
-        max_diff(&unclipped, &cpu_img) > 0.1,
-        "the clip must change the image"
-    );
+        let cpu = |clip: Clip| {
+            let s = RenderSettings {
+                background: Vec3::new(0.1, 0.1, 0.2),
+                early_termination: 1.0,
+                planes: Some(SlicePlanes::new(
+                    slicing,
+                    &cam,
+                    g.box_max(),
+                    g.dims(),
+                    slices,
+                )),
+                clip,
+                ..RenderSettings::default()
+            };
+            draw(&field, &lut, &cam, &s)
+        };
+        let (gpu_img, _) = render_slices(&gpu, &field, &lut, &cam, &settings(clip)).unwrap();
+        let cpu_img = cpu(clip);
+        let mut d: Vec<f32> = gpu_img
+            .pixels
+            .iter()
+            .zip(&cpu_img.pixels)
+            .flat_map(|(a, b)| (*a - *b).abs().to_array())
+            .map(|v| v * 255.0)
+            .collect();
+        let mean = d.iter().sum::<f32>() / d.len() as f32;
+        d.sort_by(f32::total_cmp);
+        let p99 = d[d.len() * 99 / 100];
+        println!(
+            "{slicing:?}, clipped, GPU vs CPU planes: mean {mean:.3}/255, p99 {p99:.3}/255"
+        );
+        assert!(
+            mean <= 0.25 && p99 <= 1.5,
+            "{slicing:?}: mean {mean}, p99 {p99}"
+        );
+        let unclipped = cpu(Clip::default());
+        assert!(
+            max_diff(&unclipped, &cpu_img) > 0.1,
+            "{slicing:?}: the clip must change the image"
+        );
+    }
 }
