@@ -1181,6 +1181,12 @@ pub fn render_with(
 
 // ---- Export ---------------------------------------------------------------------------------
 
+/// The build profile every exported lab crate gets: the settings of dvrlab's own
+/// `[profile.dev]` (a test checks they agree), so a lab sharing the project's target directory
+/// reuses its build of dvrlab instead of compiling a second copy.
+const DEV_PROFILE: &str = "[profile.dev]\nopt-level = 1\ndebug = \"line-tables-only\"\n\n\
+                           [profile.dev.package.\"*\"]\ndebug = false\n";
+
 /// Writes one standalone student crate per lab under `dir/<crate_name>/` and returns their
 /// folders. Each depends on the dvrlab crate at `dvrlab` (a path) with its lock file, so it
 /// builds offline from the cargo cache; its `.cargo/config.toml` points its target directory
@@ -1205,10 +1211,13 @@ pub fn export(
             "[package]\nname = \"{name}\"\nversion = \"0.1.0\"\nedition = \"2024\"\npublish = false\n\n\
              [dependencies]\ndvrlab = {{ path = {path:?}, default-features = false }}\nglam = \"0.34\"\nanyhow = \"1\"\n\n\
              [features]\n# `cargo run --features viewer` opens the viewer with your stage swapped in.\nviewer = [\"dvrlab/viewer\"]\n\n\
-             [profile.dev]\n# The checks and the render run real volumes: unoptimised they would take minutes.\nopt-level = 1\n\n\
+             # The checks and the render run real volumes: unoptimised they would take minutes.\n\
+             # The same profile as dvrlab's own, so a shared target directory shares its build.\n\
+             {profile}\n\
              # A standalone crate, not a member of any workspace around it.\n[workspace]\n",
             name = lab.crate_name,
             path = dvrlab.display().to_string(),
+            profile = DEV_PROFILE,
         );
         std::fs::write(root.join("Cargo.toml"), manifest)?;
         if let Some(lock) = &lock {
@@ -1328,4 +1337,38 @@ pub fn run_lab(number: u32, stages: Stages) -> anyhow::Result<()> {
     image.save_with_format(&out, image::ImageFormat::Png)?;
     println!("wrote {out}: your stage beside the crate's, PSNR {psnr:.1} dB");
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::DEV_PROFILE;
+
+    /// The settings lines (comments and blank lines dropped) of `toml`'s sections whose
+    /// header starts with `[profile.dev`.
+    fn dev_profile_settings(toml: &str) -> Vec<&str> {
+        let mut inside = false;
+        let mut lines = Vec::new();
+        for line in toml.lines().map(str::trim) {
+            if line.starts_with('[') {
+                inside = line.starts_with("[profile.dev");
+            }
+            if inside && !line.is_empty() && !line.starts_with('#') {
+                lines.push(line);
+            }
+        }
+        lines
+    }
+
+    #[test]
+    fn exported_labs_build_with_the_projects_dev_profile() {
+        let project = include_str!("../Cargo.toml");
+        assert_eq!(
+            dev_profile_settings(DEV_PROFILE),
+            dev_profile_settings(project)
+        );
+        assert!(
+            !dev_profile_settings(project).is_empty(),
+            "Cargo.toml has a [profile.dev]"
+        );
+    }
 }
