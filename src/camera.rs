@@ -116,32 +116,42 @@ pub struct Ray {
 
 impl Ray {
     /// The parameter interval [t_entry, t_exit] inside the box [lo, hi] with t_entry ≥ 0, or
-    /// `None` if the ray misses. A ray parallel to a face and lying on it (within 1e-5 of the
-    /// box's size) is inside; the slab test never divides by a zero direction component, so
-    /// it makes no NaN.
+    /// `None` if the ray misses: [`slab_interval`] from t = 0 on.
     pub fn box_interval(&self, lo: Vec3, hi: Vec3) -> Option<(f32, f32)> {
-        let mut t0 = 0.0f32;
-        let mut t1 = f32::INFINITY;
-        for a in 0..3 {
-            let (o, d) = (self.origin[a], self.dir[a]);
-            if d == 0.0 {
-                // Parallel to this slab: inside if on or between its faces, with a tolerance
-                // of 1e-5 of the box's size so that an origin rounded off a face still counts.
-                let tol = 1e-5 * (hi[a] - lo[a]).abs().max(1.0);
-                if o < lo[a] - tol || o > hi[a] + tol {
-                    return None;
-                }
-                continue;
-            }
-            let (mut ta, mut tb) = ((lo[a] - o) / d, (hi[a] - o) / d);
-            if ta > tb {
-                std::mem::swap(&mut ta, &mut tb);
-            }
-            t0 = t0.max(ta);
-            t1 = t1.min(tb);
-        }
-        (t0 <= t1).then_some((t0, t1))
+        slab_interval(self, lo, hi, 0.0, f32::INFINITY)
     }
+}
+
+/// The part of `ray`'s interval [`t0`, `t1`] inside the axis-aligned box [`lo`, `hi`], by the
+/// slab test, or `None` where nothing is left: each axis keeps the t between the ray's
+/// crossings of its two faces, and the interval is what all three keep. The volume's box and
+/// the crop box are clipped by it (the bonus of lab 6). A ray parallel to a face and lying
+/// on it (within 1e-5 of the box's size) is inside; the test never divides by a zero
+/// direction component, so it makes no NaN.
+pub fn slab_interval(ray: &Ray, lo: Vec3, hi: Vec3, t0: f32, t1: f32) -> Option<(f32, f32)> {
+    // ANCHOR: lab_crop
+    let (mut t0, mut t1) = (t0, t1);
+    for a in 0..3 {
+        let (o, d) = (ray.origin[a], ray.dir[a]);
+        if d == 0.0 {
+            // Parallel to this slab: inside if on or between its faces, with a tolerance of
+            // 1e-5 of the box's size so that an origin rounded off a face still counts.
+            let tol = 1e-5 * (hi[a] - lo[a]).abs().max(1.0);
+            if o < lo[a] - tol || o > hi[a] + tol {
+                return None;
+            }
+            continue;
+        }
+        // Where the ray crosses the two faces, nearer first.
+        let (mut ta, mut tb) = ((lo[a] - o) / d, (hi[a] - o) / d);
+        if ta > tb {
+            std::mem::swap(&mut ta, &mut tb);
+        }
+        t0 = t0.max(ta);
+        t1 = t1.min(tb);
+    }
+    (t0 <= t1).then_some((t0, t1))
+    // ANCHOR_END: lab_crop
 }
 
 /// A pinhole or parallel camera over an image of `width`×`height` pixels.

@@ -10,7 +10,7 @@
 //! clipping plane first meets the cut face, painted opaque with the transfer function's
 //! colour of s there, so a cut through an opaque region reads as a slice of the data.
 
-use crate::camera::Ray;
+use crate::camera::{Ray, slab_interval};
 use crate::volume::Grid;
 use glam::Vec3;
 use thiserror::Error;
@@ -183,8 +183,7 @@ impl Clip {
         if let Some(crop) = &self.crop {
             let (lo, hi) = crop.world(grid);
             let (lo, hi) = (lo - Vec3::splat(margin), hi + Vec3::splat(margin));
-            let (c0, c1) = ray.box_interval(lo, hi)?;
-            (t0, t1) = (t0.max(c0), t1.min(c1));
+            (t0, t1) = slab_interval(ray, lo, hi, t0, t1)?;
         }
         let mut through_plane = false;
         if let Some(plane) = &self.plane {

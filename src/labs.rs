@@ -1,13 +1,15 @@
 //! The course labs (book chapter per lesson, "Lab"): for each of lessons 1–6 the student
 //! implements the stage's core function — the Riemann sum, the TF lookup, trilinear
 //! interpolation, central differences with the zero guard, Phong's terms, the front-to-back
-//! step — behind a trait, and the checks here run the laws the crate's own implementation is
-//! tested with against it ([`Reference`] is the crate's). [`LABS`] lists them; `dvrlab lab
+//! step, and as lesson 6's bonus the crop box's slab test — behind a trait, and the checks
+//! here run the laws the crate's own implementation is tested with against it
+//! ([`Reference`] is the crate's). [`LABS`] lists them; `dvrlab lab
 //! export DIR` writes a standalone student crate per lab ([`export`]); [`render_with`] draws
 //! a volume with any student's stages swapped in (the lab's `cargo run`, and the viewer).
 
-use crate::camera::Camera;
+use crate::camera::{self, Camera, Ray};
 use crate::classification::{Classify, Lut, lut_lookup};
+use crate::clipping::CropBox;
 use crate::compositing::{self, Accumulator, back_to_front, opacity_correction};
 use crate::gradient;
 use crate::illumination::{Phong, PhongTerms, phong_terms};
@@ -74,6 +76,21 @@ pub trait FrontToBack {
     fn front_to_back(&self, acc: &mut Accumulator, c: Vec3, alpha: f32);
 }
 
+/// Lab 6's bonus: the crop box in the ray caster.
+pub trait CropRay {
+    /// The part of `ray`'s interval [`t0`, `t1`] inside the axis-aligned box [`lo`, `hi`]
+    /// (world), by the slab test, or `None` where nothing is left; a ray parallel to a face
+    /// and lying on it is inside, and no input makes a NaN.
+    fn crop_interval(
+        &self,
+        ray: &Ray,
+        lo: Vec3,
+        hi: Vec3,
+        t0: f32,
+        t1: f32,
+    ) -> Option<(f32, f32)>;
+}
+
 /// The crate's own implementation of every stage (the labs' solutions).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Reference;
@@ -117,6 +134,19 @@ impl PhongShading for Reference {
 impl FrontToBack for Reference {
     fn front_to_back(&self, acc: &mut Accumulator, c: Vec3, alpha: f32) {
         compositing::front_to_back(acc, c, alpha);
+    }
+}
+
+impl CropRay for Reference {
+    fn crop_interval(
+        &self,
+        ray: &Ray,
+        lo: Vec3,
+        hi: Vec3,
+        t0: f32,
+        t1: f32,
+    ) -> Option<(f32, f32)> {
+        camera::slab_interval(ray, lo, hi, t0, t1)
     }
 }
 
@@ -813,13 +843,160 @@ pub fn compositing_properties() -> Vec<Property<dyn FrontToBack>> {
     ]
 }
 
+// ---- Lab 6's bonus ---------------------------------------------------------------------------
+
+/// A ray, a box and an interval: origins in [−4, 4]³, boxes with corners in [−2, 2]³ and
+/// sides in [0.1, 3], t₀ ∈ [0, 3] and t₁ up to 10 further. Rays aim at a point of the box, so
+/// most cross it; one in two then has one or two direction components zeroed (rays parallel
+/// to faces, which mostly miss).
+fn crop_case() -> impl Strategy<Value = (Ray, Vec3, Vec3, f32, f32)> {
+    (
+        prop::array::uniform3(-4.0f32..4.0),
+        prop::array::uniform3(0.0f32..1.0),
+        0u8..12,
+        prop::array::uniform3(-2.0f32..2.0),
+        prop::array::uniform3(0.1f32..3.0),
+        0.0f32..3.0,
+        0.0f32..10.0,
+    )
+        .prop_map(|(o, aim, mask, lo, size, t0, len)| {
+            let (o, lo, size) = (
+                Vec3::from_array(o),
+                Vec3::from_array(lo),
+                Vec3::from_array(size),
+            );
+            let mut d = lo + size * Vec3::from_array(aim) - o;
+            for a in 0..3 {
+                // Masks 1..=6 zero the components whose bit is set (never all three).
+                if (1..=6).contains(&mask) && mask & (1 << a) != 0 {
+                    d[a] = 0.0;
+                }
+            }
+            let ray = Ray {
+                origin: o,
+                dir: d.try_normalize().unwrap_or(Vec3::X),
+            };
+            (ray, lo, lo + size, t0, t0 + len)
+        })
+}
+
+/// Lab 6's bonus properties.
+pub fn crop_properties() -> Vec<Property<dyn CropRay>> {
+    vec![
+        Property {
+            name: "keeps_exactly_the_points_inside",
+            law: "along the ray, every point of [t0, t1] inside the box is kept and every point outside is cut (65 points per ray, 1e-3 from the faces)",
+            hint: "per axis the ray crosses two faces; the nearer crossing is the one at lo only when the direction is positive. Keep the largest entry and the smallest exit over the three axes",
+            run: |imp| {
+                cases(crop_case(), |(ray, lo, hi, t0, t1)| {
+                    let kept = imp.crop_interval(&ray, lo, hi, t0, t1);
+                    let eps = 1e-3;
+                    for i in 0..=64 {
+                        let t = t0 + (t1 - t0) * i as f32 / 64.0;
+                        let p = ray.origin + ray.dir * t;
+                        let inside =
+                            (p - lo).min_element() > eps && (hi - p).min_element() > eps;
+                        let outside =
+                            (lo - p).max_element() > eps || (p - hi).max_element() > eps;
+                        let is_kept = kept.is_some_and(|(a, b)| a <= t && t <= b);
+                        prop_assert!(
+                            !inside || is_kept,
+                            "t = {t} at {p} is inside [{lo}, {hi}] but {kept:?} cuts it"
+                        );
+                        prop_assert!(
+                            !outside || !is_kept,
+                            "t = {t} at {p} is outside [{lo}, {hi}] but {kept:?} keeps it"
+                        );
+                    }
+                    Ok(())
+                })
+            },
+        },
+        Property {
+            name: "stays_within_the_ray_interval",
+            law: "what is kept is a non-empty part of [t0, t1]: t0 <= a <= b <= t1, never NaN",
+            hint: "start from the t0 and t1 you are given (the volume's interval), not from 0 and infinity, and answer None when nothing is left",
+            run: |imp| {
+                cases(crop_case(), |(ray, lo, hi, t0, t1)| {
+                    if let Some((a, b)) = imp.crop_interval(&ray, lo, hi, t0, t1) {
+                        prop_assert!(
+                            t0 <= a && a <= b && b <= t1,
+                            "[{t0}, {t1}] became [{a}, {b}]"
+                        );
+                    }
+                    Ok(())
+                })
+            },
+        },
+        Property {
+            name: "a_box_around_the_interval_changes_nothing",
+            law: "a crop box holding the whole of [t0, t1] gives back exactly (t0, t1): a crop box as large as the volume changes nothing",
+            hint: "only ever shrink the interval (the larger of two entries, the smaller of two exits), so a box with every crossing outside [t0, t1] leaves it as it is",
+            run: |imp| {
+                cases(
+                    (crop_case(), prop::array::uniform3(0.0f32..1.0)),
+                    |((ray, _, _, t0, t1), margin)| {
+                        let (p0, p1) = (ray.origin + ray.dir * t0, ray.origin + ray.dir * t1);
+                        let margin = Vec3::from_array(margin) + Vec3::splat(0.01);
+                        let (lo, hi) = (p0.min(p1) - margin, p0.max(p1) + margin);
+                        let kept = imp.crop_interval(&ray, lo, hi, t0, t1);
+                        prop_assert_eq!(kept, Some((t0, t1)));
+                        Ok(())
+                    },
+                )
+            },
+        },
+        Property {
+            name: "rays_along_a_face_are_inside",
+            law: "a ray parallel to an axis and lying on a face of the box (or between its faces) keeps the part that crosses the box, with no NaN",
+            hint: "a zero direction component never crosses that axis's faces: dividing by it gives ±infinity or NaN; test the origin against the two faces instead",
+            run: |imp| {
+                cases(
+                    (
+                        0usize..3,
+                        any::<bool>(),
+                        prop::array::uniform3(-1.0f32..1.0),
+                        any::<bool>(),
+                    ),
+                    |(axis, backwards, o, on_face)| {
+                        // The unit box, a ray along `axis` from 2 units before it.
+                        let (lo, hi) = (Vec3::ZERO, Vec3::ONE);
+                        let mut origin = (Vec3::from_array(o) + Vec3::ONE) * 0.5;
+                        let b = (axis + 1) % 3;
+                        if on_face {
+                            origin[b] = if backwards { 1.0 } else { 0.0 };
+                        }
+                        let mut dir = Vec3::ZERO;
+                        dir[axis] = if backwards { -1.0 } else { 1.0 };
+                        origin[axis] = if backwards { 3.0 } else { -2.0 };
+                        let ray = Ray { origin, dir };
+                        let kept = imp.crop_interval(&ray, lo, hi, 0.0, 10.0);
+                        let Some((a, c)) = kept else {
+                            return Err(TestCaseError::fail(format!(
+                                "the ray from {origin} along {dir} crosses the box but was cut"
+                            )));
+                        };
+                        prop_assert!(
+                            (a - 2.0).abs() < 1e-5 && (c - 3.0).abs() < 1e-5,
+                            "from {origin} along {dir}: [{a}, {c}], not [2, 3]"
+                        );
+                        Ok(())
+                    },
+                )
+            },
+        },
+    ]
+}
+
 // ---- The registry ---------------------------------------------------------------------------
 
 /// One lab.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Lab {
-    /// Lab number = its lesson's number.
+    /// Lab number = its lesson's number (a bonus lab shares its lesson's).
     pub number: u32,
+    /// A bonus exercise beside the lesson's main lab.
+    pub bonus: bool,
     /// The student crate's name.
     pub crate_name: &'static str,
     /// Title.
@@ -837,12 +1014,31 @@ pub struct Lab {
     pub source: (&'static str, &'static str),
     /// The field of [`Stages`] the student's implementation fills.
     pub stage: &'static str,
+    /// The function of this module listing the lab's properties (what its tests call).
+    pub checks: &'static str,
+}
+
+impl Lab {
+    /// "6", or "6 (bonus)".
+    pub fn label(&self) -> String {
+        if self.bonus {
+            format!("{} (bonus)", self.number)
+        } else {
+            self.number.to_string()
+        }
+    }
+
+    /// The stem of the PNG its `cargo run` writes: `lab03`, or `lab06b` for a bonus.
+    pub fn image_stem(&self) -> &'static str {
+        self.crate_name.split('_').next().unwrap_or(self.crate_name)
+    }
 }
 
 /// Every lab, in the lecture's order.
-pub const LABS: [Lab; 6] = [
+pub const LABS: [Lab; 7] = [
     Lab {
         number: 1,
+        bonus: false,
         crate_name: "lab01_riemann_sum",
         title: "The Riemann sum",
         task: "the Riemann sum of the emission-absorption integral: n equal segments, each sampled where the rule says, composed by I(s_i) = I(s_{i-1})·T_i + c_i from I(s_0) = I_0 (rule.segment_terms(k, q, dx) gives T_i and c_i; riemann_step(i, t, c) is one step)",
@@ -851,9 +1047,11 @@ pub const LABS: [Lab; 6] = [
         imports: "use dvrlab::integral::{Medium, Rule, riemann_step};",
         source: ("src/integral.rs", "lab_integrate"),
         stage: "integral",
+        checks: "integral_properties",
     },
     Lab {
         number: 2,
+        bonus: false,
         crate_name: "lab02_tf_lookup",
         title: "The transfer function's lookup table",
         task: "reading a lookup table of n entries at s = i/(n-1) as a filtered 1-D texture does: clamp s to [0, 1], interpolate linearly between the two entries around it, and return zero for NaN",
@@ -862,9 +1060,11 @@ pub const LABS: [Lab; 6] = [
         imports: "use glam::Vec4;",
         source: ("src/classification.rs", "lab_lookup"),
         stage: "lookup",
+        checks: "lookup_properties",
     },
     Lab {
         number: 3,
+        bonus: false,
         crate_name: "lab03_trilinear",
         title: "Trilinear interpolation",
         task: "trilinear interpolation in a cell as the lecture's seven linear interpolations: four along x, two along y, one along z (corner (dx, dy, dz) is c[dx + 2*dy + 4*dz]; lerp(a, b, t) is given)",
@@ -873,9 +1073,11 @@ pub const LABS: [Lab; 6] = [
         imports: "use dvrlab::reconstruction::lerp;\nuse glam::Vec3;",
         source: ("src/reconstruction.rs", "lab_trilinear"),
         stage: "trilinear",
+        checks: "trilinear_properties",
     },
     Lab {
         number: 4,
+        bonus: false,
         crate_name: "lab04_normals",
         title: "Normals by central differences, with the zero-gradient guard",
         task: "the normal N = grad s / |grad s| by central differences (s(p + h) - s(p - h)) / 2h along x, y and z, and None where |grad s|·delta0 <= ZERO_GRADIENT: a zero gradient has no normal",
@@ -884,9 +1086,11 @@ pub const LABS: [Lab; 6] = [
         imports: "use dvrlab::gradient::ZERO_GRADIENT;\nuse glam::Vec3;",
         source: ("src/gradient.rs", "lab_normal"),
         stage: "normal",
+        checks: "normal_properties",
     },
     Lab {
         number: 5,
+        bonus: false,
         crate_name: "lab05_phong",
         title: "Phong illumination",
         task: "Phong's three terms: ambient I_a·k_d, diffuse I_p·k_d·(N·L) and specular I_p·k_s·(R·V)^n, with N, L and V normalised (a zero vector gives ambient only), N flipped toward the eye when two-sided, and nothing but ambient when N·L <= 0",
@@ -895,9 +1099,11 @@ pub const LABS: [Lab; 6] = [
         imports: "use dvrlab::illumination::{Phong, PhongTerms};\nuse glam::Vec3;",
         source: ("src/illumination.rs", "lab_phong"),
         stage: "phong",
+        checks: "phong_properties",
     },
     Lab {
         number: 6,
+        bonus: false,
         crate_name: "lab06_front_to_back",
         title: "The front-to-back compositing step",
         task: "one front-to-back step: C <- C + (1 - A)·c and A <- A + (1 - A)·alpha, for a segment with associated colour c = alpha·rgb",
@@ -906,41 +1112,57 @@ pub const LABS: [Lab; 6] = [
         imports: "use dvrlab::compositing::Accumulator;\nuse glam::Vec3;",
         source: ("src/compositing.rs", "lab_front_to_back"),
         stage: "compositing",
+        checks: "compositing_properties",
+    },
+    Lab {
+        number: 6,
+        bonus: true,
+        crate_name: "lab06b_crop_box",
+        title: "The crop box in the ray caster",
+        task: "the crop box's slab test: the part of the ray's interval [t0, t1] inside the box [lo, hi], per axis between the ray's crossings (lo - o)/d and (hi - o)/d of the two faces (nearer first), the largest entry and the smallest exit over the three axes, None when nothing is left; a zero direction component crosses no face (the origin is inside that slab or the ray misses)",
+        trait_path: "dvrlab::labs::CropRay",
+        signature: "fn crop_interval(\n        &self,\n        ray: &Ray,\n        lo: Vec3,\n        hi: Vec3,\n        t0: f32,\n        t1: f32,\n    ) -> Option<(f32, f32)>",
+        imports: "use dvrlab::camera::Ray;\nuse glam::Vec3;",
+        source: ("src/camera.rs", "lab_crop"),
+        stage: "crop",
+        checks: "crop_properties",
     },
 ];
 
-/// The lab numbered `number`.
-pub fn lab(number: u32) -> Option<&'static Lab> {
-    LABS.iter().find(|l| l.number == number)
+/// The lab whose crate is called `crate_name`.
+pub fn lab(crate_name: &str) -> Option<&'static Lab> {
+    LABS.iter().find(|l| l.crate_name == crate_name)
 }
 
-/// The names, laws and hints of lab `number`'s properties.
-pub fn property_names(number: u32) -> Vec<(&'static str, &'static str, &'static str)> {
+/// The names, laws and hints of `lab`'s properties (its [`Lab::checks`] list).
+pub fn property_names(lab: &Lab) -> Vec<(&'static str, &'static str, &'static str)> {
     fn names<T: ?Sized>(
         p: Vec<Property<T>>,
     ) -> Vec<(&'static str, &'static str, &'static str)> {
         p.iter().map(|p| (p.name, p.law, p.hint)).collect()
     }
-    match number {
-        1 => names(integral_properties()),
-        2 => names(lookup_properties()),
-        3 => names(trilinear_properties()),
-        4 => names(normal_properties()),
-        5 => names(phong_properties()),
-        6 => names(compositing_properties()),
+    match lab.checks {
+        "integral_properties" => names(integral_properties()),
+        "lookup_properties" => names(lookup_properties()),
+        "trilinear_properties" => names(trilinear_properties()),
+        "normal_properties" => names(normal_properties()),
+        "phong_properties" => names(phong_properties()),
+        "compositing_properties" => names(compositing_properties()),
+        "crop_properties" => names(crop_properties()),
         _ => Vec::new(),
     }
 }
 
 /// The crate's sources, compiled in, so an export needs no checkout (the solutions are these
 /// files' anchored bodies).
-const SOURCES: [(&str, &str); 6] = [
+const SOURCES: [(&str, &str); 7] = [
     ("src/integral.rs", include_str!("integral.rs")),
     ("src/classification.rs", include_str!("classification.rs")),
     ("src/reconstruction.rs", include_str!("reconstruction.rs")),
     ("src/gradient.rs", include_str!("gradient.rs")),
     ("src/illumination.rs", include_str!("illumination.rs")),
     ("src/compositing.rs", include_str!("compositing.rs")),
+    ("src/camera.rs", include_str!("camera.rs")),
 ];
 
 /// The lines between `// ANCHOR: name` and `// ANCHOR_END: name` of a compiled source,
@@ -986,6 +1208,8 @@ pub struct Stages {
     pub phong: Option<Arc<dyn PhongShading + Send + Sync>>,
     /// Lab 6: compositing.
     pub compositing: Option<Arc<dyn FrontToBack + Send + Sync>>,
+    /// Lab 6's bonus: the crop box (used where the view has one).
+    pub crop: Option<Arc<dyn CropRay + Send + Sync>>,
 }
 
 impl Stages {
@@ -999,6 +1223,7 @@ impl Stages {
             self.normal.is_some(),
             self.phong.is_some(),
             self.compositing.is_some(),
+            self.crop.is_some(),
         ];
         for (l, on) in LABS.iter().zip(on) {
             if on {
@@ -1019,6 +1244,8 @@ pub struct LabView {
     pub shaded: bool,
     /// Background I₀.
     pub background: Vec3,
+    /// A crop box (voxel indices): each ray's interval is clipped to it.
+    pub crop: Option<CropBox>,
 }
 
 /// A ray's classified samples as a medium for lab 1: k = −ln(1 − α)/Δ₀ and q = k·rgb[channel]
@@ -1086,6 +1313,21 @@ pub fn render_with(
             let ray = camera.ray(x, y);
             let Some((t0, t1)) = ray.box_interval(Vec3::ZERO, g.box_max()) else {
                 return view.background;
+            };
+            // The crop box clips the interval (lab 6's bonus).
+            let (t0, t1) = match &view.crop {
+                None => (t0, t1),
+                Some(crop) => {
+                    let (lo, hi) = crop.world(g);
+                    let kept = match &stages.crop {
+                        Some(c) => c.crop_interval(&ray, lo, hi, t0, t1),
+                        None => camera::slab_interval(&ray, lo, hi, t0, t1),
+                    };
+                    match kept {
+                        Some(t) => t,
+                        None => return view.background,
+                    }
+                }
             };
             // n = ⌈L/Δ⌉ equal segments, each sampled at its middle.
             let n = ((t1 - t0) / (view.step.max(crate::render::MIN_STEP) * delta0))
@@ -1229,14 +1471,14 @@ pub fn export(
         };
         std::fs::write(root.join(".cargo/config.toml"), config)?;
         // The student's stage.
-        let properties = property_names(lab.number);
+        let properties = property_names(lab);
         let hints: String = properties
             .iter()
             .map(|(name, _, hint)| format!("        // - {name}: {hint}\n"))
             .collect();
         let body = if solutions {
             let s = solution(lab)
-                .ok_or_else(|| anyhow::anyhow!("lab {}: no solution anchor", lab.number))?;
+                .ok_or_else(|| anyhow::anyhow!("{}: no solution anchor", lab.crate_name))?;
             s.lines()
                 .map(|l| {
                     if l.is_empty() {
@@ -1250,7 +1492,7 @@ pub fn export(
         } else {
             format!(
                 "        // Hints, one per check:\n{hints}        todo!(\"lab {}: {}\")",
-                lab.number,
+                lab.label(),
                 lab.title.to_lowercase()
             )
         };
@@ -1262,7 +1504,7 @@ pub fn export(
              #![allow(unused_imports, unused_variables)]\n\n{imports}\n\n\
              /// Your implementation of the stage.\npub struct Student;\n\n\
              impl {trait_path} for Student {{\n    {signature} {{\n{body}\n    }}\n}}\n",
-            n = lab.number,
+            n = lab.label(),
             title = lab.title,
             task = lab.task,
             imports = lab.imports,
@@ -1270,18 +1512,12 @@ pub fn export(
             signature = lab.signature,
         );
         std::fs::write(root.join("src/lib.rs"), lib)?;
-        let list = match lab.number {
-            1 => "integral_properties",
-            2 => "lookup_properties",
-            3 => "trilinear_properties",
-            4 => "normal_properties",
-            5 => "phong_properties",
-            _ => "compositing_properties",
-        };
+        let list = lab.checks;
         let mut tests = format!(
             "//! One test per law of lab {}: each prints \"passed\", or what failed and a hint.\n\n\
              use dvrlab::labs::{{expect, {list}}};\nuse {}::Student;\n",
-            lab.number, lab.crate_name
+            lab.label(),
+            lab.crate_name
         );
         for (name, law, _) in &properties {
             tests += &format!(
@@ -1291,12 +1527,12 @@ pub fn export(
         std::fs::write(root.join("tests/checks.rs"), tests)?;
         let main = format!(
             "//! Renders Marschner–Lobb 41³ with your stage swapped in, beside the crate's, into\n\
-             //! {name}.png (with `--features viewer` and a display, opens the viewer instead).\n\n\
+             //! {stem}.png (with `--features viewer` and a display, opens the viewer instead).\n\n\
              use std::sync::Arc;\n\n\
-             fn main() -> anyhow::Result<()> {{\n    let stages = dvrlab::labs::Stages {{\n        {stage}: Some(Arc::new({name}::Student)),\n        ..Default::default()\n    }};\n    dvrlab::labs::run_lab({n}, stages)\n}}\n",
+             fn main() -> anyhow::Result<()> {{\n    let stages = dvrlab::labs::Stages {{\n        {stage}: Some(Arc::new({name}::Student)),\n        ..Default::default()\n    }};\n    dvrlab::labs::run_lab({name:?}, stages)\n}}\n",
             name = lab.crate_name,
             stage = lab.stage,
-            n = lab.number,
+            stem = lab.image_stem(),
         );
         std::fs::write(root.join("src/main.rs"), main)?;
         out.push(root);
@@ -1304,10 +1540,20 @@ pub fn export(
     Ok(out)
 }
 
-/// A lab's `cargo run`: with the `viewer` feature and a display, the viewer with `stages`
-/// swapped in; otherwise Marschner–Lobb 41³ rendered with them beside the crate's own
-/// stages, written to `labNN.png` with the PSNR between the two printed.
-pub fn run_lab(number: u32, stages: Stages) -> anyhow::Result<()> {
+/// The crop box the crop lab's `cargo run` cuts Marschner–Lobb 41³ open with: the upper half
+/// (z > 20) removed, so the rings inside show on the cut face.
+pub const LAB_CROP: CropBox = CropBox {
+    lo: [0, 0, 0],
+    hi: [40, 40, 20],
+};
+
+/// A lab's `cargo run` (the lab's crate name says which): with the `viewer` feature and a
+/// display, the viewer with `stages` swapped in; otherwise Marschner–Lobb 41³ rendered with
+/// them beside the crate's own stages (shaded for labs 4 and 5, cut by [`LAB_CROP`] for the
+/// crop box), written to `labNN.png` ([`Lab::image_stem`]) with the PSNR between the two
+/// printed.
+pub fn run_lab(crate_name: &str, stages: Stages) -> anyhow::Result<()> {
+    let lab = lab(crate_name).ok_or_else(|| anyhow::anyhow!("no lab {crate_name:?}"))?;
     #[cfg(feature = "viewer")]
     {
         let has_display = std::env::var_os("DISPLAY").is_some()
@@ -1323,8 +1569,9 @@ pub fn run_lab(number: u32, stages: Stages) -> anyhow::Result<()> {
     let camera = Camera::default_view(field.grid(), 256, 256);
     let view = LabView {
         step: 0.5,
-        shaded: matches!(number, 4 | 5),
+        shaded: matches!(lab.number, 4 | 5) && !lab.bonus,
         background: Vec3::ZERO,
+        crop: (lab.stage == "crop").then_some(LAB_CROP),
     };
     let yours = render_with(&field, &lut, &camera, &view, &stages);
     let theirs = render_with(&field, &lut, &camera, &view, &Stages::default());
@@ -1333,7 +1580,7 @@ pub fn run_lab(number: u32, stages: Stages) -> anyhow::Result<()> {
         ("yours".into(), yours.to_rgb8()),
         ("the crate's".into(), theirs.to_rgb8()),
     ]);
-    let out = format!("lab{number:02}.png");
+    let out = format!("{}.png", lab.image_stem());
     image.save_with_format(&out, image::ImageFormat::Png)?;
     println!("wrote {out}: your stage beside the crate's, PSNR {psnr:.1} dB");
     Ok(())

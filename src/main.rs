@@ -65,7 +65,7 @@ enum Command {
         size: u32,
     },
     /// The course labs: `dvrlab lab export DIR` writes one student crate per lab (lessons
-    /// 1–6) whose stage is `todo!()`; inside, `cargo test` checks it and `cargo run` renders
+    /// 1–6, and lesson 6's bonus, the crop box) whose stage is `todo!()`; inside, `cargo test` checks it and `cargo run` renders
     /// with it.
     Lab {
         #[command(subcommand)]
@@ -1038,7 +1038,7 @@ fn run(cli: Cli) -> Result<()> {
             };
             let roots = dvrlab::labs::export(&dir, &dvrlab, target_dir.as_deref(), solutions)?;
             for (root, lab) in roots.iter().zip(dvrlab::labs::LABS) {
-                println!("lab {}: {} — {}", lab.number, root.display(), lab.title);
+                println!("lab {}: {} — {}", lab.label(), root.display(), lab.title);
             }
             eprintln!(
                 "wrote {} labs; in each: `cargo test` checks your stage, `cargo run` renders with it",

@@ -268,6 +268,7 @@ impl Worker {
                 step: s.step,
                 shaded: s.shading.is_some(),
                 background: s.background,
+                crop: s.clip.crop,
             };
             let image =
                 crate::labs::render_with(&pass.field, &pass.tf.lut, camera, &view, stages);

@@ -1,8 +1,10 @@
-//! The labs' checks are the crate's own property tests of lessons 1–6: they pass on the
+//! The labs' checks are the crate's own property tests of lessons 1–6 (and lesson 6's bonus,
+//! the crop box): they pass on the
 //! crate's implementation ([`Reference`]), and each fails on a plausible student mistake — so
 //! a check can fail as well as pass. The exported student crates are checked end to end by
 //! `.ci/run` (untouched: "not implemented"; filled with the solutions: all pass).
 
+use dvrlab::camera::Ray;
 use dvrlab::compositing::Accumulator;
 use dvrlab::illumination::{Phong, PhongTerms};
 use dvrlab::integral::{Medium, Rule};
@@ -27,6 +29,7 @@ fn the_crate_passes_every_lab() {
     all_pass(check_all(&normal_properties(), &Reference));
     all_pass(check_all(&phong_properties(), &Reference));
     all_pass(check_all(&compositing_properties(), &Reference));
+    all_pass(check_all(&crop_properties(), &Reference));
 }
 
 /// The check named `name` fails (not "not implemented") on `imp`.
@@ -112,6 +115,54 @@ impl FrontToBack for EarlyUpdate {
     }
 }
 
+/// Lab 6 bonus mistakes: the two crossings never ordered (a negative direction component
+/// enters at hi); the interval started from 0 and ∞ instead of the ray's; a ray parallel to a
+/// face taken for a miss.
+struct Unordered;
+impl CropRay for Unordered {
+    fn crop_interval(
+        &self,
+        r: &Ray,
+        lo: Vec3,
+        hi: Vec3,
+        t0: f32,
+        t1: f32,
+    ) -> Option<(f32, f32)> {
+        let (mut t0, mut t1) = (t0, t1);
+        for a in 0..3 {
+            if r.dir[a] != 0.0 {
+                t0 = t0.max((lo[a] - r.origin[a]) / r.dir[a]);
+                t1 = t1.min((hi[a] - r.origin[a]) / r.dir[a]);
+            } else if r.origin[a] < lo[a] || r.origin[a] > hi[a] {
+                return None;
+            }
+        }
+        (t0 <= t1).then_some((t0, t1))
+    }
+}
+struct FromZero;
+impl CropRay for FromZero {
+    fn crop_interval(&self, r: &Ray, lo: Vec3, hi: Vec3, _: f32, _: f32) -> Option<(f32, f32)> {
+        Reference.crop_interval(r, lo, hi, 0.0, f32::INFINITY)
+    }
+}
+struct ParallelMisses;
+impl CropRay for ParallelMisses {
+    fn crop_interval(
+        &self,
+        r: &Ray,
+        lo: Vec3,
+        hi: Vec3,
+        t0: f32,
+        t1: f32,
+    ) -> Option<(f32, f32)> {
+        if r.dir.to_array().contains(&0.0) {
+            return None;
+        }
+        Reference.crop_interval(r, lo, hi, t0, t1)
+    }
+}
+
 #[test]
 fn the_checks_catch_the_usual_mistakes() {
     fails(
@@ -141,6 +192,21 @@ fn the_checks_catch_the_usual_mistakes() {
         &EarlyUpdate,
         "equals_back_to_front",
     );
+    fails(
+        &crop_properties(),
+        &Unordered,
+        "keeps_exactly_the_points_inside",
+    );
+    fails(
+        &crop_properties(),
+        &FromZero,
+        "stays_within_the_ray_interval",
+    );
+    fails(
+        &crop_properties(),
+        &ParallelMisses,
+        "rays_along_a_face_are_inside",
+    );
 }
 
 /// A `todo!()` stage is reported as not implemented, not as a failure or a crash.
@@ -163,9 +229,9 @@ fn a_todo_stage_is_not_implemented() {
 #[test]
 fn solutions_and_the_labs_renderer() {
     for lab in &LABS {
-        let s = solution(lab).unwrap_or_else(|| panic!("lab {}: no solution", lab.number));
-        assert!(s.lines().count() >= 3, "lab {}: {s}", lab.number);
-        assert!(!property_names(lab.number).is_empty());
+        let s = solution(lab).unwrap_or_else(|| panic!("{}: no solution", lab.crate_name));
+        assert!(s.lines().count() >= 3, "{}: {s}", lab.crate_name);
+        assert!(!property_names(lab).is_empty(), "{}", lab.crate_name);
     }
     let field = dvrlab::synthetic::marschner_lobb_field(17);
     let lut = dvrlab::classification::preset("spectrum").unwrap().lut(256);
@@ -174,6 +240,7 @@ fn solutions_and_the_labs_renderer() {
         step: 0.5,
         shaded: true,
         background: Vec3::ZERO,
+        crop: None,
     };
     let reference = Stages {
         lookup: Some(Arc::new(Reference)),
@@ -209,6 +276,38 @@ fn solutions_and_the_labs_renderer() {
         ..Default::default()
     };
     assert_ne!(render_with(&field, &lut, &cam, &view, &broken), plain);
+    // The crop box: one as large as the volume changes nothing; a smaller one cuts, the same
+    // with the crate's stage passed in as with none, and a broken stage cuts differently.
+    let crop = |hi: [usize; 3]| LabView {
+        crop: Some(dvrlab::clipping::CropBox { lo: [0, 0, 0], hi }),
+        ..view
+    };
+    assert_eq!(
+        render_with(&field, &lut, &cam, &crop([16, 16, 16]), &Stages::default()),
+        plain
+    );
+    let cut = render_with(&field, &lut, &cam, &crop([16, 16, 8]), &Stages::default());
+    assert_ne!(cut, plain);
+    let with = |c: Arc<dyn CropRay + Send + Sync>| Stages {
+        crop: Some(c),
+        ..Default::default()
+    };
+    let cut_by_reference = render_with(
+        &field,
+        &lut,
+        &cam,
+        &crop([16, 16, 8]),
+        &with(Arc::new(Reference)),
+    );
+    assert_eq!(cut_by_reference, cut);
+    let cut_unordered = render_with(
+        &field,
+        &lut,
+        &cam,
+        &crop([16, 16, 8]),
+        &with(Arc::new(Unordered)),
+    );
+    assert_ne!(cut_unordered, cut);
 }
 
 /// `export` writes one crate per lab: manifest with the path dependency, the student's
@@ -224,7 +323,7 @@ fn export_writes_the_student_crates() {
         assert!(lib.contains("todo!("), "{lib}");
         assert!(lib.contains(lab.trait_path));
         let tests = std::fs::read_to_string(path.join("tests/checks.rs")).unwrap();
-        for (name, _, _) in property_names(lab.number) {
+        for (name, _, _) in property_names(lab) {
             assert!(tests.contains(&format!("fn {name}()")), "{name}");
         }
         let manifest = std::fs::read_to_string(path.join("Cargo.toml")).unwrap();
