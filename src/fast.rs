@@ -234,6 +234,9 @@ impl Blocks {
 /// Blocks per group edge of MIP's second skipping level (32³ voxels).
 const GROUP: usize = 4;
 
+/// The fast path's image tiles, TILE×TILE pixels: the unit of parallel work.
+const TILE: usize = 16;
+
 /// Per block, its Chebyshev (chessboard) distance, in blocks, to the nearest visible block:
 /// 0 for a visible block, at most 255. Every block closer than that to an invisible block is
 /// invisible too, so a ray may jump out of the whole cube of them at once. Two raster passes
@@ -836,20 +839,43 @@ pub fn render(
             }
         }
     };
-    // Rows in parallel: neighbouring rays in a row touch the same cache lines.
-    let pixels: Vec<(Vec3, u64)> = (0..camera.height)
+    // Tiles in parallel: the rays of a TILE×TILE tile pass through the same few bricks, which
+    // then stay in the core's cache from one ray to the next (a whole row of rays sweeps a
+    // sheet of bricks larger than the cache).
+    let (w, h) = (camera.width as usize, camera.height as usize);
+    let (tiles_x, tiles_y) = (w.div_ceil(TILE), h.div_ceil(TILE));
+    let tiles: Vec<Vec<(Vec3, u64)>> = (0..tiles_x * tiles_y)
         .into_par_iter()
-        .flat_map_iter(|y| (0..camera.width).map(move |x| trace(x, y)))
+        .map(|t| {
+            let (x0, y0) = ((t % tiles_x) * TILE, (t / tiles_x) * TILE);
+            let mut out = Vec::with_capacity(TILE * TILE);
+            for y in y0..(y0 + TILE).min(h) {
+                for x in x0..(x0 + TILE).min(w) {
+                    out.push(trace(x as u32, y as u32));
+                }
+            }
+            out
+        })
         .collect();
+    let mut pixels = vec![settings.background; w * h];
+    let mut samples = 0u64;
+    for (t, tile) in tiles.iter().enumerate() {
+        let (x0, y0) = ((t % tiles_x) * TILE, (t / tiles_x) * TILE);
+        let tw = (x0 + TILE).min(w) - x0;
+        for (k, &(colour, taken)) in tile.iter().enumerate() {
+            pixels[(y0 + k / tw) * w + x0 + k % tw] = colour;
+            samples += taken;
+        }
+    }
     let stats = RenderStats {
-        rays: camera.width as u64 * camera.height as u64,
-        samples: pixels.iter().map(|p| p.1).sum(),
+        rays: (w * h) as u64,
+        samples,
     };
     Some((
         Image {
             width: camera.width,
             height: camera.height,
-            pixels: pixels.into_iter().map(|p| p.0).collect(),
+            pixels,
         },
         stats,
     ))
