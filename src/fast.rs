@@ -13,10 +13,10 @@
 //!   (α_Δ·rgb, α_Δ) for the nominal step, so a sample is one lerp. Interpolating corrected
 //!   entries differs from correcting the interpolated α; [`corrected_table`] refines the
 //!   table (m entries per LUT interval) until the difference is within [`TABLE_TOLERANCE`]
-//!   (1/255) at ¼, ½ and ¾ of every interval, and declines where 64 are not enough (an abrupt
-//!   TF at a short step: the correction's (1 − α)^k has a singularity at α = 1), so the
-//!   reference renders. The ray's last segment, and a jittered first one — both shorter —
-//!   are corrected exactly.
+//!   (1/255) at ¼, ½ and ¾ of every interval, except for a few intervals (at most one in
+//!   64) where the correction's (1 − α)^k has its singularity at α = 1 (a TF reaching
+//!   opacity 1 at a step below Δ₀): lookups there correct exactly, as the reference does. The
+//!   ray's last segment, and a jittered first one — both shorter — are corrected exactly.
 //! - **Direct trilinear taps**: one flat index and three strides instead of eight clamped
 //!   lookups.
 //!
@@ -415,29 +415,13 @@ impl<'b> Taps<'b> {
     }
 }
 
-/// The corrected table's (α_Δ·rgb, α_Δ) at s, interpolated between the two entries around
-/// x = s·`scale` (`scale` = entries − 2: the last entry is repeated, so at s = 1 the fraction
-/// is 0 and the repeat has no weight). A NaN sample is empty.
-#[inline(always)]
-fn table_lookup(table: &[Vec4], scale: f32, s: f32) -> Vec4 {
-    // `max` maps a NaN to 0 (`clamp` would keep it and make a wild index); its value is
-    // replaced below, without a branch.
-    #[allow(clippy::manual_clamp)]
-    let x = s.max(0.0).min(1.0) * scale;
-    let e = trunc(x);
-    let v = table[e].lerp(table[e + 1], x - e as f32);
-    if s.is_nan() { Vec4::ZERO } else { v }
-}
-
 /// The unshaded compositing loop's inputs, copied out of the settings so that they stay in
 /// registers.
 struct Unshaded<'a> {
     taps: Taps<'a>,
     visible: &'a [bool],
-    /// The corrected table, its last entry repeated.
-    table: &'a [Vec4],
-    /// [`table_lookup`]'s scale.
-    scale: f32,
+    /// The corrected table.
+    table: &'a CorrectedTable,
     /// The early-termination opacity.
     until: f32,
 }
@@ -463,7 +447,7 @@ impl Unshaded<'_> {
             if !self.visible[cell.block] {
                 break;
             }
-            let v = table_lookup(self.table, self.scale, self.taps.at(cell));
+            let v = self.table.lookup(self.taps.at(cell));
             let t = 1.0 - a;
             c += t * v.truncate();
             a += t * v.w;
@@ -484,15 +468,63 @@ pub const TABLE_TOLERANCE: f32 = 1.0 / 255.0;
 /// The most table entries per LUT interval that [`corrected_table`] will use.
 pub const MAX_REFINE: usize = 64;
 
-/// The premultiplied table (α_Δ·rgb, α_Δ) for segments of `step_len` (world units), with
-/// `m` entries per interval of the LUT, and m: the smallest refinement whose linear
-/// interpolation stays within [`TABLE_TOLERANCE`] of what the reference computes — correct
-/// the interpolated LUT entry — at ¼, ½ and ¾ of every interval. The error of the plain
-/// table (m = 1) is O(δα²·k(k − 1)) for a change δα across an entry and k = Δ/Δ₀, large for
-/// an abrupt TF and long steps; it falls as 1/m². `None` if even [`MAX_REFINE`] is not
-/// enough (the reference then renders). The last entry is repeated once, so a lookup's upper
-/// neighbour always exists.
-pub fn corrected_table(lut: &Lut, step_len: f32, delta0: f32) -> Option<(Vec<Vec4>, usize)> {
+/// The premultiplied, step-corrected lookup table of the fast path.
+#[derive(Clone, Debug)]
+pub struct CorrectedTable {
+    /// (α_Δ·rgb, α_Δ) at x = j / `refine` LUT entries, j = 0 ..= (n − 1)·`refine`, the last
+    /// repeated once so that a lookup's upper neighbour always exists.
+    pub entries: Vec<Vec4>,
+    /// Entries per LUT interval (m).
+    pub refine: usize,
+    /// Per table interval: whether a lookup there corrects the interpolated LUT entry
+    /// exactly (with the reference's `powf`) instead of interpolating `entries`, because
+    /// interpolating misses [`TABLE_TOLERANCE`] there.
+    pub exact: Vec<bool>,
+    /// The LUT, for the exact lookups.
+    lut: Vec<Vec4>,
+    /// x = s·`scale` in table entries.
+    scale: f32,
+    step_len: f32,
+    delta0: f32,
+}
+
+impl CorrectedTable {
+    /// (α_Δ·rgb, α_Δ) at s: interpolated between the two entries around x = s·(n − 1)·m, or
+    /// exact in an interval marked [`CorrectedTable::exact`]. A NaN sample is empty.
+    #[inline(always)]
+    fn lookup(&self, s: f32) -> Vec4 {
+        // `max` maps a NaN to 0 (`clamp` would keep it and make a wild index); its value is
+        // replaced below, without a branch.
+        #[allow(clippy::manual_clamp)]
+        let x = s.max(0.0).min(1.0) * self.scale;
+        let e = trunc(x);
+        if self.exact[e] {
+            return self.exact_at(s);
+        }
+        let v = self.entries[e].lerp(self.entries[e + 1], x - e as f32);
+        if s.is_nan() { Vec4::ZERO } else { v }
+    }
+
+    /// What the reference computes at s: the interpolated LUT entry, corrected for the step.
+    #[cold]
+    #[inline(never)]
+    fn exact_at(&self, s: f32) -> Vec4 {
+        let raw = crate::classification::lut_lookup(&self.lut, s);
+        let a = opacity_correction(raw.w, self.step_len, self.delta0);
+        (raw.truncate() * a).extend(a)
+    }
+}
+
+/// The corrected table for segments of `step_len` (world units): m entries per interval of
+/// the LUT, and m the smallest refinement whose linear interpolation stays within
+/// [`TABLE_TOLERANCE`] of what the reference computes — correct the interpolated LUT entry —
+/// at ¼, ½ and ¾ of every interval. The error of the plain table (m = 1) is
+/// O(δα²·k(k − 1)) for a change δα across an entry and k = Δ/Δ₀, large for an abrupt TF and
+/// long steps, and falls as 1/m². Near α = 1 with k < 1 the correction (1 − α)^k has a
+/// singularity, and there the error falls only as m^−k: once at most one interval in 64
+/// misses the tolerance (or m reaches [`MAX_REFINE`]), those intervals are marked exact
+/// instead, so the table stays small and every lookup within the tolerance.
+pub fn corrected_table(lut: &Lut, step_len: f32, delta0: f32) -> CorrectedTable {
     let e = lut.entries();
     let n = e.len();
     // What the reference computes at x ∈ [0, n − 1] (LUT-entry units).
@@ -509,33 +541,54 @@ pub fn corrected_table(lut: &Lut, step_len: f32, delta0: f32) -> Option<(Vec<Vec
         table.push(table[table.len() - 1]);
         table
     };
-    let error = |table: &[Vec4], m: usize| -> f32 {
-        (0..(n - 1) * m)
-            .flat_map(|j| [0.25f32, 0.5, 0.75].map(move |t| (j, t)))
-            .map(|(j, t)| {
-                let x = (j as f32 + t) / m as f32;
-                (table[j].lerp(table[j + 1], t) - exact(x))
-                    .abs()
-                    .max_element()
+    // Per table interval, whether its interpolation misses the tolerance; the last one (to
+    // the repeated entry) is a constant and never does.
+    let misses = |table: &[Vec4], m: usize| -> Vec<bool> {
+        let mut out: Vec<bool> = (0..(n - 1) * m)
+            .map(|j| {
+                [0.25f32, 0.5, 0.75].into_iter().any(|t| {
+                    let x = (j as f32 + t) / m as f32;
+                    (table[j].lerp(table[j + 1], t) - exact(x))
+                        .abs()
+                        .max_element()
+                        > TABLE_TOLERANCE
+                })
             })
-            .fold(0.0, f32::max)
+            .collect();
+        out.push(false);
+        out
     };
+    let done = |entries: Vec<Vec4>, refine: usize, exact: Vec<bool>| CorrectedTable {
+        entries,
+        refine,
+        exact,
+        lut: e.to_vec(),
+        scale: ((n - 1) * refine) as f32,
+        step_len,
+        delta0,
+    };
+    // Where the TF is smooth the error falls as 1/m²: start from m = 1, then from the smooth
+    // estimate, and double.
     let plain = build(1);
-    let e1 = error(&plain, 1);
-    if e1 <= TABLE_TOLERANCE {
-        return Some((plain, 1));
+    let missed = misses(&plain, 1);
+    if !missed.contains(&true) {
+        return done(plain, 1, missed);
     }
-    // Where the TF is smooth the error falls as 1/m²; near α = 1 the correction has a
-    // (1 − α)^k singularity (k < 1) and it falls only as m^−k. Start from the smooth estimate
-    // and double.
+    let e1 = (0..n - 1)
+        .flat_map(|j| [0.25f32, 0.5, 0.75].map(move |t| (j, t)))
+        .map(|(j, t)| {
+            (plain[j].lerp(plain[j + 1], t) - exact(j as f32 + t))
+                .abs()
+                .max_element()
+        })
+        .fold(0.0, f32::max);
     let mut m = ((e1 / TABLE_TOLERANCE).sqrt().ceil() as usize).clamp(2, MAX_REFINE);
     loop {
         let table = build(m);
-        if error(&table, m) <= TABLE_TOLERANCE {
-            return Some((table, m));
-        }
-        if m == MAX_REFINE {
-            return None;
+        let missed = misses(&table, m);
+        let count = missed.iter().filter(|&&x| x).count();
+        if count * 64 <= (n - 1) * m || m == MAX_REFINE {
+            return done(table, m, missed);
         }
         m = (2 * m).min(MAX_REFINE);
     }
@@ -559,10 +612,8 @@ pub fn render(
     let box_max = grid.box_max();
     let delta0 = grid.delta0();
     let step_len = settings.step_len(delta0);
-    let (table, refine) = corrected_table(lut, step_len, delta0)?;
+    let table = corrected_table(lut, step_len, delta0);
     let n_table = lut.entries().len();
-    // Table coordinates: s = 1 maps to the last entry.
-    let table_scale = ((n_table - 1) * refine) as f32;
     let taps = Taps::new(blocks, dims);
     // Per block: may it be seen (composite: any opacity over its s-range).
     let entry = |s: f32| (s.clamp(0.0, 1.0) * (n_table - 1) as f32) as usize;
@@ -578,7 +629,7 @@ pub fn render(
         .collect();
     let clear = clearance(&visible, blocks.counts);
     let (group_max, groups) = blocks.group_max();
-    let lookup = |s: f32| table_lookup(&table, table_scale, s);
+    let lookup = |s: f32| table.lookup(s);
     let inv_spacing = spacing.recip();
     let central = settings.gradient.estimator == crate::gradient::Estimator::Central
         && settings.gradient.filter == Filter::Trilinear;
@@ -633,7 +684,6 @@ pub fn render(
         taps,
         visible: &visible,
         table: &table,
-        scale: table_scale,
         until: settings.early_termination,
     });
     let trace = |x: u32, y: u32| -> (Vec3, u64) {
@@ -918,7 +968,9 @@ mod tests {
     /// The corrected table holds its tolerance against what the reference computes, checked
     /// here at 31 points per interval (the table itself checks three): within 1.5× the
     /// tolerance (the slack covers the points between the checked ones). A smooth TF at a
-    /// short step needs little or no refinement; an abrupt one at a long step needs more.
+    /// short step needs little or no refinement; an abrupt one at a long step needs more; a
+    /// ramp to α = 1 at a short step (the (1 − α)^k singularity) has a few exact intervals,
+    /// at most one in 64.
     #[test]
     fn corrected_table_holds_its_tolerance() {
         use crate::classification::preset;
@@ -933,41 +985,43 @@ mod tests {
             },
         ])
         .unwrap();
-        let mut refinements = Vec::new();
+        let mut found = Vec::new();
         for (tf, n, k) in [
             (preset("ramp").unwrap(), 1024, 0.5),
             (preset("spectrum").unwrap(), 256, 1.0),
             (preset("peak").unwrap(), 1024, 0.5),
             (abrupt.clone(), 64, 0.25),
             (abrupt, 64, 8.0),
+            (preset("ramp").unwrap(), 1024, 0.25),
         ] {
             let lut = tf.lut(n);
-            let Some((table, m)) = corrected_table(&lut, k, 1.0) else {
-                refinements.push(None);
-                continue;
-            };
-            refinements.push(Some(m));
-            let scale = ((n - 1) * m) as f32;
+            let table = corrected_table(&lut, k, 1.0);
+            let exact_intervals = table.exact.iter().filter(|&&x| x).count();
+            found.push((table.refine, exact_intervals));
+            assert!(exact_intervals * 64 <= table.exact.len(), "{found:?}");
             for q in 0..=(n - 1) * 31 {
                 let s = q as f32 / ((n - 1) * 31) as f32;
                 let raw = lut.classify(s);
                 let a = opacity_correction(raw.w, k, 1.0);
                 let exact = (raw.truncate() * a).extend(a);
-                let x = s * scale;
-                let i = (x as usize).min(table.len() - 2);
-                let got = table[i].lerp(table[i + 1], x - i as f32);
+                let got = table.lookup(s);
                 assert!(
                     (got - exact).abs().max_element() <= 1.5 * TABLE_TOLERANCE,
                     "n {n}, k {k}, s {s}: {got} vs {exact}"
                 );
             }
+            assert_eq!(table.lookup(f32::NAN), Vec4::ZERO);
         }
-        println!("refinements {refinements:?}");
+        println!("(refinement, exact intervals): {found:?}");
+        assert_eq!(found[1], (1, 0), "a smooth TF needs no refinement");
         assert!(
-            refinements[1] == Some(1),
-            "a smooth TF needs none: {refinements:?}"
+            found[4].0 > 1,
+            "an abrupt TF at a long step is refined: {found:?}"
         );
-        assert!(refinements[4].is_none_or(|m| m > 1), "{refinements:?}");
+        assert!(
+            found[5].1 > 0,
+            "the singular ramp has exact intervals: {found:?}"
+        );
     }
 
     /// Interpolating the nodes' central differences equals the central difference (offsets

@@ -696,18 +696,12 @@ fn run_render(args: &RenderArgs) -> Result<()> {
     let fast = (!args.reference
         && rays == RaySampling::PerPixel
         && classifier.table.is_none()
-        && dvrlab::fast::supports(&settings)
-        && dvrlab::fast::corrected_table(
-            &classifier.lut,
-            settings.step_len(g.delta0()),
-            g.delta0(),
-        )
-        .is_some())
+        && dvrlab::fast::supports(&settings))
     .then(|| dvrlab::fast::Blocks::new(&field));
     let draw = || match &fast {
         Some(blocks) => {
             dvrlab::fast::render(&field, &classifier.lut, blocks, &camera, &settings)
-                .expect("settings and table checked above")
+                .expect("settings checked above")
         }
         None => render_sampled(&field, &classifier, &camera, &settings, rays, &|_| {}),
     };

@@ -68,6 +68,13 @@ fn fast_matches_reference() {
             false,
         ),
         (
+            // A TF reaching α = 1 at a step below Δ₀: the corrected table's singular
+            // intervals are looked up exactly (the fast path once declined these).
+            "composite, step 0.25",
+            RenderSettings { step: 0.25, ..base },
+            false,
+        ),
+        (
             "composite, background, A_max 1",
             RenderSettings {
                 background: glam::Vec3::new(0.2, 0.3, 0.4),
