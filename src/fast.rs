@@ -603,6 +603,18 @@ pub fn render(
     camera: &Camera,
     settings: &RenderSettings,
 ) -> Option<(Image, RenderStats)> {
+    render_counted(field, lut, blocks, camera, settings).map(|(image, stats, _)| (image, stats))
+}
+
+/// [`render`], with the samples each ray took, row by row (the acceleration lesson's
+/// figure).
+pub fn render_counted(
+    field: &ScalarField,
+    lut: &Lut,
+    blocks: &Blocks,
+    camera: &Camera,
+    settings: &RenderSettings,
+) -> Option<(Image, RenderStats, Vec<u32>)> {
     if !supports(settings) {
         return None;
     }
@@ -908,12 +920,15 @@ pub fn render(
         })
         .collect();
     let mut pixels = vec![settings.background; w * h];
+    let mut counts = vec![0u32; w * h];
     let mut samples = 0u64;
     for (t, tile) in tiles.iter().enumerate() {
         let (x0, y0) = ((t % tiles_x) * TILE, (t / tiles_x) * TILE);
         let tw = (x0 + TILE).min(w) - x0;
         for (k, &(colour, taken)) in tile.iter().enumerate() {
-            pixels[(y0 + k / tw) * w + x0 + k % tw] = colour;
+            let at = (y0 + k / tw) * w + x0 + k % tw;
+            pixels[at] = colour;
+            counts[at] = taken.min(u32::MAX as u64) as u32;
             samples += taken;
         }
     }
@@ -928,6 +943,7 @@ pub fn render(
             pixels,
         },
         stats,
+        counts,
     ))
 }
 

@@ -39,6 +39,9 @@ pub enum Stage {
     /// Sources of error: sampling, rays, classification, quantization, jitter (`demos`,
     /// `preintegration`).
     Errors,
+    /// The same images faster: empty-space skipping, a corrected lookup table, bricks and
+    /// precomputed gradients (`fast`).
+    Acceleration,
 }
 
 /// A figure a lesson writes.
@@ -373,6 +376,21 @@ pub const LESSONS: &[Lesson] = &[
             },
         ],
     },
+    Lesson {
+        number: 9,
+        title: "Acceleration",
+        stage: Stage::Acceleration,
+        modules: &["fast"],
+        program: "lesson09_acceleration",
+        figures: &[Figure {
+            file: "acceleration.png",
+            caption: "where the samples go: Marschner–Lobb 41³ through the narrow peak TF, and the samples each ray takes on the reference path and on the fast path (grey on one scale: white is the reference's most)",
+        }],
+        toggles: &[Toggle {
+            label: "Fast path",
+            flag: "--reference",
+        }],
+    },
 ];
 
 /// The lesson with this number.
@@ -413,6 +431,45 @@ fn ml_render(tf: &TransferFunction, filter: Filter, size: u32) -> image::RgbImag
         },
         size,
     )
+}
+
+/// Lesson 9's figure: Marschner–Lobb 41³ through the narrow `peak` TF (most blocks
+/// invisible), drawn by the fast path, beside the samples each ray takes on the reference
+/// path and on the fast path, as grey levels on one scale (white: the reference's most),
+/// with the totals.
+fn acceleration_figure(size: u32) -> image::RgbImage {
+    let field = synthetic::marschner_lobb_field(synthetic::ML_DEFAULT_N);
+    let lut = preset("peak").expect("exists").lut(1024);
+    let cam = Camera::default_view(field.grid(), size, size);
+    let settings = RenderSettings::default();
+    let blocks = crate::fast::Blocks::new(&field);
+    let (image, _, fast) = crate::fast::render_counted(&field, &lut, &blocks, &cam, &settings)
+        .expect("the default settings are the fast path's");
+    let reference: Vec<u32> = (0..size)
+        .flat_map(|y| (0..size).map(move |x| (x, y)))
+        .map(|(x, y)| {
+            crate::render::cast_ray(&field, &lut, &cam.ray(x, y), &settings, 1.0).samples
+        })
+        .collect();
+    let top = reference.iter().copied().max().unwrap_or(1).max(1) as f32;
+    let heat = |counts: &[u32]| {
+        image::RgbImage::from_fn(size, size, |x, y| {
+            let v = counts[(y * size + x) as usize] as f32 / top;
+            image::Rgb([(v.min(1.0) * 255.0).round() as u8; 3])
+        })
+    };
+    let total = |counts: &[u32]| counts.iter().map(|&c| c as u64).sum::<u64>();
+    plot::panels(&[
+        ("fast path".into(), image.to_rgb8()),
+        (
+            format!("reference: {}k samples", total(&reference) / 1000),
+            heat(&reference),
+        ),
+        (
+            format!("fast: {}k samples", total(&fast) / 1000),
+            heat(&fast),
+        ),
+    ])
 }
 
 /// Settings for the shaded s = 0.5 surface of the lesson figures.
@@ -630,6 +687,7 @@ pub fn figures(lesson: &Lesson) -> Vec<image::RgbImage> {
         }
         Stage::Hardware => hardware_figures(),
         Stage::Errors => crate::demos::figure_images(crate::demos::SIZE),
+        Stage::Acceleration => vec![acceleration_figure(200)],
         Stage::Traversal => {
             let spectrum = preset(DEFAULT_PRESET).expect("exists");
             let modes = [

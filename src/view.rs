@@ -82,6 +82,8 @@ pub struct ViewState {
     pub table: usize,
     /// Rays per pixel (`--supersample`, `--image-scale`).
     pub rays: RaySampling,
+    /// Draw with the fast path where it makes the same image (off: `--reference`).
+    pub fast_path: bool,
 }
 
 impl Default for ViewState {
@@ -104,6 +106,7 @@ impl Default for ViewState {
             lut_len: DEFAULT_LUT,
             table: preintegration::DEFAULT_SIDE,
             rays: RaySampling::PerPixel,
+            fast_path: true,
         }
     }
 }
@@ -274,6 +277,9 @@ impl ViewState {
         }
         if !s.opacity_correction && s.mode == Mode::Composite {
             a.push("--no-opacity-correction".into());
+        }
+        if !self.fast_path {
+            a.push("--reference".into());
         }
         if let Some(c) = s.clip.crop {
             a.push("--crop".into());

@@ -93,6 +93,8 @@ struct Pass {
     slices: u32,
     /// A student's stages: the labs' renderer draws the frame with them.
     stages: Option<Arc<crate::labs::Stages>>,
+    /// The fast path may draw it (the acceleration lesson's toggle).
+    fast: bool,
 }
 
 /// A frame to draw: the current state's pass and, in the A/B compare mode, A's.
@@ -291,7 +293,8 @@ impl Worker {
             _ => {}
         }
         // The fast path where it draws the same image (the acceleration lesson).
-        if pass.rays == RaySampling::PerPixel
+        if pass.fast
+            && pass.rays == RaySampling::PerPixel
             && pass.tf.table.is_none()
             && crate::fast::supports(&pass.settings)
         {
@@ -767,6 +770,7 @@ impl Viewer {
             gpu: state.gpu_slicing(),
             slices: settings.planes.map_or(state.slices, |p| p.count),
             stages: self.stages.clone(),
+            fast: state.fast_path,
         }
     }
 
@@ -1511,6 +1515,16 @@ impl Viewer {
                 self.clip_controls(ui);
             }
             Stage::Errors => self.error_controls(ui),
+            Stage::Acceleration => {
+                ui.checkbox(
+                    &mut self.state.fast_path,
+                    "fast path (empty-space skipping, corrected table, bricks)",
+                );
+                ui.label(
+                    "The same image either way (within 2/255); compare the frame time and \
+                     samples per second in the status line.",
+                );
+            }
             Stage::Hardware => {
                 let sampling = &mut self.state.sampling;
                 ui.label("Sampling");

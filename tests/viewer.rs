@@ -671,3 +671,30 @@ fn window_level_and_the_cut() {
     assert!(tf_json.contains("\"window\""), "{tf_json}");
     assert!(command.contains(&*tf_path.to_string_lossy()), "{command}");
 }
+
+/// Lesson 9's toggle: the fast path draws the frame until it is switched off, then the
+/// lessons' renderer does, with no fewer samples and the same image (within the fast path's
+/// 2/255, so a PSNR above 40 dB), and the command line says `--reference`.
+#[test]
+fn the_fast_path_toggle() {
+    let mut v = viewer();
+    let mut draw = |v: &mut dvrlab::viewer::Viewer| {
+        v.update_frames();
+        let f = v.frame.as_ref().unwrap();
+        (f.renderer.clone(), f.stats.samples, f.image.clone())
+    };
+    let (fast, fast_samples, fast_image) = draw(&mut v);
+    assert!(fast.contains("fast path"), "{fast}");
+    v.state.fast_path = false;
+    let (reference, samples, image) = draw(&mut v);
+    assert!(!reference.contains("fast path"), "{reference}");
+    // The default TF has opacity nearly everywhere here: few blocks to skip.
+    assert!(samples >= fast_samples, "{samples} against {fast_samples}");
+    let psnr = image.psnr(&fast_image).unwrap();
+    assert!(psnr > 40.0, "PSNR {psnr}");
+    assert!(
+        v.state
+            .command_line("x.png", 64)
+            .contains(&"--reference".to_string())
+    );
+}
