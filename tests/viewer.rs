@@ -678,7 +678,7 @@ fn window_level_and_the_cut() {
 #[test]
 fn the_fast_path_toggle() {
     let mut v = viewer();
-    let mut draw = |v: &mut dvrlab::viewer::Viewer| {
+    let draw = |v: &mut dvrlab::viewer::Viewer| {
         v.update_frames();
         let f = v.frame.as_ref().unwrap();
         (f.renderer.clone(), f.stats.samples, f.image.clone())
