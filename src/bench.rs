@@ -1,5 +1,5 @@
 //! `dvrlab bench`: frame times of the CPU ray caster on fixed workloads, reported as medians
-//! (issue "Performance"; book appendix "Performance").
+//! (issue "Performance"; book chapter "Acceleration").
 
 use crate::camera::Camera;
 use crate::classification::{DEFAULT_PRESET, preset};

@@ -12,11 +12,11 @@
 //!   the step with a `powf` and premultiplies its colour; here the table holds
 //!   (α_Δ·rgb, α_Δ) for the nominal step, so a sample is one lerp. Interpolating corrected
 //!   entries differs from correcting the interpolated α; [`corrected_table`] refines the
-//!   table (m entries per LUT interval) until the difference is within [`TABLE_TOLERANCE`]
-//!   (1/255) at ¼, ½ and ¾ of every interval, except for a few intervals (at most one in
-//!   64) where the correction's (1 − α)^k has its singularity at α = 1 (a TF reaching
-//!   opacity 1 at a step below Δ₀): lookups there correct exactly, as the reference does. The
-//!   ray's last segment, and a jittered first one — both shorter — are corrected exactly.
+//!   table (m entries per LUT interval) until at most one interval in 64 misses
+//!   [`TABLE_TOLERANCE`] (1/255) at ¼, ½ and ¾ of it, and lookups in the intervals that still
+//!   miss — an abrupt TF, or the singularity of the correction's (1 − α)^k at α = 1 for a
+//!   step below Δ₀ — correct exactly, as the reference does. The ray's last segment, and a
+//!   jittered first one — both shorter — are corrected exactly.
 //! - **Direct trilinear taps**: one flat index and three strides instead of eight clamped
 //!   lookups.
 //!
@@ -234,8 +234,9 @@ impl Blocks {
 /// Blocks per group edge of MIP's second skipping level (32³ voxels).
 const GROUP: usize = 4;
 
-/// The fast path's image tiles, TILE×TILE pixels: the unit of parallel work.
-const TILE: usize = 16;
+/// The fast path's image tiles, TILE×TILE pixels: the unit of parallel work (half the
+/// reference's [`crate::render::TILE`]: measured a little faster here, with the bricks).
+const TILE: u32 = 16;
 
 /// Per block, its Chebyshev (chessboard) distance, in blocks, to the nearest visible block:
 /// 0 for a visible block, at most 255. Every block closer than that to an invisible block is
@@ -476,9 +477,10 @@ pub struct CorrectedTable {
     pub entries: Vec<Vec4>,
     /// Entries per LUT interval (m).
     pub refine: usize,
-    /// Per table interval: whether a lookup there corrects the interpolated LUT entry
-    /// exactly (with the reference's `powf`) instead of interpolating `entries`, because
-    /// interpolating misses [`TABLE_TOLERANCE`] there.
+    /// Per table interval ((n − 1)·m + 1 of them, the last — to the repeated entry — never
+    /// marked): whether a lookup there corrects the interpolated LUT entry exactly (with the
+    /// reference's `powf`) instead of interpolating `entries`, because interpolating misses
+    /// [`TABLE_TOLERANCE`] there.
     pub exact: Vec<bool>,
     /// The LUT, for the exact lookups.
     lut: Vec<Vec4>,
@@ -488,13 +490,21 @@ pub struct CorrectedTable {
     delta0: f32,
 }
 
+/// The reference's classified sample for a segment of `step_len`: the LUT's `raw` (rgb, α)
+/// with α corrected for the step, premultiplied: (α_Δ·rgb, α_Δ).
+#[inline]
+fn corrected(raw: Vec4, step_len: f32, delta0: f32) -> Vec4 {
+    let a = opacity_correction(raw.w, step_len, delta0);
+    (raw.truncate() * a).extend(a)
+}
+
 impl CorrectedTable {
     /// (α_Δ·rgb, α_Δ) at s: interpolated between the two entries around x = s·(n − 1)·m, or
     /// exact in an interval marked [`CorrectedTable::exact`]. A NaN sample is empty.
     #[inline(always)]
     fn lookup(&self, s: f32) -> Vec4 {
-        // `max` maps a NaN to 0 (`clamp` would keep it and make a wild index); its value is
-        // replaced below, without a branch.
+        // `max` maps a NaN to 0 (`clamp` would keep it and make a wild index); an exact
+        // interval's lookup is empty for NaN by itself, an interpolated one is replaced below.
         #[allow(clippy::manual_clamp)]
         let x = s.max(0.0).min(1.0) * self.scale;
         let e = trunc(x);
@@ -505,34 +515,33 @@ impl CorrectedTable {
         if s.is_nan() { Vec4::ZERO } else { v }
     }
 
-    /// What the reference computes at s: the interpolated LUT entry, corrected for the step.
+    /// What the reference computes at s: the interpolated LUT entry, corrected for the step
+    /// (zero for NaN, as the LUT lookup is).
     #[cold]
     #[inline(never)]
     fn exact_at(&self, s: f32) -> Vec4 {
         let raw = crate::classification::lut_lookup(&self.lut, s);
-        let a = opacity_correction(raw.w, self.step_len, self.delta0);
-        (raw.truncate() * a).extend(a)
+        corrected(raw, self.step_len, self.delta0)
     }
 }
 
-/// The corrected table for segments of `step_len` (world units): m entries per interval of
-/// the LUT, and m the smallest refinement whose linear interpolation stays within
-/// [`TABLE_TOLERANCE`] of what the reference computes — correct the interpolated LUT entry —
-/// at ¼, ½ and ¾ of every interval. The error of the plain table (m = 1) is
-/// O(δα²·k(k − 1)) for a change δα across an entry and k = Δ/Δ₀, large for an abrupt TF and
-/// long steps, and falls as 1/m². Near α = 1 with k < 1 the correction (1 − α)^k has a
-/// singularity, and there the error falls only as m^−k: once at most one interval in 64
-/// misses the tolerance (or m reaches [`MAX_REFINE`]), those intervals are marked exact
-/// instead, so the table stays small and every lookup within the tolerance.
+/// The corrected table for segments of `step_len` (world units), m entries per interval of
+/// the LUT. Its linear interpolation is checked against what the reference computes —
+/// correct the interpolated LUT entry — at ¼, ½ and ¾ of every interval. The error of the
+/// plain table (m = 1) is O(δα²·k(k − 1)) for a change δα across an entry and k = Δ/Δ₀,
+/// large for an abrupt TF and long steps, and falls as 1/m²; near α = 1 with k < 1 the
+/// correction (1 − α)^k has a singularity, and there it falls only as m^−k. So m is the
+/// first of 1, the smooth estimate, and its doublings at which at most one interval in 64
+/// misses [`TABLE_TOLERANCE`] (or m = [`MAX_REFINE`]), and the intervals that still miss are
+/// marked [`CorrectedTable::exact`]: lookups there correct exactly, as the reference does.
+/// The table stays small, and every lookup is within the tolerance at the checked points.
 pub fn corrected_table(lut: &Lut, step_len: f32, delta0: f32) -> CorrectedTable {
     let e = lut.entries();
     let n = e.len();
     // What the reference computes at x ∈ [0, n − 1] (LUT-entry units).
     let exact = |x: f32| {
         let i = (x as usize).min(n - 2);
-        let raw = e[i].lerp(e[i + 1], x - i as f32);
-        let a = opacity_correction(raw.w, step_len, delta0);
-        (raw.truncate() * a).extend(a)
+        corrected(e[i].lerp(e[i + 1], x - i as f32), step_len, delta0)
     };
     let build = |m: usize| -> Vec<Vec4> {
         let mut table: Vec<Vec4> = (0..=(n - 1) * m)
@@ -541,19 +550,23 @@ pub fn corrected_table(lut: &Lut, step_len: f32, delta0: f32) -> CorrectedTable 
         table.push(table[table.len() - 1]);
         table
     };
-    // Per table interval, whether its interpolation misses the tolerance; the last one (to
-    // the repeated entry) is a constant and never does.
+    // The largest error of interpolating table interval j, at ¼, ½ and ¾ of it.
+    let error = |table: &[Vec4], m: usize, j: usize| -> f32 {
+        [0.25f32, 0.5, 0.75]
+            .into_iter()
+            .map(|t| {
+                let x = (j as f32 + t) / m as f32;
+                (table[j].lerp(table[j + 1], t) - exact(x))
+                    .abs()
+                    .max_element()
+            })
+            .fold(0.0, f32::max)
+    };
+    // Per table interval, whether it misses the tolerance; the last one (to the repeated
+    // entry) is a constant and never does.
     let misses = |table: &[Vec4], m: usize| -> Vec<bool> {
         let mut out: Vec<bool> = (0..(n - 1) * m)
-            .map(|j| {
-                [0.25f32, 0.5, 0.75].into_iter().any(|t| {
-                    let x = (j as f32 + t) / m as f32;
-                    (table[j].lerp(table[j + 1], t) - exact(x))
-                        .abs()
-                        .max_element()
-                        > TABLE_TOLERANCE
-                })
-            })
+            .map(|j| error(table, m, j) > TABLE_TOLERANCE)
             .collect();
         out.push(false);
         out
@@ -567,21 +580,13 @@ pub fn corrected_table(lut: &Lut, step_len: f32, delta0: f32) -> CorrectedTable 
         step_len,
         delta0,
     };
-    // Where the TF is smooth the error falls as 1/m²: start from m = 1, then from the smooth
-    // estimate, and double.
     let plain = build(1);
     let missed = misses(&plain, 1);
     if !missed.contains(&true) {
         return done(plain, 1, missed);
     }
-    let e1 = (0..n - 1)
-        .flat_map(|j| [0.25f32, 0.5, 0.75].map(move |t| (j, t)))
-        .map(|(j, t)| {
-            (plain[j].lerp(plain[j + 1], t) - exact(j as f32 + t))
-                .abs()
-                .max_element()
-        })
-        .fold(0.0, f32::max);
+    // Where the TF is smooth the error falls as 1/m²: start from that estimate, and double.
+    let e1 = (0..n - 1).map(|j| error(&plain, 1, j)).fold(0.0, f32::max);
     let mut m = ((e1 / TABLE_TOLERANCE).sqrt().ceil() as usize).clamp(2, MAX_REFINE);
     loop {
         let table = build(m);
@@ -862,9 +867,7 @@ pub fn render_counted(
                             // The last segment, and a jittered first one, are shorter:
                             // corrected exactly.
                             let (_, len) = segments.get(i);
-                            let raw = lut.classify(s);
-                            let a = opacity_correction(raw.w, len, delta0);
-                            v = (raw.truncate() * a).extend(a);
+                            v = corrected(lut.classify(s), len, delta0);
                         }
                         let mut c = v.truncate();
                         if let Some(sh) = &settings.shading {
@@ -901,39 +904,19 @@ pub fn render_counted(
             }
         }
     };
-    // Tiles in parallel: the rays of a TILE×TILE tile pass through the same few bricks, which
-    // then stay in the core's cache from one ray to the next (a whole row of rays sweeps a
-    // sheet of bricks larger than the cache).
-    let (w, h) = (camera.width as usize, camera.height as usize);
-    let (tiles_x, tiles_y) = (w.div_ceil(TILE), h.div_ceil(TILE));
-    let tiles: Vec<Vec<(Vec3, u64)>> = (0..tiles_x * tiles_y)
-        .into_par_iter()
-        .map(|t| {
-            let (x0, y0) = ((t % tiles_x) * TILE, (t / tiles_x) * TILE);
-            let mut out = Vec::with_capacity(TILE * TILE);
-            for y in y0..(y0 + TILE).min(h) {
-                for x in x0..(x0 + TILE).min(w) {
-                    out.push(trace(x as u32, y as u32));
-                }
-            }
-            out
-        })
+    // Tiles in parallel: the rays of a tile pass through the same few bricks, which then stay
+    // in the core's cache from one ray to the next (a whole row of rays sweeps a sheet of
+    // bricks larger than the cache).
+    let traced =
+        crate::render::per_pixel_tiled(camera.width, camera.height, TILE, &|_| {}, trace);
+    let samples = traced.iter().map(|&(_, n)| n).sum();
+    let counts = traced
+        .iter()
+        .map(|&(_, n)| n.min(u32::MAX as u64) as u32)
         .collect();
-    let mut pixels = vec![settings.background; w * h];
-    let mut counts = vec![0u32; w * h];
-    let mut samples = 0u64;
-    for (t, tile) in tiles.iter().enumerate() {
-        let (x0, y0) = ((t % tiles_x) * TILE, (t / tiles_x) * TILE);
-        let tw = (x0 + TILE).min(w) - x0;
-        for (k, &(colour, taken)) in tile.iter().enumerate() {
-            let at = (y0 + k / tw) * w + x0 + k % tw;
-            pixels[at] = colour;
-            counts[at] = taken.min(u32::MAX as u64) as u32;
-            samples += taken;
-        }
-    }
+    let pixels = traced.into_iter().map(|(c, _)| c).collect();
     let stats = RenderStats {
-        rays: (w * h) as u64,
+        rays: camera.width as u64 * camera.height as u64,
         samples,
     };
     Some((
@@ -1014,12 +997,10 @@ mod tests {
             let table = corrected_table(&lut, k, 1.0);
             let exact_intervals = table.exact.iter().filter(|&&x| x).count();
             found.push((table.refine, exact_intervals));
-            assert!(exact_intervals * 64 <= table.exact.len(), "{found:?}");
+            assert!(exact_intervals * 64 <= (n - 1) * table.refine, "{found:?}");
             for q in 0..=(n - 1) * 31 {
                 let s = q as f32 / ((n - 1) * 31) as f32;
-                let raw = lut.classify(s);
-                let a = opacity_correction(raw.w, k, 1.0);
-                let exact = (raw.truncate() * a).extend(a);
+                let exact = corrected(lut.classify(s), k, 1.0);
                 let got = table.lookup(s);
                 assert!(
                     (got - exact).abs().max_element() <= 1.5 * TABLE_TOLERANCE,

@@ -843,7 +843,7 @@ pub fn compositing_properties() -> Vec<Property<dyn FrontToBack>> {
     ]
 }
 
-// ---- Lab 6's bonus ---------------------------------------------------------------------------
+// ---- Lab 6's bonus -------------------------------------------------------------------------
 
 /// A ray, a box and an interval: origins in [−4, 4]³, boxes with corners in [−2, 2]³ and
 /// sides in [0.1, 3], t₀ ∈ [0, 3] and t₁ up to 10 further. Rays aim at a point of the box, so
@@ -892,7 +892,10 @@ pub fn crop_properties() -> Vec<Property<dyn CropRay>> {
                     let kept = imp.crop_interval(&ray, lo, hi, t0, t1);
                     let eps = 1e-3;
                     for i in 0..=64 {
-                        let t = t0 + (t1 - t0) * i as f32 / 64.0;
+                        // t0·(1 − f) + t1·f is exactly t1 at f = 1 (t0 + (t1 − t0)·f can
+                        // round one ulp past it).
+                        let f = i as f32 / 64.0;
+                        let t = t0 * (1.0 - f) + t1 * f;
                         let p = ray.origin + ray.dir * t;
                         let inside =
                             (p - lo).min_element() > eps && (hi - p).min_element() > eps;
@@ -1213,7 +1216,7 @@ pub struct Stages {
 }
 
 impl Stages {
-    /// The labs whose stage is swapped in, e.g. "lab 3".
+    /// The crate names of the labs whose stage is swapped in, e.g. "lab03_trilinear".
     pub fn names(&self) -> Vec<&'static str> {
         let mut out = Vec::new();
         let on = [
@@ -1282,8 +1285,9 @@ impl Medium for RayMedium {
 
 /// Renders `field` through `camera` with the stages of `stages` swapped in (the others the
 /// crate's): the labs' renderer — segments along each ray, reconstruction, classification,
-/// optional shading, compositing, or lab 1's integral per channel. Plainer than
-/// [`crate::render::render`] (composite only, equal segments), so each stage's part shows.
+/// optional shading, compositing, or lab 1's integral per channel — each ray's interval
+/// first clipped to the view's crop box, if any. Plainer than [`crate::render::render`]
+/// (composite only, equal segments), so each stage's part shows.
 pub fn render_with(
     field: &ScalarField,
     lut: &Lut,
@@ -1323,9 +1327,17 @@ pub fn render_with(
                         Some(c) => c.crop_interval(&ray, lo, hi, t0, t1),
                         None => camera::slab_interval(&ray, lo, hi, t0, t1),
                     };
+                    // A student's answer is trusted only within the ray's own interval, so a
+                    // wild one cannot make a wild number of segments.
                     match kept {
-                        Some(t) => t,
-                        None => return view.background,
+                        Some((a, b)) if a.is_finite() && b.is_finite() => {
+                            let (a, b) = (a.max(t0), b.min(t1));
+                            if a > b {
+                                return view.background;
+                            }
+                            (a, b)
+                        }
+                        _ => return view.background,
                     }
                 }
             };
@@ -1427,7 +1439,8 @@ pub fn render_with(
 /// `[profile.dev]` (a test checks they agree), so a lab sharing the project's target directory
 /// reuses its build of dvrlab instead of compiling a second copy.
 const DEV_PROFILE: &str = "[profile.dev]\nopt-level = 1\ndebug = \"line-tables-only\"\n\n\
-                           [profile.dev.package.\"*\"]\ndebug = false\n";
+                           [profile.dev.package.\"*\"]\ndebug = false\n\n\
+                           [profile.dev.package.dvrlab]\ndebug = \"line-tables-only\"\n";
 
 /// Writes one standalone student crate per lab under `dir/<crate_name>/` and returns their
 /// folders. Each depends on the dvrlab crate at `dvrlab` (a path) with its lock file, so it

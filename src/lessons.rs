@@ -387,7 +387,7 @@ pub const LESSONS: &[Lesson] = &[
             caption: "where the samples go: Marschner–Lobb 41³ through the narrow peak TF, and the samples each ray takes on the reference path and on the fast path (grey on one scale: white is the reference's most)",
         }],
         toggles: &[Toggle {
-            label: "Fast path",
+            label: "Fast path (off: the lessons' renderer)",
             flag: "--reference",
         }],
     },

@@ -65,8 +65,8 @@ enum Command {
         size: u32,
     },
     /// The course labs: `dvrlab lab export DIR` writes one student crate per lab (lessons
-    /// 1–6, and lesson 6's bonus, the crop box) whose stage is `todo!()`; inside, `cargo test` checks it and `cargo run` renders
-    /// with it.
+    /// 1–6, and lesson 6's bonus, the crop box) whose stage is `todo!()`; inside, `cargo
+    /// test` checks it and `cargo run` renders with it.
     Lab {
         #[command(subcommand)]
         command: LabCommand,

@@ -1010,52 +1010,65 @@ pub fn render(
     settings: &RenderSettings,
     progress: &(dyn Fn(u64) + Sync),
 ) -> (Image, RenderStats) {
-    let (w, h) = (camera.width, camera.height);
-    let tiles_x = w.div_ceil(TILE);
-    let tiles: Vec<(u32, u32)> = (0..h.div_ceil(TILE))
-        .flat_map(|ty| (0..tiles_x).map(move |tx| (tx, ty)))
-        .collect();
+    let traced = per_pixel_tiled(camera.width, camera.height, TILE, progress, |x, y| {
+        let offset = settings
+            .jitter
+            .map_or(1.0, |seed| jitter_offset(seed, x, y));
+        let r = cast_ray(field, tf, &camera.ray(x, y), settings, offset);
+        (r.colour, r.samples)
+    });
+    let stats = RenderStats {
+        rays: camera.width as u64 * camera.height as u64,
+        samples: traced.iter().map(|&(_, n)| n as u64).sum(),
+    };
+    let image = Image {
+        width: camera.width,
+        height: camera.height,
+        pixels: traced.into_iter().map(|(c, _)| c).collect(),
+    };
+    (image, stats)
+}
+
+/// `trace(x, y)` for every pixel of a `w`×`h` image, row-major, computed in parallel over
+/// `tile`×`tile` tiles: the rays of a tile pass through the same part of the volume, which
+/// stays in the core's cache from one ray to the next. `progress` is called with the number
+/// of finished pixels after each tile (from worker threads).
+pub(crate) fn per_pixel_tiled<T: Copy + Default + Send>(
+    w: u32,
+    h: u32,
+    tile: u32,
+    progress: &(dyn Fn(u64) + Sync),
+    trace: impl Fn(u32, u32) -> T + Sync,
+) -> Vec<T> {
+    let tiles_x = w.div_ceil(tile);
+    let tiles = tiles_x * h.div_ceil(tile);
     let done = AtomicUsize::new(0);
-    let rendered: Vec<(u32, u32, Vec<Vec3>, u64)> = tiles
-        .par_iter()
-        .map(|&(tx, ty)| {
-            let (x0, y0) = (tx * TILE, ty * TILE);
-            let (x1, y1) = ((x0 + TILE).min(w), (y0 + TILE).min(h));
-            let mut pixels = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize);
-            let mut samples = 0u64;
+    let traced: Vec<Vec<T>> = (0..tiles)
+        .into_par_iter()
+        .map(|t| {
+            let (x0, y0) = ((t % tiles_x) * tile, (t / tiles_x) * tile);
+            let (x1, y1) = ((x0 + tile).min(w), (y0 + tile).min(h));
+            let mut out = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize);
             for y in y0..y1 {
                 for x in x0..x1 {
-                    let offset = settings
-                        .jitter
-                        .map_or(1.0, |seed| jitter_offset(seed, x, y));
-                    let r = cast_ray(field, tf, &camera.ray(x, y), settings, offset);
-                    pixels.push(r.colour);
-                    samples += r.samples as u64;
+                    out.push(trace(x, y));
                 }
             }
-            let finished = done.fetch_add(pixels.len(), Ordering::Relaxed) + pixels.len();
+            let finished = done.fetch_add(out.len(), Ordering::Relaxed) + out.len();
             progress(finished as u64);
-            (tx, ty, pixels, samples)
+            out
         })
         .collect();
     // Assemble the tiles into one row-major image.
-    let mut image = Image {
-        width: w,
-        height: h,
-        pixels: vec![Vec3::ZERO; (w * h) as usize],
-    };
-    let mut stats = RenderStats {
-        rays: (w as u64) * (h as u64),
-        samples: 0,
-    };
-    for (tx, ty, pixels, samples) in rendered {
-        let (x0, y0) = (tx * TILE, ty * TILE);
-        let tile_w = (x0 + TILE).min(w) - x0;
-        for (n, c) in pixels.into_iter().enumerate() {
+    let mut pixels = vec![T::default(); (w * h) as usize];
+    for (t, values) in traced.into_iter().enumerate() {
+        let t = t as u32;
+        let (x0, y0) = ((t % tiles_x) * tile, (t / tiles_x) * tile);
+        let tile_w = (x0 + tile).min(w) - x0;
+        for (n, v) in values.into_iter().enumerate() {
             let (x, y) = (x0 + n as u32 % tile_w, y0 + n as u32 / tile_w);
-            image.pixels[(y * w + x) as usize] = c;
+            pixels[(y * w + x) as usize] = v;
         }
-        stats.samples += samples;
     }
-    (image, stats)
+    pixels
 }

@@ -391,7 +391,8 @@ impl ViewState {
         let camera = self.camera(&field, size);
         let settings = self.frame_settings(&field, &camera, false);
         let classifier = self.classifier(&field, &settings);
-        if self.rays == RaySampling::PerPixel
+        if self.fast_path
+            && self.rays == RaySampling::PerPixel
             && classifier.table.is_none()
             && crate::fast::supports(&settings)
         {

@@ -2026,6 +2026,10 @@ pub fn run_with_stages(
             options,
             Box::new(move |cc| {
                 let mut viewer = Viewer::new(&spec, true, Some(cc.egui_ctx.clone()))?;
+                if stages.as_ref().is_some_and(|s| s.crop.is_some()) {
+                    // The crop lab: start cut open, so the student's stage is in the frame.
+                    viewer.state.settings.clip.crop = Some(crate::labs::LAB_CROP);
+                }
                 viewer.stages = stages;
                 Ok(Box::new(viewer) as Box<dyn eframe::App>)
             }),

@@ -157,7 +157,8 @@ fn every_figure_shown_is_one_the_crate_writes() {
 }
 
 /// The chapters in SUMMARY.md, in order: the lecture's (theory, implementation, errors), the
-/// acceleration lesson beyond it, then the appendix; every page exists and every chapter ends with a "Try it" section.
+/// acceleration lesson beyond it, then the appendix; every page exists and every chapter
+/// ends with a "Try it" section.
 #[test]
 fn chapters_follow_the_lecture_and_end_with_try_it() {
     let summary = std::fs::read_to_string(book().join("SUMMARY.md")).unwrap();

@@ -45,11 +45,10 @@ fn both(field: &ScalarField, lut: &Lut, cam: &Camera, s: &RenderSettings) -> Ima
         }
     };
     in_range(&reference, "reference");
-    // `None`: the corrected table cannot reach its tolerance, and the reference renders.
-    if let Some((fast, _)) = supports(s)
-        .then(|| fast_render(field, lut, &Blocks::new(field), cam, s))
-        .flatten()
-    {
+    // Where `supports` holds, the fast path always draws (its table never declines).
+    if supports(s) {
+        let (fast, _) = fast_render(field, lut, &Blocks::new(field), cam, s)
+            .expect("the fast path draws what `supports` accepts");
         in_range(&fast, "fast");
         let tol = if s.mode == Mode::Mip {
             1e-6

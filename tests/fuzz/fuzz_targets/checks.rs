@@ -273,11 +273,8 @@ pub fn render(data: &[u8]) {
     // voxel coordinates where the reference steps in world ones (found by this fuzzer).
     if dvrlab::fast::supports(&settings) && field.non_finite() == 0 {
         let blocks = dvrlab::fast::Blocks::new(&field);
-        // `None`: the corrected table cannot reach its tolerance (the reference renders).
-        let Some((fast, _)) = dvrlab::fast::render(&field, &lut, &blocks, &camera, &settings)
-        else {
-            return;
-        };
+        let (fast, _) = dvrlab::fast::render(&field, &lut, &blocks, &camera, &settings)
+            .expect("the fast path draws what `supports` accepts");
         let tol = if mode == Mode::Mip { 1e-6 } else { 4.0 / 255.0 };
         for (a, b) in fast.pixels.iter().zip(&reference.pixels) {
             assert!(
