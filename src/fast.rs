@@ -234,10 +234,6 @@ impl Blocks {
 /// Blocks per group edge of MIP's second skipping level (32³ voxels).
 const GROUP: usize = 4;
 
-/// The fast path's image tiles, TILE×TILE pixels: the unit of parallel work (half the
-/// reference's [`crate::render::TILE`]: measured a little faster here, with the bricks).
-const TILE: u32 = 16;
-
 /// Per block, its Chebyshev (chessboard) distance, in blocks, to the nearest visible block:
 /// 0 for a visible block, at most 255. Every block closer than that to an invisible block is
 /// invisible too, so a ray may jump out of the whole cube of them at once. Two raster passes
@@ -907,8 +903,13 @@ pub fn render_counted(
     // Tiles in parallel: the rays of a tile pass through the same few bricks, which then stay
     // in the core's cache from one ray to the next (a whole row of rays sweeps a sheet of
     // bricks larger than the cache).
-    let traced =
-        crate::render::per_pixel_tiled(camera.width, camera.height, TILE, &|_| {}, trace);
+    let traced = crate::render::per_pixel_tiled(
+        camera.width,
+        camera.height,
+        crate::render::TILE,
+        &|_| {},
+        trace,
+    );
     let samples = traced.iter().map(|&(_, n)| n).sum();
     let counts = traced
         .iter()
