@@ -29,11 +29,7 @@ fn main() -> anyhow::Result<()> {
         ..RenderSettings::default()
     });
     let diff = |a: &dvrlab::render::Image, b: &dvrlab::render::Image| {
-        a.pixels
-            .iter()
-            .zip(&b.pixels)
-            .map(|(x, y)| (*x - *y).abs().max_element())
-            .fold(0.0, f32::max)
+        a.max_difference(b).expect("same size")
     };
     println!(
         "front to back vs back to front: max difference {:.2e}",

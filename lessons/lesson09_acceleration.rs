@@ -65,12 +65,7 @@ fn main() -> anyhow::Result<()> {
             timed(5, || render(&field, &lut, &cam, &settings, &|_| {}));
         let (fast_ms, fast) = timed(5, || fast_render(&field, &lut, &blocks, &cam, &settings));
         let (image, stats) = fast.expect("the default settings are the fast path's");
-        let worst = image
-            .pixels
-            .iter()
-            .zip(&reference.pixels)
-            .map(|(a, b)| (*a - *b).abs().max_element())
-            .fold(0.0f32, f32::max);
+        let worst = image.max_difference(&reference).expect("same size");
         println!(
             "{name:<10} {:>14} {:>14} {ref_ms:>10.1} {fast_ms:>10.1} {:>7.1}× {:>9.2}/255",
             ref_stats.samples,

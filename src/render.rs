@@ -289,6 +289,18 @@ impl Image {
         self.mse(reference).map(|mse| -10.0 * mse.log10())
     }
 
+    /// The largest |self − other| of any channel of any pixel (unclamped: what the renderer
+    /// computed, not what the PNG shows); `None` if the sizes differ.
+    pub fn max_difference(&self, other: &Image) -> Option<f32> {
+        ((self.width, self.height) == (other.width, other.height)).then(|| {
+            self.pixels
+                .iter()
+                .zip(&other.pixels)
+                .map(|(a, b)| (*a - *b).abs().max_element())
+                .fold(0.0, f32::max)
+        })
+    }
+
     /// |self − other| per channel times `gain` (so small differences show), clamped to
     /// [0, 1]; `None` if the sizes differ.
     pub fn difference(&self, other: &Image, gain: f32) -> Option<Image> {

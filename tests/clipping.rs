@@ -22,11 +22,7 @@ fn fast(field: &ScalarField, lut: &Lut, cam: &Camera, s: &RenderSettings) -> Ima
 }
 
 fn max_diff(a: &Image, b: &Image) -> f32 {
-    a.pixels
-        .iter()
-        .zip(&b.pixels)
-        .map(|(p, q)| (*p - *q).abs().max_element())
-        .fold(0.0, f32::max)
+    a.max_difference(b).expect("same size")
 }
 
 fn ml() -> ScalarField {

@@ -243,12 +243,7 @@ fn faces_are_covered_in_voxel_views() {
                 gpu_image(&gpu, &field, &cam, &s),
                 cpu_planes(&field, &cam, &s),
             );
-            let worst = gi
-                .pixels
-                .iter()
-                .zip(&c.pixels)
-                .map(|(a, b)| (*a - *b).abs().max_element())
-                .fold(0.0, f32::max);
+            let worst = gi.max_difference(&c).unwrap();
             assert!(
                 worst * 255.0 <= 1.5,
                 "{} {slicing:?}: {}/255",
@@ -281,12 +276,7 @@ fn blending_orders_agree() {
     } else {
         4e-3
     };
-    let worst = ftb
-        .pixels
-        .iter()
-        .zip(&btf.pixels)
-        .map(|(a, b)| (*a - *b).abs().max_element())
-        .fold(0.0, f32::max);
+    let worst = ftb.max_difference(&btf).unwrap();
     assert!(worst < tol, "{worst} ≥ {tol}");
 }
 

@@ -264,12 +264,7 @@ fn solutions_and_the_labs_renderer() {
         ..Default::default()
     };
     let by_integral = render_with(&field, &lut, &cam, &view, &integral);
-    let worst = by_integral
-        .pixels
-        .iter()
-        .zip(&plain.pixels)
-        .map(|(a, b)| (*a - *b).abs().max_element())
-        .fold(0.0, f32::max);
+    let worst = by_integral.max_difference(&plain).unwrap();
     assert!(worst < 1e-4, "lab 1's renderer differs by {worst}");
     let broken = Stages {
         trilinear: Some(Arc::new(SwappedAxes)),

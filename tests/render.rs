@@ -115,12 +115,7 @@ fn axis_view_at_step_one_samples_nodes() {
         };
         let a = draw(&field, &tf, &cam, &s(Filter::Nearest));
         let b = draw(&field, &tf, &cam, &s(Filter::Trilinear));
-        let max = a
-            .pixels
-            .iter()
-            .zip(&b.pixels)
-            .map(|(x, y)| (*x - *y).abs().max_element())
-            .fold(0.0, f32::max);
+        let max = a.max_difference(&b).unwrap();
         assert!(max < 1e-5, "{}: {max}", axis.name());
         assert!(
             a.pixels.iter().any(|p| p.x > 0.05),
@@ -646,7 +641,8 @@ fn golden_marschner_lobb_mip_jittered() {
 
 /// PSNR's closed forms: identical images are infinitely close, a constant offset of 0.1 in
 /// every channel has MSE 0.01 and so 20 dB (1e-5: 0.35 − 0.25 is 0.1 only to f32 precision), values
-/// are clamped to [0, 1] as the PNG shows them, and mismatched sizes are `None`.
+/// are clamped to [0, 1] as the PNG shows them, and mismatched sizes are `None`; the largest
+/// difference is the one pixel's.
 #[test]
 fn psnr_and_difference_images() {
     let grey = |v: f32, w: u32| Image {
@@ -673,4 +669,9 @@ fn psnr_and_difference_images() {
             .iter()
             .all(|p| *p == Vec3::ONE)
     );
+    // The largest channel difference is unclamped (7 − 1 = 6), and only one pixel decides it.
+    let mut c = grey(1.0, 3);
+    c.pixels[4] = Vec3::new(1.0, 7.0, 1.0);
+    assert_eq!(grey(1.0, 3).max_difference(&c), Some(6.0));
+    assert_eq!(a.max_difference(&grey(0.25, 4)), None);
 }
