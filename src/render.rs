@@ -301,6 +301,29 @@ impl Image {
         })
     }
 
+    /// The per-channel |self − other| of every pixel, in units of 1/255 (unclamped): their
+    /// mean, 99th percentile and maximum, the statistics the CPU/GPU parity tolerances are
+    /// stated in; `None` if the sizes differ or the images are empty.
+    pub fn difference_stats(&self, other: &Image) -> Option<DifferenceStats> {
+        if (self.width, self.height) != (other.width, other.height) || self.pixels.is_empty() {
+            return None;
+        }
+        let mut d: Vec<f32> = self
+            .pixels
+            .iter()
+            .zip(&other.pixels)
+            .flat_map(|(a, b)| (*a - *b).abs().to_array())
+            .map(|v| v * 255.0)
+            .collect();
+        let mean = d.iter().sum::<f32>() / d.len() as f32;
+        d.sort_by(f32::total_cmp);
+        Some(DifferenceStats {
+            mean,
+            p99: d[d.len() * 99 / 100],
+            max: d[d.len() - 1],
+        })
+    }
+
     /// |self − other| per channel times `gain` (so small differences show), clamped to
     /// [0, 1]; `None` if the sizes differ.
     pub fn difference(&self, other: &Image, gain: f32) -> Option<Image> {
@@ -1011,6 +1034,17 @@ pub fn render_sampled(
     let ray_camera = rays.ray_camera(camera);
     let (img, stats) = render(field, tf, &ray_camera, settings, progress);
     (rays.resolve(&img, camera.width, camera.height), stats)
+}
+
+/// [`Image::difference_stats`]: per-channel absolute differences in units of 1/255.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DifferenceStats {
+    /// The mean.
+    pub mean: f32,
+    /// The 99th percentile.
+    pub p99: f32,
+    /// The largest.
+    pub max: f32,
 }
 
 /// Renders the field through `camera`, in parallel over [`TILE`]² tiles. `progress` is called

@@ -393,16 +393,8 @@ fn cpu_and_gpu_clip_the_same_pixels() {
         };
         let (gpu_img, _) = render_slices(&gpu, &field, &lut, &cam, &settings(clip)).unwrap();
         let cpu_img = cpu(clip);
-        let mut d: Vec<f32> = gpu_img
-            .pixels
-            .iter()
-            .zip(&cpu_img.pixels)
-            .flat_map(|(a, b)| (*a - *b).abs().to_array())
-            .map(|v| v * 255.0)
-            .collect();
-        let mean = d.iter().sum::<f32>() / d.len() as f32;
-        d.sort_by(f32::total_cmp);
-        let p99 = d[d.len() * 99 / 100];
+        let d = gpu_img.difference_stats(&cpu_img).unwrap();
+        let (mean, p99) = (d.mean, d.p99);
         println!(
             "{slicing:?}, clipped, GPU vs CPU planes: mean {mean:.3}/255, p99 {p99:.3}/255"
         );

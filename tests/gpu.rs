@@ -79,16 +79,8 @@ fn gpu_image(gpu: &Gpu, field: &ScalarField, cam: &Camera, s: &SliceSettings) ->
 
 /// Mean and 99th-percentile absolute per-channel difference (in units of 1/255).
 fn error_stats(a: &Image, b: &Image) -> (f32, f32) {
-    let mut d: Vec<f32> = a
-        .pixels
-        .iter()
-        .zip(&b.pixels)
-        .flat_map(|(x, y)| (*x - *y).abs().to_array())
-        .map(|v| v * 255.0)
-        .collect();
-    let mean = d.iter().sum::<f32>() / d.len() as f32;
-    d.sort_by(f32::total_cmp);
-    (mean, d[(d.len() as f32 * 0.99) as usize])
+    let d = a.difference_stats(b).expect("images of one size");
+    (d.mean, d.p99)
 }
 
 /// On mismatch, writes NAME-actual.png, NAME-reference.png and NAME-difference.png

@@ -743,17 +743,8 @@ fn preintegration_is_exact_on_linear_fields() {
     let fast = render(&field, &tf, &cam, &pi, &|_| {}).0;
     let coarse = render(&field, &peak.lut(4096), &cam, &post(4.0), &|_| {}).0;
     let stats = |img: &Image| {
-        let d: Vec<f32> = img
-            .pixels
-            .iter()
-            .zip(&reference.pixels)
-            .flat_map(|(a, b)| (*a - *b).abs().to_array())
-            .map(|v| v * 255.0)
-            .collect();
-        (
-            d.iter().sum::<f32>() / d.len() as f32,
-            d.iter().copied().fold(0.0, f32::max),
-        )
+        let d = img.difference_stats(&reference).unwrap();
+        (d.mean, d.max)
     };
     let ((pi_mean, pi_max), (post_mean, _)) = (stats(&fast), stats(&coarse));
     println!(

@@ -674,4 +674,10 @@ fn psnr_and_difference_images() {
     c.pixels[4] = Vec3::new(1.0, 7.0, 1.0);
     assert_eq!(grey(1.0, 3).max_difference(&c), Some(6.0));
     assert_eq!(a.max_difference(&grey(0.25, 4)), None);
+    // The statistics in 1/255: one channel of one pixel off by 6 among 18 values (so the
+    // 99th percentile, the 18th value in order, is that one too).
+    let d = grey(1.0, 3).difference_stats(&c).unwrap();
+    assert_eq!((d.max, d.p99), (6.0 * 255.0, 6.0 * 255.0));
+    assert!((d.mean - 6.0 * 255.0 / 18.0).abs() < 1e-3, "{d:?}");
+    assert_eq!(a.difference_stats(&grey(0.25, 4)), None);
 }
