@@ -193,6 +193,27 @@ pub struct Window {
     pub width: f32,
 }
 
+impl Window {
+    /// The whole range: C = ½, W = 1 (s = 0 black and clear, s = 1 white and opaque).
+    pub const FULL: Window = Window {
+        centre: 0.5,
+        width: 1.0,
+    };
+    /// The centres the viewer offers, s units (a window may reach past [0, 1]).
+    pub const CENTRES: std::ops::RangeInclusive<f32> = -1.0..=2.0;
+    /// The widths the viewer offers, s units.
+    pub const WIDTHS: std::ops::RangeInclusive<f32> = 1e-3..=4.0;
+
+    /// The window of `centre` and `width` given in data units (e.g. HU), in s units through
+    /// the normalisation `range` (lo, hi) that maps lo to s = 0 and hi to s = 1.
+    pub fn from_data_units(centre: f64, width: f64, (lo, hi): (f64, f64)) -> Window {
+        Window {
+            centre: ((centre - lo) / (hi - lo)) as f32,
+            width: (width / (hi - lo)) as f32,
+        }
+    }
+}
+
 /// Clinical CT windows (centre, width) in Hounsfield units, for data whose values are HU:
 /// `--window-preset NAME` maps one onto s through the volume's range.
 pub const WINDOW_PRESETS: &[(&str, f64, f64)] = &[
@@ -355,8 +376,10 @@ impl TransferFunction {
     }
 
     /// A new point at `s` with opacity `alpha` and the colour the TF has there, inserted after
-    /// any points at the same s; returns its index. Values clamp to [0, 1].
+    /// any points at the same s; returns its index. Values clamp to [0, 1]. Editing a
+    /// window/level TF makes it a plain one (its file then records the points).
     pub fn add_point(&mut self, s: f32, alpha: f32) -> usize {
+        self.window = None;
         let s = s.clamp(0.0, 1.0);
         let rgb = self.eval(s).truncate().to_array();
         let at = self.points.partition_point(|p| p.s <= s);
@@ -371,6 +394,7 @@ impl TransferFunction {
         if i >= self.points.len() {
             return;
         }
+        self.window = None;
         let lo = if i == 0 { 0.0 } else { self.points[i - 1].s };
         let hi = self.points.get(i + 1).map_or(1.0, |p| p.s);
         self.points[i].s = s.clamp(lo, hi);
@@ -380,6 +404,7 @@ impl TransferFunction {
     /// Sets the colour of point `i` (components clamped to [0, 1]).
     pub fn set_colour(&mut self, i: usize, rgb: [f32; 3]) {
         if let Some(p) = self.points.get_mut(i) {
+            self.window = None;
             for (c, v) in p.rgba.iter_mut().zip(rgb) {
                 *c = v.clamp(0.0, 1.0);
             }
@@ -389,6 +414,7 @@ impl TransferFunction {
     /// Removes point `i`; the last point stays (a TF has at least one).
     pub fn remove_point(&mut self, i: usize) {
         if self.points.len() > 1 && i < self.points.len() {
+            self.window = None;
             self.points.remove(i);
         }
     }

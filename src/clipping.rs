@@ -160,11 +160,6 @@ pub struct Clipped {
 }
 
 impl Clip {
-    /// Whether anything is cut.
-    pub fn is_none(&self) -> bool {
-        self.crop.is_none() && self.plane.is_none()
-    }
-
     // ANCHOR: clip_interval
     /// Clips a ray's interval [t_entry, t_exit] inside the volume's box to the crop box (grown
     /// by `margin` world units on every side) and the kept half-space, analytically: the crop

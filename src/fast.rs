@@ -705,25 +705,20 @@ pub fn render_counted(
         let Some((t_entry, t_exit)) = ray.box_interval(Vec3::ZERO, box_max) else {
             return (settings.background, 0);
         };
-        // Clipping as the reference clips; a capped ray is the reference's.
-        let (t_entry, t_exit) = if settings.clip.is_none() {
-            (t_entry, t_exit)
-        } else {
-            match settings.clip.interval(grid, &ray, (t_entry, t_exit), 0.0) {
-                None => return (settings.background, 0),
-                Some(c) if c.through_plane && settings.clip.cap => {
-                    let offset = settings
-                        .jitter
-                        .map_or(1.0, |seed| jitter_offset(seed, x, y));
-                    let r = crate::render::cast_ray(field, lut, &ray, settings, offset);
-                    return (r.colour, r.samples as u64);
-                }
-                Some(c) => (c.t_entry, c.t_exit),
-            }
-        };
         let offset = settings
             .jitter
             .map_or(1.0, |seed| jitter_offset(seed, x, y));
+        // Clipping as the reference clips (no clip keeps the interval); a ray whose composite
+        // the cap starts is the reference's.
+        let (t_entry, t_exit) = match settings.clip.interval(grid, &ray, (t_entry, t_exit), 0.0)
+        {
+            None => return (settings.background, 0),
+            Some(c) if c.through_plane && settings.clip.cap && settings.mode != Mode::Mip => {
+                let r = crate::render::cast_ray(field, lut, &ray, settings, offset);
+                return (r.colour, r.samples as u64);
+            }
+            Some(c) => (c.t_entry, c.t_exit),
+        };
         let segments = Segments::new(t_exit - t_entry, step_len, offset);
         if segments.step_len > step_len {
             // A ray so long that its step was raised (traversal::MAX_SEGMENTS): the table is

@@ -466,7 +466,7 @@ impl LoadArgs {
 
 fn run_render(args: &RenderArgs) -> Result<()> {
     // Check every flag before loading anything.
-    if !(args.step.is_finite() && (1e-3..=1e6).contains(&args.step)) {
+    if !(args.step.is_finite() && (dvrlab::render::MIN_STEP..=1e6).contains(&args.step)) {
         bail!(
             "--step must lie in [0.001, 1e6] (units of Δ₀), got {}",
             args.step
@@ -580,13 +580,8 @@ fn run_render(args: &RenderArgs) -> Result<()> {
         cap: args.cap,
     };
     if let Some((_, centre, width)) = window_preset {
-        // Data units onto s through the normalisation range.
-        let (lo, hi) = field.range();
-        tf = TransferFunction::window(Window {
-            centre: ((centre - lo) / (hi - lo)) as f32,
-            width: (width / (hi - lo)) as f32,
-        })
-        .map_err(|e| anyhow::anyhow!("--window-preset: {e}"))?;
+        tf = TransferFunction::window(Window::from_data_units(centre, width, field.range()))
+            .map_err(|e| anyhow::anyhow!("--window-preset: {e}"))?;
     }
     let field = match args.quantize {
         Some(bits) => field.quantized(bits).expect("bits checked"),
@@ -641,7 +636,7 @@ fn run_render(args: &RenderArgs) -> Result<()> {
     }
     let slices = slicing.map(|sl| {
         args.slices.unwrap_or_else(|| {
-            SlicePlanes::count_for_step(sl, &camera, g.box_max(), settings.step * g.delta0())
+            SlicePlanes::count_for_step(sl, &camera, g.box_max(), settings.step_len(g.delta0()))
         })
     });
     if args.backend != "cpu" {

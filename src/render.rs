@@ -582,21 +582,16 @@ pub fn cast_ray(
             hit: None,
         };
     };
-    // Clipping (the crop box, the plane) cuts the interval analytically.
-    let (t_entry, t_exit, cap) = if settings.clip.is_none() {
-        (t_entry, t_exit, false)
-    } else {
-        match settings.clip.interval(grid, ray, (t_entry, t_exit), grow.x) {
-            Some(c) => (c.t_entry, c.t_exit, c.through_plane && settings.clip.cap),
-            None => {
-                return RayResult {
-                    colour: background,
-                    samples: 0,
-                    hit: None,
-                };
-            }
-        }
+    // Clipping (the crop box, the plane) cuts the interval analytically (no clip keeps it).
+    let Some(kept) = settings.clip.interval(grid, ray, (t_entry, t_exit), grow.x) else {
+        return RayResult {
+            colour: background,
+            samples: 0,
+            hit: None,
+        };
     };
+    let (t_entry, t_exit) = (kept.t_entry, kept.t_exit);
+    let cap = kept.through_plane && settings.clip.cap;
     let delta0 = grid.delta0();
     let segments = Segments::new(t_exit - t_entry, settings.step_len(delta0), offset);
     // Clamp the entry point onto the box so that rays along an axis start exactly on a face.

@@ -684,13 +684,11 @@ impl Viewer {
     /// the level (the window's centre) up by dx, down narrows the window by a factor e^dy.
     /// Another TF first becomes the window/level TF of its full range.
     pub fn drag_window(&mut self, dx: f32, dy: f32) {
-        let w = self.state.tf.window_of().unwrap_or(Window {
-            centre: 0.5,
-            width: 1.0,
-        });
+        let w = self.state.tf.window_of().unwrap_or(Window::FULL);
+        let (c, wd) = (Window::CENTRES, Window::WIDTHS);
         self.set_window(Window {
-            centre: (w.centre + dx).clamp(-1.0, 2.0),
-            width: (w.width * (-dy).exp()).clamp(1e-3, 4.0),
+            centre: (w.centre + dx).clamp(*c.start(), *c.end()),
+            width: (w.width * (-dy).exp()).clamp(*wd.start(), *wd.end()),
         });
     }
 
@@ -1374,22 +1372,21 @@ impl Viewer {
                     .on_hover_text("grey and opacity rise linearly across the window");
                 match (on, current) {
                     (true, Some(mut w)) => {
-                        ui.add(egui::Slider::new(&mut w.centre, -0.5..=1.5).text("level C"));
                         ui.add(
-                            egui::Slider::new(&mut w.width, 1e-3..=2.0)
+                            egui::Slider::new(&mut w.centre, Window::CENTRES).text("level C"),
+                        );
+                        ui.add(
+                            egui::Slider::new(&mut w.width, Window::WIDTHS)
                                 .logarithmic(true)
                                 .text("window W"),
                         );
-                        let (lo, hi) = self.loaded.field.range();
+                        let range = self.loaded.field.range();
                         egui::ComboBox::from_label("CT window (HU)")
                             .selected_text("preset…")
                             .show_ui(ui, |ui| {
                                 for &(name, c, width) in WINDOW_PRESETS {
                                     if ui.button(format!("{name} ({c}, {width})")).clicked() {
-                                        w = Window {
-                                            centre: ((c - lo) / (hi - lo)) as f32,
-                                            width: (width / (hi - lo)) as f32,
-                                        };
+                                        w = Window::from_data_units(c, width, range);
                                     }
                                 }
                             });
@@ -1397,10 +1394,7 @@ impl Viewer {
                             self.set_window(w);
                         }
                     }
-                    (true, None) => self.set_window(Window {
-                        centre: 0.5,
-                        width: 1.0,
-                    }),
+                    (true, None) => self.set_window(Window::FULL),
                     (false, Some(_)) => self.select_tf(DEFAULT_PRESET),
                     (false, None) => {}
                 }

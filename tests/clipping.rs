@@ -295,9 +295,11 @@ fn window_level_is_the_equivalent_piecewise_linear_tf() {
                 (a - b).abs().max_element() <= tol,
                 "C {c}, W {w}, s {s}: {a} vs {b}"
             );
+            // The closed form, all four channels: grey = opacity = v(s).
             assert!(
-                (a.w - v(s)).abs() <= 10.0 * tol && a.x == a.w,
-                "grey = opacity = v(s)"
+                (a - glam::Vec4::splat(v(s))).abs().max_element() <= 10.0 * tol,
+                "C {c}, W {w}, s {s}: {a}, not grey = opacity = {}",
+                v(s)
             );
         }
         let field = ml();
@@ -316,6 +318,16 @@ fn window_level_is_the_equivalent_piecewise_linear_tf() {
         );
         let again = TransferFunction::from_json(&json, None).unwrap();
         assert_eq!(again, tf);
+        // An edited window TF is a plain one: its file records the edit.
+        let mut edited = tf.clone();
+        edited.move_point(0, 0.0, 0.5);
+        assert_eq!(edited.window_of(), None);
+        let json = edited.to_json();
+        assert!(
+            json.contains("\"points\"") && !json.contains("\"window\""),
+            "{json}"
+        );
+        assert_eq!(TransferFunction::from_json(&json, None).unwrap(), edited);
     }
     for (c, w) in [
         (0.5, 0.0),

@@ -55,12 +55,8 @@ fn both(field: &ScalarField, lut: &Lut, cam: &Camera, s: &RenderSettings) -> Ima
         } else {
             2.0 / 255.0
         };
-        for (a, b) in fast.pixels.iter().zip(&reference.pixels) {
-            assert!(
-                (*a - *b).abs().max_element() <= tol,
-                "fast {a} vs reference {b}"
-            );
-        }
+        let d = fast.max_difference(&reference).unwrap();
+        assert!(d <= tol, "fast and reference differ by {d}");
     }
     reference
 }
@@ -230,12 +226,8 @@ fn extreme_spacings() {
         );
         for scale in [1e-6, 1e-3, 1e3, 1e6] {
             for (a, b) in at(scale).iter().zip(&unit) {
-                for (p, q) in a.pixels.iter().zip(&b.pixels) {
-                    assert!(
-                        (*p - *q).abs().max_element() <= 1.0 / 255.0,
-                        "spacing {base} × {scale}: {p} vs {q}"
-                    );
-                }
+                let d = a.max_difference(b).unwrap();
+                assert!(d <= 1.0 / 255.0, "spacing {base} × {scale}: differs by {d}");
             }
         }
     }

@@ -276,12 +276,11 @@ pub fn render(data: &[u8]) {
         let (fast, _) = dvrlab::fast::render(&field, &lut, &blocks, &camera, &settings)
             .expect("the fast path draws what `supports` accepts");
         let tol = if mode == Mode::Mip { 1e-6 } else { 4.0 / 255.0 };
-        for (a, b) in fast.pixels.iter().zip(&reference.pixels) {
-            assert!(
-                (*a - *b).abs().max_element() <= tol,
-                "fast {a} vs reference {b} from {dims:?} {spacing} {:?} {settings:?} {camera:?}",
-                field.values()
-            );
-        }
+        let d = fast.max_difference(&reference).expect("one size");
+        assert!(
+            d <= tol,
+            "fast and reference differ by {d} from {dims:?} {spacing} {:?} {settings:?} {camera:?}",
+            field.values()
+        );
     }
 }
