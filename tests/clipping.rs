@@ -125,38 +125,40 @@ fn cropping_is_a_transparent_tf_outside_the_box() {
     }
 }
 
-/// The MIP of a cropped volume equals the MIP of the cropped data, on an axis view (one ray
-/// per node column): the pixels over the box are the sub-volume's image, the rest the
-/// background. Tolerance 1e-6: the same samples, positions offset by the box's corner.
-#[test]
-fn mip_of_a_cropped_volume_is_the_mip_of_the_cropped_data() {
-    let field = ml();
+/// Renders `field` cropped to `lo`–`hi` on an axis view (one ray per node column) with `s`,
+/// checks that the pixels over the box are the image of the cropped data alone, within `tol`,
+/// and the rest the background, and returns the cropped settings, camera and image.
+fn cropped_is_the_cropped_data(
+    field: &ScalarField,
+    lut: &Lut,
+    (lo, hi): ([usize; 3], [usize; 3]),
+    s: &RenderSettings,
+    tol: f32,
+) -> (RenderSettings, Camera, Image) {
     let dims = field.grid().dims();
-    let (lo, hi) = ([3, 2, 4], [14, 12, 17]);
     let crop = CropBox::new(lo, hi, dims).unwrap();
     let sub_dims = [hi[0] - lo[0] + 1, hi[1] - lo[1] + 1, hi[2] - lo[2] + 1];
     let sub = ScalarField::from_fn(sub_dims, field.grid().spacing(), |i, j, k| {
         field.at(i + lo[0], j + lo[1], k + lo[2])
     })
     .unwrap();
-    let lut = preset("ramp").unwrap().lut(256);
-    let background = Vec3::new(0.0, 0.0, 0.3);
-    let s = RenderSettings {
-        mode: Mode::Mip,
-        background,
-        ..RenderSettings::default()
-    };
     let cropped = RenderSettings {
         clip: Clip {
             crop: Some(crop),
             ..Clip::default()
         },
-        ..s
+        ..*s
     };
     let cam = Camera::voxel_columns(AxisView::PosZ, dims, field.grid().spacing());
     let sub_cam = Camera::voxel_columns(AxisView::PosZ, sub_dims, sub.grid().spacing());
-    let whole = draw(&field, &lut, &cam, &cropped);
-    let part = draw(&sub, &lut, &sub_cam, &s);
+    let whole = draw(field, lut, &cam, &cropped);
+    let part = draw(&sub, lut, &sub_cam, s);
+    assert!(
+        part.pixels
+            .iter()
+            .any(|p| (*p - s.background).max_element() > 0.1),
+        "a blank image of the cropped data proves nothing"
+    );
     let (h, sub_h) = (dims[1] as u32, sub_dims[1] as u32);
     let mut checked = 0;
     for j in 0..dims[1] {
@@ -167,21 +169,67 @@ fn mip_of_a_cropped_volume_is_the_mip_of_the_cropped_data() {
             let expected = if inside {
                 part.get((i - lo[0]) as u32, sub_h - 1 - (j - lo[1]) as u32)
             } else {
-                background
+                s.background
             };
             assert!(
-                (got - expected).abs().max_element() < 1e-6,
-                "column ({i}, {j}): {got} vs {expected}"
+                (got - expected).abs().max_element() < tol,
+                "{:?} {:?}, column ({i}, {j}): {got} vs {expected}",
+                s.mode,
+                s.filter
             );
             checked += usize::from(inside);
         }
     }
     assert_eq!(checked, sub_dims[0] * sub_dims[1]);
+    (cropped, cam, whole)
+}
+
+/// The MIP of a cropped volume equals the MIP of the cropped data, on an axis view: the
+/// pixels over the box are the sub-volume's image, the rest the background. Tolerance 1e-6:
+/// the same samples, positions offset by the box's corner.
+#[test]
+fn mip_of_a_cropped_volume_is_the_mip_of_the_cropped_data() {
+    let field = ml();
+    let lut = preset("ramp").unwrap().lut(256);
+    let s = RenderSettings {
+        mode: Mode::Mip,
+        background: Vec3::new(0.0, 0.0, 0.3),
+        ..RenderSettings::default()
+    };
+    let (cropped, cam, whole) =
+        cropped_is_the_cropped_data(&field, &lut, ([3, 2, 4], [14, 12, 17]), &s, 1e-6);
     assert_eq!(
         fast(&field, &lut, &cam, &cropped).pixels,
         whole.pixels,
         "the fast path's MIP is exact"
     );
+}
+
+/// Cropping a varying volume composites what the cropped data alone composites, on an axis
+/// view, for the nearest and trilinear filters, unshaded, on the reference and (trilinear)
+/// the fast path: the interval is clipped before sampling, so the samples are the cropped
+/// data's. The step of 0.4 Δ₀ puts no sample halfway between nodes, where the nearest filter
+/// would round either way. Tolerances: 1e-5 for the reference (positions offset by the box's
+/// corner round differently in f32), 2/255 for the fast path (its corrected table,
+/// tests/fast.rs).
+#[test]
+fn composite_of_a_cropped_volume_is_the_composite_of_the_cropped_data() {
+    let field = ml();
+    let lut = preset("spectrum").unwrap().lut(1024);
+    for filter in [Filter::Nearest, Filter::Trilinear] {
+        let s = RenderSettings {
+            filter,
+            step: 0.4,
+            background: Vec3::new(0.0, 0.0, 0.3),
+            ..RenderSettings::default()
+        };
+        let (cropped, cam, whole) =
+            cropped_is_the_cropped_data(&field, &lut, ([3, 2, 4], [14, 12, 17]), &s, 1e-5);
+        if filter == Filter::Trilinear {
+            let d = max_diff(&fast(&field, &lut, &cam, &cropped), &whole);
+            assert!(d <= 2.0 / 255.0, "fast path: {d}");
+        }
+    }
 }
 
 /// The plane keeps N·x ≤ D: with the plane through the middle of the box, the half of the
