@@ -13,7 +13,7 @@
 //!   (α_Δ·rgb, α_Δ) for the nominal step, so a sample is one lerp. Interpolating corrected
 //!   entries differs from correcting the interpolated α; [`corrected_table`] refines the
 //!   table (m entries per LUT interval) until at most one interval in 64 misses
-//!   [`TABLE_TOLERANCE`] (1/255) at ¼, ½ and ¾ of it, and lookups in the intervals that still
+//!   [`TABLE_TOLERANCE`] (1/255 per Δ₀ of ray) at ¼, ½ and ¾ of it, and lookups in the intervals that still
 //!   miss — an abrupt TF, or the singularity of the correction's (1 − α)^k at α = 1 for a
 //!   step below Δ₀ — correct exactly, as the reference does. The ray's last segment, and a
 //!   jittered first one — both shorter — are corrected exactly.
@@ -459,7 +459,10 @@ impl Unshaded<'_> {
 }
 
 /// The largest error the corrected table may make against correcting the interpolated
-/// entry, per channel, checked at three points in every table interval.
+/// entry, per channel and per Δ₀ of ray, checked at three points in every table interval: a
+/// step of k < 1 Δ₀ is held to TABLE_TOLERANCE·k per sample, since 1/k of its samples make
+/// up one Δ₀ and their errors add up (found by the fuzzer: 1/255 per sample at k = 0.05 made
+/// 5.6/255 over a ray).
 pub const TABLE_TOLERANCE: f32 = 1.0 / 255.0;
 
 /// The most table entries per LUT interval that [`corrected_table`] will use.
@@ -528,12 +531,14 @@ impl CorrectedTable {
 /// large for an abrupt TF and long steps, and falls as 1/m²; near α = 1 with k < 1 the
 /// correction (1 − α)^k has a singularity, and there it falls only as m^−k. So m is the
 /// first of 1, the smooth estimate, and its doublings at which at most one interval in 64
-/// misses [`TABLE_TOLERANCE`] (or m = [`MAX_REFINE`]), and the intervals that still miss are
-/// marked [`CorrectedTable::exact`]: lookups there correct exactly, as the reference does.
+/// misses [`TABLE_TOLERANCE`]·min(1, k) (or m = [`MAX_REFINE`]), and the intervals that
+/// still miss are marked [`CorrectedTable::exact`]: lookups there correct exactly, as the reference does.
 /// The table stays small, and every lookup is within the tolerance at the checked points.
 pub fn corrected_table(lut: &Lut, step_len: f32, delta0: f32) -> CorrectedTable {
     let e = lut.entries();
     let n = e.len();
+    // Per sample: the tolerance per Δ₀ of ray shared among the samples of one Δ₀.
+    let tolerance = TABLE_TOLERANCE * (step_len / delta0).min(1.0);
     // What the reference computes at x ∈ [0, n − 1] (LUT-entry units).
     let exact = |x: f32| {
         let i = (x as usize).min(n - 2);
@@ -562,7 +567,7 @@ pub fn corrected_table(lut: &Lut, step_len: f32, delta0: f32) -> CorrectedTable 
     // entry) is a constant and never does.
     let misses = |table: &[Vec4], m: usize| -> Vec<bool> {
         let mut out: Vec<bool> = (0..(n - 1) * m)
-            .map(|j| error(table, m, j) > TABLE_TOLERANCE)
+            .map(|j| error(table, m, j) > tolerance)
             .collect();
         out.push(false);
         out
@@ -583,7 +588,7 @@ pub fn corrected_table(lut: &Lut, step_len: f32, delta0: f32) -> CorrectedTable 
     }
     // Where the TF is smooth the error falls as 1/m²: start from that estimate, and double.
     let e1 = (0..n - 1).map(|j| error(&plain, 1, j)).fold(0.0, f32::max);
-    let mut m = ((e1 / TABLE_TOLERANCE).sqrt().ceil() as usize).clamp(2, MAX_REFINE);
+    let mut m = ((e1 / tolerance).sqrt().ceil() as usize).clamp(2, MAX_REFINE);
     loop {
         let table = build(m);
         let missed = misses(&table, m);
@@ -999,7 +1004,7 @@ mod tests {
                 let exact = corrected(lut.classify(s), k, 1.0);
                 let got = table.lookup(s);
                 assert!(
-                    (got - exact).abs().max_element() <= 1.5 * TABLE_TOLERANCE,
+                    (got - exact).abs().max_element() <= 1.5 * TABLE_TOLERANCE * k.min(1.0),
                     "n {n}, k {k}, s {s}: {got} vs {exact}"
                 );
             }

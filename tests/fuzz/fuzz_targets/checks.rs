@@ -5,6 +5,7 @@
 
 use dvrlab::camera::{Camera, Projection, View};
 use dvrlab::classification::{Classify, PRESETS, TransferFunction, preset};
+use dvrlab::clipping::{Clip, ClipPlane, CropBox};
 use dvrlab::illumination::{Light, Phong};
 use dvrlab::integral::Rule;
 use dvrlab::io::{self, Endian, LoadOptions, RawLayout, VolumeSpec};
@@ -160,7 +161,8 @@ pub fn tf(data: &[u8]) {
 
 /// The volume → image path on tiny random volumes: any voxel bits (NaN, ±∞, huge), any grid
 /// of up to 5³ nodes with spacings from 1e-3 to 1e3, every mode, filter, rule and a range of
-/// steps, views (the eye inside the box too) and image sizes. The image must be finite and in
+/// steps, views (the eye inside the box too), image sizes and clips (a crop box, a plane,
+/// the cap; from the header bytes' spare high bits). The image must be finite and in
 /// [0, 1]; where the fast path applies it must match the reference within its documented
 /// bound (4/255 for composite: the corrected table's interpolation; 1e-6 for MIP: positions
 /// rounded in voxel rather than world coordinates).
@@ -232,6 +234,7 @@ pub fn render(data: &[u8]) {
         } else {
             Classification::Post
         },
+        clip: clip(h[13] >> 3, h[10] >> 3, dims, field.grid().box_max()),
         ..RenderSettings::default()
     };
     let Some(tf) = preset(PRESETS[h[9] as usize % PRESETS.len()].name) else {
@@ -282,5 +285,30 @@ pub fn render(data: &[u8]) {
             "fast and reference differ by {d} from {dims:?} {spacing} {:?} {settings:?} {camera:?}",
             field.values()
         );
+    }
+}
+
+/// The render target's clip from two spare 5-bit fields: `what` bit 0 a crop box, bit 1 a
+/// plane, bit 2 the cap, bits 3–4 the plane's normal (x, y, z or the diagonal, through the
+/// box's centre); `corner` bits 0–2 raise the crop box's lower corner by a node per axis,
+/// bit 3 lowers its upper one.
+fn clip(what: u8, corner: u8, dims: [usize; 3], box_max: Vec3) -> Clip {
+    let crop = (what & 1 != 0)
+        .then(|| {
+            let lo = [0, 1, 2].map(|a| usize::from(corner >> a & 1).min(dims[a] - 1));
+            let hi = [0, 1, 2].map(|a| (dims[a] - 1 - usize::from(corner >> 3 & 1)).max(lo[a]));
+            CropBox::new(lo, hi, dims).ok()
+        })
+        .flatten();
+    let plane = (what & 2 != 0)
+        .then(|| {
+            let n = [Vec3::X, Vec3::Y, Vec3::Z, Vec3::ONE][usize::from(what >> 3 & 3)];
+            ClipPlane::new(n, n.normalize().dot(box_max * 0.5)).ok()
+        })
+        .flatten();
+    Clip {
+        crop,
+        plane,
+        cap: what & 4 != 0,
     }
 }
