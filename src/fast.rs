@@ -33,9 +33,7 @@ use crate::compositing::{Accumulator, opacity_correction};
 use crate::gradient::{gradient, normal};
 use crate::integral::Rule;
 use crate::reconstruction::Filter;
-use crate::render::{
-    Buffer, Classification, GUARD_WARNING, Image, RenderSettings, RenderStats, ScalarColour,
-};
+use crate::render::{Buffer, Classification, Image, RenderSettings, RenderStats, ScalarColour};
 use crate::traversal::{Mode, Order, Segments, jitter_offset};
 use crate::volume::ScalarField;
 use glam::{Vec3, Vec4};
@@ -290,7 +288,6 @@ pub fn supports(settings: &RenderSettings) -> bool {
         && s.gradient_opacity.is_none()
         && s.buffer == Buffer::F32
         && s.opacity_correction
-        && !s.highlight_guarded
         && (s.mode == Mode::Composite || s.shading.is_none())
 }
 
@@ -830,7 +827,8 @@ pub fn render_counted(
             }
             _ => {
                 let mut acc = Accumulator::default();
-                let mut guard_hit = false;
+                // Whether a sample met the guard off (the pixel is then GUARD_WARNING), or on.
+                let (mut guard_hit, mut guarded) = (false, false);
                 // The ray's unit light and eye directions, once it meets a lit sample.
                 let mut lit: Option<(Vec3, Vec3)> = None;
                 let mut i = 0;
@@ -876,7 +874,7 @@ pub fn render_counted(
                                     });
                                     c = sh.phong.shade_unit(c / v.w, nrm, l, e) * v.w;
                                 }
-                                None if settings.gradient_guard => {}
+                                None if settings.gradient_guard => guarded = true,
                                 None => {
                                     guard_hit = true;
                                     i += 1;
@@ -891,11 +889,11 @@ pub fn render_counted(
                     }
                     i += 1;
                 }
-                let colour = if guard_hit {
-                    GUARD_WARNING
-                } else {
-                    acc.finish(settings.background)
-                };
+                let colour = crate::render::guard_pixel(
+                    acc.finish(settings.background),
+                    guard_hit,
+                    settings.highlight_guarded && guarded,
+                );
                 (colour, taken)
             }
         }

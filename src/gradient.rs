@@ -12,8 +12,13 @@ use glam::Vec3;
 
 /// Below this gradient magnitude, in s per reference length Δ₀ (so independent of the
 /// spacing's units), a sample has no normal. An 8-bit plateau has exactly zero gradient; the
-/// smallest non-zero 8-bit step, 1/255 over one voxel, is far above it.
-pub const ZERO_GRADIENT: f32 = 1e-6;
+/// smallest non-zero 8-bit step, 1/255 over one voxel (a central difference of 2·10⁻³), is
+/// far above it. It is set well above the gradient's own rounding noise: s ∈ [0, 1] is
+/// reconstructed to a few f32 ulps (~10⁻⁷), so a gradient near 10⁻⁶ per Δ₀ points wherever
+/// rounding sends it — one ulp of sample position turned such a normal by 2° and moved a
+/// shaded pixel by 5/255 (found by the render fuzzer). At 10⁻⁴ that noise turns a normal by
+/// under 0.1°.
+pub const ZERO_GRADIENT: f32 = 1e-4;
 
 /// How the gradient is estimated.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

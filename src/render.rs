@@ -554,6 +554,21 @@ impl<C: Classify> Sampler<'_, C> {
     }
 }
 
+/// A ray's pixel from its composited `colour`: [`GUARD_WARNING`] where the guard was off and
+/// a sample needed it (`guard_hit`), halfway to it where the guard acted and `highlight` asks
+/// to show it ([`RenderSettings::highlight_guarded`]), else the colour. The reference and
+/// the fast path both end their rays here.
+#[inline]
+pub(crate) fn guard_pixel(colour: Vec3, guard_hit: bool, highlight: bool) -> Vec3 {
+    if guard_hit {
+        GUARD_WARNING
+    } else if highlight {
+        colour.lerp(GUARD_WARNING, 0.5)
+    } else {
+        colour
+    }
+}
+
 // ANCHOR: cast_ray
 /// Integrates one ray through the field. The interval inside the box is cut into segments
 /// ([`Segments`]: length Δ, the first ending at `offset`·Δ, the last shorter), each sampled
@@ -616,15 +631,12 @@ pub fn cast_ray(
             };
         }
     }
-    // The pixel: magenta where the guard was off and needed, tinted where it acted if asked.
     let pixel = |colour: Vec3, guard_hit: bool| {
-        if guard_hit {
-            GUARD_WARNING
-        } else if settings.highlight_guarded && sampler.guarded.get() {
-            colour.lerp(GUARD_WARNING, 0.5)
-        } else {
-            colour
-        }
+        guard_pixel(
+            colour,
+            guard_hit,
+            settings.highlight_guarded && sampler.guarded.get(),
+        )
     };
     let at = |i: u32| {
         let (start, len) = segments.get(i);

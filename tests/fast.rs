@@ -223,3 +223,56 @@ fn fast_phong_matches_reference_on_the_engine_and_anisotropic_grids() {
         }
     }
 }
+
+/// "Highlight the pixels the guard saved" on the fast path: on a terraced sphere (plateaus of
+/// exactly zero gradient, steps of 1/3 between them, so no gradient lies near the guard's
+/// threshold) the fast path tints exactly the pixels the reference tints, and both images
+/// agree within the composite tolerance (4/255, the table's O(δα²)).
+#[test]
+fn fast_highlights_where_the_guard_acted_as_the_reference() {
+    let n = 33;
+    let c = (n - 1) as f32 / 2.0;
+    let field = ScalarField::from_fn([n, n, n], glam::Vec3::ONE, |i, j, k| {
+        let d =
+            (glam::Vec3::new(i as f32, j as f32, k as f32) - glam::Vec3::splat(c)).length() / c;
+        ((1.0 - d).clamp(0.0, 1.0) * 3.0).round() / 3.0
+    })
+    .unwrap();
+    let lut = preset("ramp").unwrap().lut(1024);
+    let cam = Camera::default_view(field.grid(), 48, 48);
+    let blocks = Blocks::new(&field);
+    let shaded = |highlight_guarded| RenderSettings {
+        shading: Some(Shading {
+            phong: Phong::default(),
+            light: Light::Headlight,
+        }),
+        highlight_guarded,
+        ..RenderSettings::default()
+    };
+    let acted =
+        |highlight: &dvrlab::render::Image, plain: &dvrlab::render::Image| -> Vec<bool> {
+            highlight
+                .pixels
+                .iter()
+                .zip(&plain.pixels)
+                .map(|(a, b)| a != b)
+                .collect()
+        };
+    assert!(supports(&shaded(true)));
+    let draw = |s: &RenderSettings| {
+        let (fast, _) = fast_render(&field, &lut, &blocks, &cam, s).unwrap();
+        let (reference, _) = render(&field, &lut, &cam, s, &|_| {});
+        (fast, reference)
+    };
+    let (fast_plain, reference_plain) = draw(&shaded(false));
+    let (fast_lit, reference_lit) = draw(&shaded(true));
+    let tinted = acted(&reference_lit, &reference_plain);
+    let count = tinted.iter().filter(|&&t| t).count();
+    assert!(
+        count > 20 && count < tinted.len() / 2,
+        "{count} pixels tinted"
+    );
+    assert_eq!(acted(&fast_lit, &fast_plain), tinted);
+    let d = fast_lit.max_difference(&reference_lit).unwrap();
+    assert!(d <= 4.0 / 255.0, "worst {d}");
+}

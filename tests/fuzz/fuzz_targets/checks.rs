@@ -280,10 +280,86 @@ pub fn render(data: &[u8]) {
             .expect("the fast path draws what `supports` accepts");
         let tol = if mode == Mode::Mip { 1e-6 } else { 4.0 / 255.0 };
         let d = fast.max_difference(&reference).expect("one size");
+        if d > tol && settings.shading.is_some() {
+            guard_flip(
+                &field, &lut, &blocks, &camera, &settings, &fast, &reference, tol,
+            );
+        } else {
+            assert!(
+                d <= tol,
+                "fast and reference differ by {d} from {dims:?} {spacing} {:?} {settings:?} \
+                 {camera:?}",
+                field.values()
+            );
+        }
+    }
+}
+
+/// The one way a shaded fast-path image may leave the reference's bound: the zero-gradient
+/// guard is a threshold on ‖∇s‖·Δ₀, and a sample within rounding of it has a normal on one
+/// path and none on the other (found by this fuzzer: s = 2·10⁻⁶ beside s = 1 at a spacing of
+/// 2.5·10⁻⁴, where positions one ulp apart put ‖∇s‖·Δ₀ at 0.98·10⁻⁶ and 1.01·10⁻⁶ — 5/255
+/// with the guard on; with it off, a whole ray painted the warning on one path only). Held
+/// instead, on both paths with the guard on: (a) with a Phong in which the normal plays no
+/// part (I_a = 1, I_p = 0, so a sample with a normal and one without have the same colour)
+/// they agree within `tol` — positions, tables and compositing are all still checked — and
+/// (b) every pixel beyond `tol` is one where the guard acted on one of the two paths (shown
+/// by `highlight_guarded`).
+#[allow(clippy::too_many_arguments)]
+fn guard_flip(
+    field: &dvrlab::volume::ScalarField,
+    lut: &dvrlab::classification::Lut,
+    blocks: &dvrlab::fast::Blocks,
+    camera: &Camera,
+    settings: &RenderSettings,
+    fast: &dvrlab::render::Image,
+    reference: &dvrlab::render::Image,
+    tol: f32,
+) {
+    let both = |s: &RenderSettings| {
+        let (reference, _) = dvrlab::render::render(field, lut, camera, s, &|_| {});
+        let (fast, _) = dvrlab::fast::render(field, lut, blocks, camera, s)
+            .expect("the fast path draws what `supports` accepts");
+        (fast, reference)
+    };
+    let guarded = RenderSettings {
+        gradient_guard: true,
+        ..settings.clone()
+    };
+    let flat = RenderSettings {
+        shading: settings.shading.map(|sh| Shading {
+            phong: Phong {
+                i_a: 1.0,
+                i_p: 0.0,
+                k_d: 1.0,
+                k_s: 0.0,
+                ..sh.phong
+            },
+            ..sh
+        }),
+        ..guarded.clone()
+    };
+    let (flat_fast, flat_reference) = both(&flat);
+    let d = flat_fast.max_difference(&flat_reference).expect("one size");
+    assert!(
+        d <= tol,
+        "with the normal playing no part, fast and reference differ by {d} ({settings:?} \
+         {camera:?})"
+    );
+    // Where the guard acted: the highlighted image differs from the plain one.
+    let (plain_fast, plain_reference) = both(&guarded);
+    let (marked_fast, marked_reference) = both(&RenderSettings {
+        highlight_guarded: true,
+        ..guarded
+    });
+    for i in 0..fast.pixels.len() {
+        let (f, r) = (fast.pixels[i], reference.pixels[i]);
+        let acted = marked_fast.pixels[i] != plain_fast.pixels[i]
+            || marked_reference.pixels[i] != plain_reference.pixels[i];
         assert!(
-            d <= tol,
-            "fast and reference differ by {d} from {dims:?} {spacing} {:?} {settings:?} {camera:?}",
-            field.values()
+            (f - r).abs().max_element() <= tol || acted,
+            "fast {f} and reference {r} differ where the guard did not act ({settings:?} \
+             {camera:?})"
         );
     }
 }
