@@ -324,7 +324,7 @@ fn guard_flip(
     };
     let guarded = RenderSettings {
         gradient_guard: true,
-        ..settings.clone()
+        ..*settings
     };
     let flat = RenderSettings {
         shading: settings.shading.map(|sh| Shading {
@@ -337,7 +337,7 @@ fn guard_flip(
             },
             ..sh
         }),
-        ..guarded.clone()
+        ..guarded
     };
     let (flat_fast, flat_reference) = both(&flat);
     let d = flat_fast.max_difference(&flat_reference).expect("one size");
