@@ -41,11 +41,11 @@ use rayon::prelude::*;
 use std::sync::OnceLock;
 
 /// Cells per block edge of the min–max grid.
-pub const BLOCK: usize = 8;
+pub const BLOCK: usize = 4;
 
 /// The min–max block grid of a field (empty-space skipping). Its memory is two f32 per block:
-/// 8 bytes per 512 voxels.
-#[derive(Clone, Debug, PartialEq)]
+/// 8 bytes per 64 voxels.
+#[derive(Clone, Debug)]
 pub struct Blocks {
     /// Blocks per axis.
     pub counts: [usize; 3],
@@ -63,6 +63,53 @@ pub struct Blocks {
     /// world units, bricked like `bricks`: built on the first shaded frame. Costs 16 bytes ×
     /// (5/4)³ ≈ 31 bytes per node (525 MB for 256³, 262 MB for the engine's 256²×128).
     gradients: OnceLock<Vec<Vec4>>,
+    /// MIP's second skipping level, built on the first MIP frame.
+    groups: OnceLock<(Vec<f32>, [usize; 3])>,
+    /// The visibility of the blocks under the last transfer function drawn with.
+    visibility: Cache<Visibility>,
+}
+
+/// What a transfer function makes of the block grid: which blocks may be seen and each one's
+/// clearance. It depends only on which LUT entries have α > 0, so it is kept for the last
+/// such pattern and rebuilt only when that changes (a camera move keeps it).
+#[derive(Debug)]
+struct Visibility {
+    /// Per LUT entry, whether α > 0 (the key).
+    seen: Vec<bool>,
+    /// Per block, whether any s in its range has α > 0.
+    visible: Vec<bool>,
+    /// Per block, [`clearance`].
+    clear: Vec<u8>,
+}
+
+/// The last value built, shared (a clone of the holder starts with the same value).
+#[derive(Debug)]
+struct Cache<T>(std::sync::Mutex<Option<std::sync::Arc<T>>>);
+
+impl<T> Default for Cache<T> {
+    fn default() -> Cache<T> {
+        Cache(std::sync::Mutex::new(None))
+    }
+}
+
+impl<T> Clone for Cache<T> {
+    fn clone(&self) -> Cache<T> {
+        Cache(std::sync::Mutex::new(self.get()))
+    }
+}
+
+impl<T> Cache<T> {
+    /// The value held, if any (a poisoned lock holds none).
+    fn get(&self) -> Option<std::sync::Arc<T>> {
+        self.0.lock().ok().and_then(|v| v.clone())
+    }
+
+    /// Holds `value` from now on.
+    fn set(&self, value: std::sync::Arc<T>) {
+        if let Ok(mut v) = self.0.lock() {
+            *v = Some(value);
+        }
+    }
 }
 
 /// Cells per brick edge of the bricked layout.
@@ -127,7 +174,41 @@ impl Blocks {
             bricks,
             brick_counts,
             gradients: OnceLock::new(),
+            groups: OnceLock::new(),
+            visibility: Cache::default(),
         }
+    }
+
+    /// Which blocks `lut` may show and their clearances: the cached ones if the LUT's α > 0
+    /// pattern is the last one's, else built (in parallel) and cached.
+    fn visibility(&self, lut: &Lut) -> std::sync::Arc<Visibility> {
+        let entries = lut.entries();
+        let seen: Vec<bool> = entries.iter().map(|v| v.w > 0.0).collect();
+        if let Some(v) = self.visibility.get().filter(|v| v.seen == seen) {
+            return v;
+        }
+        // A block is visible if an entry of its s-range, or the next (which the last
+        // interval interpolates toward), has α > 0: a count of such entries up to each one
+        // answers that in two lookups.
+        let n = entries.len();
+        let mut upto = vec![0u32; n + 1];
+        for (k, &v) in seen.iter().enumerate() {
+            upto[k + 1] = upto[k] + u32::from(v);
+        }
+        let entry = |s: f32| (s.clamp(0.0, 1.0) * (n - 1) as f32) as usize;
+        let visible: Vec<bool> = self
+            .range
+            .par_iter()
+            .map(|&(lo, hi)| lo <= hi && upto[(entry(hi) + 2).min(n)] > upto[entry(lo)])
+            .collect();
+        let clear = clearance(&visible, self.counts);
+        let v = std::sync::Arc::new(Visibility {
+            seen,
+            visible,
+            clear,
+        });
+        self.visibility.set(v.clone());
+        v
     }
 
     /// The bricked node gradients of `field` (the field these blocks were built from),
@@ -173,22 +254,11 @@ impl Blocks {
         })
     }
 
-    /// The block coordinates of the block holding voxel position `p` (clamped to the grid).
+    /// The world-space box of the blocks within Chebyshev distance `r` (in blocks) of
+    /// `block`: a cube of 2r + 1 blocks a side.
     #[inline]
-    fn block_of(&self, p: Vec3) -> Vec3 {
-        let b = |x: f32, n: usize| (trunc(x.clamp(0.0, 1e9)) / BLOCK).min(n - 1) as f32;
-        Vec3::new(
-            b(p.x, self.counts[0]),
-            b(p.y, self.counts[1]),
-            b(p.z, self.counts[2]),
-        )
-    }
-
-    /// The world-space box of the blocks within Chebyshev distance `r` (in blocks) of the
-    /// block holding voxel position `p`: a cube of 2r + 1 blocks a side.
-    #[inline]
-    fn bounds(&self, p: Vec3, spacing: Vec3, r: u8) -> (Vec3, Vec3) {
-        let centre = self.block_of(p);
+    fn cube(&self, block: [usize; 3], spacing: Vec3, r: u8) -> (Vec3, Vec3) {
+        let centre = Vec3::new(block[0] as f32, block[1] as f32, block[2] as f32);
         let r = Vec3::splat(f32::from(r));
         let lo = (centre - r) * BLOCK as f32;
         let hi = (centre + r + 1.0) * BLOCK as f32;
@@ -196,8 +266,12 @@ impl Blocks {
     }
 
     /// Per group of [`GROUP`]³ blocks, the largest block max (MIP's second level), and the
-    /// groups per axis.
-    fn group_max(&self) -> (Vec<f32>, [usize; 3]) {
+    /// groups per axis; built once.
+    fn group_max(&self) -> &(Vec<f32>, [usize; 3]) {
+        self.groups.get_or_init(|| self.build_group_max())
+    }
+
+    fn build_group_max(&self) -> (Vec<f32>, [usize; 3]) {
         let g = self.counts.map(|c| c.div_ceil(GROUP));
         let mut max = vec![f32::NEG_INFINITY; g.iter().product()];
         for (n, &(_, hi)) in self.range.iter().enumerate() {
@@ -212,15 +286,15 @@ impl Blocks {
         (max, g)
     }
 
-    /// The world-space box of the group holding voxel position `p`, and the group's index.
+    /// The world-space box of the group holding `block`, and the group's index.
     #[inline]
-    fn group_bounds(&self, p: Vec3, spacing: Vec3, groups: [usize; 3]) -> (usize, Vec3, Vec3) {
-        let b = self.block_of(p);
-        let (gx, gy, gz) = (
-            b.x as usize / GROUP,
-            b.y as usize / GROUP,
-            b.z as usize / GROUP,
-        );
+    fn group_bounds(
+        &self,
+        block: [usize; 3],
+        spacing: Vec3,
+        groups: [usize; 3],
+    ) -> (usize, Vec3, Vec3) {
+        let [gx, gy, gz] = block.map(|b| b / GROUP);
         let index = gx + groups[0] * (gy + groups[1] * gz);
         let g = Vec3::new(gx as f32, gy as f32, gz as f32);
         let lo = g * (GROUP * BLOCK) as f32;
@@ -230,7 +304,7 @@ impl Blocks {
 }
 
 /// Blocks per group edge of MIP's second skipping level (32³ voxels).
-const GROUP: usize = 4;
+const GROUP: usize = 8;
 
 /// Per block, its Chebyshev (chessboard) distance, in blocks, to the nearest visible block:
 /// 0 for a visible block, at most 255. Every block closer than that to an invisible block is
@@ -297,8 +371,6 @@ struct Taps<'b> {
     bricks: &'b [f32],
     /// Bricks per axis.
     counts: [usize; 3],
-    /// Min–max blocks per axis (a block is 2×2×2 bricks).
-    block_counts: [usize; 3],
     /// The last cell's index per axis, as f32 (n − 2, or 0 on a one-node axis).
     last: Vec3,
 }
@@ -336,14 +408,13 @@ const DX: usize = 1;
 const DY: usize = BRICK_NODES;
 const DZ: usize = BRICK_NODES * BRICK_NODES;
 
-const _: () = assert!(BLOCK == 2 * BRICK, "a block is 2×2×2 bricks");
+const _: () = assert!(BLOCK == BRICK, "a block is a brick");
 
 impl<'b> Taps<'b> {
     fn new(blocks: &'b Blocks, dims: [usize; 3]) -> Taps<'b> {
         Taps {
             bricks: &blocks.bricks,
             counts: blocks.brick_counts,
-            block_counts: blocks.counts,
             last: Vec3::new(
                 dims[0].saturating_sub(2) as f32,
                 dims[1].saturating_sub(2) as f32,
@@ -363,11 +434,10 @@ impl<'b> Taps<'b> {
         let (bi, bj, bk) = (i / BRICK, j / BRICK, k / BRICK);
         let brick = bi + self.counts[0] * (bj + self.counts[1] * bk);
         let local = i % BRICK + BRICK_NODES * (j % BRICK + BRICK_NODES * (k % BRICK));
-        let [nx, ny, _] = self.block_counts;
         Located {
             base: brick * BRICK_NODES.pow(3) + local,
             f,
-            block: bi / 2 + nx * (bj / 2 + ny * (bk / 2)),
+            block: brick,
         }
     }
 
@@ -409,11 +479,106 @@ impl<'b> Taps<'b> {
     }
 }
 
+// ANCHOR: walk
+/// A walk through the min–max block grid along a ray, one block at a time in the order the
+/// ray crosses them (Amanatides and Woo's grid traversal, 1987): per block, the t at which
+/// the ray leaves it, so the samples inside are known without testing each one. The ray is
+/// p(t) = origin + dir·t in voxel coordinates; block b covers [b·BLOCK, (b + 1)·BLOCK) along
+/// each axis, clamped to the grid.
+struct BlockWalk {
+    /// The current block's coordinates.
+    block: [usize; 3],
+    /// Per axis, whether the walk moves up (+1) or down the grid (it never moves along an
+    /// axis the ray is parallel to).
+    up: [bool; 3],
+    /// Per axis, the t at which the ray crosses the current block's next face.
+    t_next: Vec3,
+    /// Per axis, 1/dir (infinite along an axis the ray is parallel to).
+    inv_dir: Vec3,
+    origin: Vec3,
+    /// Blocks per axis.
+    counts: [usize; 3],
+    /// Set once the walk would leave the grid: the last block then lasts to the ray's end.
+    last: bool,
+}
+
+impl BlockWalk {
+    /// The walk from the block holding p(t).
+    #[inline]
+    fn new(origin: Vec3, dir: Vec3, t: f32, counts: [usize; 3]) -> BlockWalk {
+        let p = origin + dir * t;
+        let mut walk = BlockWalk {
+            block: [0; 3],
+            up: [false; 3],
+            t_next: Vec3::INFINITY,
+            inv_dir: dir.recip(),
+            origin,
+            counts,
+            last: false,
+        };
+        for a in 0..3 {
+            walk.block[a] = (trunc(p[a].max(0.0)) / BLOCK).min(counts[a] - 1);
+            walk.up[a] = dir[a] > 0.0;
+            if dir[a] != 0.0 {
+                walk.t_next[a] = walk.face(a);
+            }
+        }
+        walk
+    }
+
+    /// The t at which the ray crosses the current block's next face along `axis`.
+    #[inline(always)]
+    fn face(&self, axis: usize) -> f32 {
+        let b = self.block[axis] + usize::from(self.up[axis]);
+        ((b * BLOCK) as f32 - self.origin[axis]) * self.inv_dir[axis]
+    }
+
+    /// The current block's index in the block grid.
+    #[inline(always)]
+    fn index(&self) -> usize {
+        let [x, y, z] = self.block;
+        x + self.counts[0] * (y + self.counts[1] * z)
+    }
+
+    /// The t at which the ray leaves the current block (∞ for the last).
+    #[inline(always)]
+    fn exit(&self) -> f32 {
+        if self.last {
+            f32::INFINITY
+        } else {
+            self.t_next.min_element()
+        }
+    }
+
+    /// On to the next block: across the face the ray meets first.
+    #[inline(always)]
+    fn advance(&mut self) {
+        let t = self.t_next;
+        let a = if t.x <= t.y && t.x <= t.z {
+            0
+        } else if t.y <= t.z {
+            1
+        } else {
+            2
+        };
+        let b = self.block[a];
+        if self.up[a] && b + 1 < self.counts[a] {
+            self.block[a] = b + 1;
+        } else if !self.up[a] && b > 0 {
+            self.block[a] = b - 1;
+        } else {
+            self.last = true;
+            return;
+        }
+        self.t_next[a] = self.face(a);
+    }
+}
+// ANCHOR_END: walk
+
 /// The unshaded compositing loop's inputs, copied out of the settings so that they stay in
 /// registers.
 struct Unshaded<'a> {
     taps: Taps<'a>,
-    visible: &'a [bool],
     /// The corrected table.
     table: &'a CorrectedTable,
     /// The early-termination opacity.
@@ -421,11 +586,10 @@ struct Unshaded<'a> {
 }
 
 impl Unshaded<'_> {
-    /// Composites the full-length segments `i..end` (sample i at voxel position `at(i)`)
-    /// front to back, stopping at a sample in an invisible block (not taken) or once A
-    /// reaches the early-termination opacity. Returns the first index not composited and the
-    /// samples taken. No branch on α: an empty sample adds (1 − A)·0, which keeps the loop
-    /// predictable.
+    /// Composites the full-length segments `i..end` (sample i at voxel position `at(i)`, all
+    /// in one visible block) front to back, stopping once A reaches the early-termination
+    /// opacity. Returns the first index not composited and the samples taken. No branch on
+    /// α: an empty sample adds (1 − A)·0, which keeps the loop predictable.
     #[inline(always)]
     fn run(
         &self,
@@ -437,11 +601,7 @@ impl Unshaded<'_> {
         let (mut c, mut a) = (acc.c, acc.a);
         let start = i;
         while i < end {
-            let cell = self.taps.locate(at(i));
-            if !self.visible[cell.block] {
-                break;
-            }
-            let v = self.table.lookup(self.taps.at(cell));
+            let v = self.table.lookup(self.taps.sample(at(i)));
             let t = 1.0 - a;
             c += t * v.truncate();
             a += t * v.w;
@@ -628,22 +788,20 @@ pub fn render_counted(
     let delta0 = grid.delta0();
     let step_len = settings.step_len(delta0);
     let table = corrected_table(lut, step_len, delta0);
-    let n_table = lut.entries().len();
     let taps = Taps::new(blocks, dims);
-    // Per block: may it be seen (composite: any opacity over its s-range).
-    let entry = |s: f32| (s.clamp(0.0, 1.0) * (n_table - 1) as f32) as usize;
-    let visible: Vec<bool> = blocks
-        .range
-        .iter()
-        .map(|&(lo, hi)| {
-            lo <= hi
-                && lut.entries()[entry(lo)..=(entry(hi) + 1).min(n_table - 1)]
-                    .iter()
-                    .any(|v| v.w > 0.0)
-        })
-        .collect();
-    let clear = clearance(&visible, blocks.counts);
-    let (group_max, groups) = blocks.group_max();
+    // Per block: may it be seen (composite: any opacity over its s-range), and how far to
+    // the nearest that may; MIP's groups.
+    let visibility = (settings.mode != Mode::Mip).then(|| blocks.visibility(lut));
+    let (visible, clear) = visibility
+        .as_deref()
+        .map_or((&[][..], &[][..]), |v| (&v.visible[..], &v.clear[..]));
+    let (group_max, groups) = match settings.mode {
+        Mode::Mip => {
+            let (max, groups) = blocks.group_max();
+            (&max[..], *groups)
+        }
+        _ => (&[][..], [0; 3]),
+    };
     let lookup = |s: f32| table.lookup(s);
     let inv_spacing = spacing.recip();
     let central = settings.gradient.estimator == crate::gradient::Estimator::Central
@@ -697,7 +855,6 @@ pub fn render_counted(
     };
     let unshaded = settings.shading.is_none().then_some(Unshaded {
         taps,
-        visible: &visible,
         table: &table,
         until: settings.early_termination,
     });
@@ -740,29 +897,29 @@ pub fn render_counted(
             }
         };
         // ANCHOR: skip
+        // The first segment index from `from` on whose start lies at or beyond t = d.
+        let after = |d: f32, from: u32| {
+            if !d.is_finite() {
+                return n;
+            }
+            // Jump close (never past the answer), then step to the first start at or past d.
+            let guess = ((d / step_len + 1.0 - offset).max(0.0) as u32).saturating_sub(1);
+            let mut i = from.max(guess);
+            while i < n && start(i) < d {
+                i += 1;
+            }
+            i
+        };
         // The first segment index after `from` whose start lies at or beyond the exit of the
-        // world-space box `lo`–`hi` (which holds the sample `from`).
+        // world-space box `lo`–`hi` (which holds the sample `from`), and a walk from there.
         let skip_box = |(lo, hi): (Vec3, Vec3), from: u32| {
             let (t0, t1) = ((lo - entry) * inv, (hi - entry) * inv);
             let far = t0.max(t1);
             let m = |v: f32| if v.is_nan() { f32::INFINITY } else { v };
-            let d = m(far.x).min(m(far.y)).min(m(far.z));
-            let mut i = from + 1;
-            if d.is_finite() {
-                // Jump close, then step to the first start at or past d.
-                let guess = ((d / step_len + 1.0 - offset).max(0.0) as u32).saturating_sub(1);
-                i = i.max(guess);
-                while i < n && start(i) < d {
-                    i += 1;
-                }
-            } else {
-                i = n;
-            }
-            i
+            let i = after(m(far.x).min(m(far.y)).min(m(far.z)), from + 1);
+            let t = if i < n { start(i) } else { 0.0 };
+            (i, BlockWalk::new(entry_v, dir_v, t, blocks.counts))
         };
-        // The exit of the block holding voxel position `pv`, or with a radius r > 0, of the
-        // cube of blocks within r of that one.
-        let skip = |pv: Vec3, from: u32, r: u8| skip_box(blocks.bounds(pv, spacing, r), from);
         // ANCHOR_END: skip
         let mut taken = 0u64;
         match settings.mode {
@@ -792,22 +949,34 @@ pub fn render_counted(
                     }
                 }
                 let mut i = 0;
+                let mut walk = BlockWalk::new(entry_v, dir_v, 0.0, blocks.counts);
                 while i < n {
-                    let pv = entry_v + dir_v * start(i);
-                    let at = taps.locate(pv);
-                    if blocks.range[at.block].1 <= max {
-                        let (g, lo, hi) = blocks.group_bounds(pv, spacing, groups);
-                        i = if group_max[g] <= max {
-                            skip_box((lo, hi), i)
-                        } else {
-                            skip(pv, i, 0)
-                        };
+                    let exit = walk.exit();
+                    if start(i) >= exit {
+                        // Sample i lies beyond this block (the ray only grazed it).
+                        walk.advance();
                         continue;
                     }
-                    // f32::max ignores a NaN sample.
-                    max = max.max(taps.at(at));
-                    taken += 1;
-                    i += 1;
+                    let end = after(exit, i);
+                    if blocks.range[walk.index()].1 <= max {
+                        // A block that cannot beat the maximum; its whole group, if that
+                        // cannot either.
+                        let (g, lo, hi) = blocks.group_bounds(walk.block, spacing, groups);
+                        if group_max[g] <= max {
+                            (i, walk) = skip_box((lo, hi), i);
+                        } else {
+                            i = end;
+                            walk.advance();
+                        }
+                        continue;
+                    }
+                    walk.advance();
+                    while i < end {
+                        // f32::max ignores a NaN sample.
+                        max = max.max(taps.sample(entry_v + dir_v * start(i)));
+                        taken += 1;
+                        i += 1;
+                    }
                 }
                 // The exit point, as the reference's left rule also visits.
                 let s = taps.sample(entry_v + dir_v * segments.length);
@@ -832,12 +1001,33 @@ pub fn render_counted(
                 // The ray's unit light and eye directions, once it meets a lit sample.
                 let mut lit: Option<(Vec3, Vec3)> = None;
                 let mut i = 0;
+                let mut walk = BlockWalk::new(entry_v, dir_v, 0.0, blocks.counts);
+                // Block by block: an invisible one is left at once — with its clearance r,
+                // the whole cube of blocks within r − 1 of it — and a visible one's samples
+                // (those starting before the ray leaves it) are composited.
+                let mut end = 0;
                 while i < n {
-                    let pv = entry_v + dir_v * start(i);
-                    let at = taps.locate(pv);
-                    if !visible[at.block] {
-                        i = skip(pv, i, clear[at.block] - 1);
-                        continue;
+                    if i == end {
+                        let exit = walk.exit();
+                        if start(i) >= exit {
+                            // Sample i lies beyond this block (the ray only grazed it).
+                            walk.advance();
+                            continue;
+                        }
+                        let b = walk.index();
+                        if !visible[b] {
+                            if clear[b] > 1 {
+                                let cube = blocks.cube(walk.block, spacing, clear[b] - 1);
+                                (i, walk) = skip_box(cube, i);
+                            } else {
+                                i = after(exit, i);
+                                walk.advance();
+                            }
+                            end = i;
+                            continue;
+                        }
+                        end = after(exit, i);
+                        walk.advance();
                     }
                     if let Some(u) = unshaded
                         .as_ref()
@@ -845,7 +1035,7 @@ pub fn render_counted(
                     {
                         // Unshaded, full-length segments: the tight loop.
                         let (next, run_taken) =
-                            u.run(&mut acc, i, n - 1, |i| entry_v + dir_v * start(i));
+                            u.run(&mut acc, i, end.min(n - 1), |i| entry_v + dir_v * start(i));
                         taken += run_taken;
                         if acc.a >= settings.early_termination {
                             break;
@@ -853,6 +1043,8 @@ pub fn render_counted(
                         i = next;
                         continue;
                     }
+                    let pv = entry_v + dir_v * start(i);
+                    let at = taps.locate(pv);
                     taken += 1;
                     let s = taps.at(at);
                     let mut v = lookup(s);
