@@ -904,7 +904,7 @@ pub fn render_counted(
             }
             // Jump close (never past the answer), then step to the first start at or past d.
             let guess = ((d / step_len + 1.0 - offset).max(0.0) as u32).saturating_sub(1);
-            let mut i = from.max(guess);
+            let mut i = from.max(guess).min(n);
             while i < n && start(i) < d {
                 i += 1;
             }
