@@ -254,17 +254,6 @@ impl Blocks {
         })
     }
 
-    /// The world-space box of the blocks within Chebyshev distance `r` (in blocks) of
-    /// `block`: a cube of 2r + 1 blocks a side.
-    #[inline]
-    fn cube(&self, block: [usize; 3], spacing: Vec3, r: u8) -> (Vec3, Vec3) {
-        let centre = Vec3::new(block[0] as f32, block[1] as f32, block[2] as f32);
-        let r = Vec3::splat(f32::from(r));
-        let lo = (centre - r) * BLOCK as f32;
-        let hi = (centre + r + 1.0) * BLOCK as f32;
-        (lo * spacing, hi * spacing)
-    }
-
     /// Per group of [`GROUP`]³ blocks, the largest block max (MIP's second level), and the
     /// groups per axis; built once.
     fn group_max(&self) -> &(Vec<f32>, [usize; 3]) {
@@ -284,22 +273,6 @@ impl Blocks {
             max[q] = max[q].max(hi);
         }
         (max, g)
-    }
-
-    /// The world-space box of the group holding `block`, and the group's index.
-    #[inline]
-    fn group_bounds(
-        &self,
-        block: [usize; 3],
-        spacing: Vec3,
-        groups: [usize; 3],
-    ) -> (usize, Vec3, Vec3) {
-        let [gx, gy, gz] = block.map(|b| b / GROUP);
-        let index = gx + groups[0] * (gy + groups[1] * gz);
-        let g = Vec3::new(gx as f32, gy as f32, gz as f32);
-        let lo = g * (GROUP * BLOCK) as f32;
-        let hi = (g + 1.0) * (GROUP * BLOCK) as f32;
-        (index, lo * spacing, hi * spacing)
     }
 }
 
@@ -496,6 +469,7 @@ struct BlockWalk {
     /// Per axis, 1/dir (infinite along an axis the ray is parallel to).
     inv_dir: Vec3,
     origin: Vec3,
+    dir: Vec3,
     /// Blocks per axis.
     counts: [usize; 3],
     /// Set once the walk would leave the grid: the last block then lasts to the ray's end.
@@ -513,6 +487,7 @@ impl BlockWalk {
             t_next: Vec3::INFINITY,
             inv_dir: dir.recip(),
             origin,
+            dir,
             counts,
             last: false,
         };
@@ -571,6 +546,30 @@ impl BlockWalk {
             return;
         }
         self.t_next[a] = self.face(a);
+    }
+
+    /// Leaves the box of blocks `lo`–`hi` (inclusive; it holds the current block) in one
+    /// jump, on from the block the ray enters there. Returns the t at which the ray leaves
+    /// the box (∞ if it ends inside).
+    fn leave(&mut self, lo: [usize; 3], hi: [usize; 3]) -> f32 {
+        let mut d = f32::INFINITY;
+        for a in 0..3 {
+            if self.dir[a] != 0.0 {
+                let b = if self.up[a] { hi[a] + 1 } else { lo[a] };
+                d = d.min(((b * BLOCK) as f32 - self.origin[a]) * self.inv_dir[a]);
+            }
+        }
+        *self = BlockWalk::new(self.origin, self.dir, d, self.counts);
+        // Rounding may leave p(d) in the box, and the grid's edge clamps: walk out of it.
+        let inside = |w: &BlockWalk| (0..3).all(|a| lo[a] <= w.block[a] && w.block[a] <= hi[a]);
+        while inside(self) {
+            if self.last {
+                return f32::INFINITY;
+            }
+            d = d.max(self.exit());
+            self.advance();
+        }
+        d
     }
 }
 // ANCHOR_END: walk
@@ -804,6 +803,7 @@ pub fn render_counted(
     };
     let lookup = |s: f32| table.lookup(s);
     let inv_spacing = spacing.recip();
+    let inv_step = step_len.recip();
     let central = settings.gradient.estimator == crate::gradient::Estimator::Central
         && settings.gradient.filter == Filter::Trilinear;
     let h = settings.gradient.h;
@@ -860,7 +860,6 @@ pub fn render_counted(
     });
     let trace = |x: u32, y: u32| -> (Vec3, u64) {
         let ray = camera.ray(x, y);
-        let inv = ray.dir.recip();
         let Some((t_entry, t_exit)) = ray.box_interval(Vec3::ZERO, box_max) else {
             return (settings.background, 0);
         };
@@ -903,23 +902,15 @@ pub fn render_counted(
                 return n;
             }
             // Jump close (never past the answer), then step to the first start at or past d.
-            let guess = ((d / step_len + 1.0 - offset).max(0.0) as u32).saturating_sub(1);
+            let guess = ((d * inv_step + 1.0 - offset).max(0.0) as u32).saturating_sub(1);
             let mut i = from.max(guess).min(n);
             while i < n && start(i) < d {
                 i += 1;
             }
             i
         };
-        // The first segment index after `from` whose start lies at or beyond the exit of the
-        // world-space box `lo`–`hi` (which holds the sample `from`), and a walk from there.
-        let skip_box = |(lo, hi): (Vec3, Vec3), from: u32| {
-            let (t0, t1) = ((lo - entry) * inv, (hi - entry) * inv);
-            let far = t0.max(t1);
-            let m = |v: f32| if v.is_nan() { f32::INFINITY } else { v };
-            let i = after(m(far.x).min(m(far.y)).min(m(far.z)), from + 1);
-            let t = if i < n { start(i) } else { 0.0 };
-            (i, BlockWalk::new(entry_v, dir_v, t, blocks.counts))
-        };
+        // The start of the last segment: a block entered past it holds no sample.
+        let t_last = start(n - 1);
         // ANCHOR_END: skip
         let mut taken = 0u64;
         match settings.mode {
@@ -948,34 +939,40 @@ pub fn render_counted(
                         taken += 1;
                     }
                 }
-                let mut i = 0;
+                // Block by block (t_in: where the ray enters the walk's block): one that
+                // cannot beat the maximum is passed — its whole group if that cannot either
+                // — and the samples of one that can are taken.
                 let mut walk = BlockWalk::new(entry_v, dir_v, 0.0, blocks.counts);
-                while i < n {
-                    let exit = walk.exit();
-                    if start(i) >= exit {
-                        // Sample i lies beyond this block (the ray only grazed it).
+                let (mut t_in, mut i) = (0.0, 0);
+                while t_in <= t_last {
+                    if blocks.range[walk.index()].1 > max {
+                        let exit = walk.exit();
+                        i = after(t_in, i);
+                        let end = after(exit, i);
+                        while i < end {
+                            // f32::max ignores a NaN sample.
+                            max = max.max(taps.sample(entry_v + dir_v * start(i)));
+                            taken += 1;
+                            i += 1;
+                        }
+                        if walk.last {
+                            break;
+                        }
+                        t_in = exit;
                         walk.advance();
-                        continue;
-                    }
-                    let end = after(exit, i);
-                    if blocks.range[walk.index()].1 <= max {
-                        // A block that cannot beat the maximum; its whole group, if that
-                        // cannot either.
-                        let (g, lo, hi) = blocks.group_bounds(walk.block, spacing, groups);
-                        if group_max[g] <= max {
-                            (i, walk) = skip_box((lo, hi), i);
+                    } else {
+                        let g = walk.block.map(|b| b / GROUP);
+                        if group_max[g[0] + groups[0] * (g[1] + groups[1] * g[2])] <= max {
+                            let lo = g.map(|g| g * GROUP);
+                            let hi = [0, 1, 2]
+                                .map(|a| (lo[a] + GROUP - 1).min(blocks.counts[a] - 1));
+                            t_in = walk.leave(lo, hi);
+                        } else if walk.last {
+                            break;
                         } else {
-                            i = end;
+                            t_in = walk.exit();
                             walk.advance();
                         }
-                        continue;
-                    }
-                    walk.advance();
-                    while i < end {
-                        // f32::max ignores a NaN sample.
-                        max = max.max(taps.sample(entry_v + dir_v * start(i)));
-                        taken += 1;
-                        i += 1;
                     }
                 }
                 // The exit point, as the reference's left rule also visits.
@@ -1000,86 +997,97 @@ pub fn render_counted(
                 let (mut guard_hit, mut guarded) = (false, false);
                 // The ray's unit light and eye directions, once it meets a lit sample.
                 let mut lit: Option<(Vec3, Vec3)> = None;
-                let mut i = 0;
+                // Block by block (t_in: where the ray enters the walk's block): an invisible
+                // one is passed — with its clearance r, the whole cube of blocks within r − 1
+                // of it — and a visible one's samples (those starting from t_in until the ray
+                // leaves it) are composited.
                 let mut walk = BlockWalk::new(entry_v, dir_v, 0.0, blocks.counts);
-                // Block by block: an invisible one is left at once — with its clearance r,
-                // the whole cube of blocks within r − 1 of it — and a visible one's samples
-                // (those starting before the ray leaves it) are composited.
-                let mut end = 0;
-                while i < n {
-                    if i == end {
-                        let exit = walk.exit();
-                        if start(i) >= exit {
-                            // Sample i lies beyond this block (the ray only grazed it).
-                            walk.advance();
-                            continue;
-                        }
-                        let b = walk.index();
-                        if !visible[b] {
-                            if clear[b] > 1 {
-                                let cube = blocks.cube(walk.block, spacing, clear[b] - 1);
-                                (i, walk) = skip_box(cube, i);
-                            } else {
-                                i = after(exit, i);
-                                walk.advance();
-                            }
-                            end = i;
-                            continue;
-                        }
-                        end = after(exit, i);
-                        walk.advance();
-                    }
-                    if let Some(u) = unshaded
-                        .as_ref()
-                        .filter(|_| i + 1 < n && (i > 0 || offset >= 1.0))
-                    {
-                        // Unshaded, full-length segments: the tight loop.
-                        let (next, run_taken) =
-                            u.run(&mut acc, i, end.min(n - 1), |i| entry_v + dir_v * start(i));
-                        taken += run_taken;
-                        if acc.a >= settings.early_termination {
+                let (mut t_in, mut i) = (0.0, 0);
+                // Whether i is already the first sample from t_in (the last block visible).
+                let mut synced = true;
+                'ray: while t_in <= t_last {
+                    let b = walk.index();
+                    if !visible[b] {
+                        let r = usize::from(clear[b]);
+                        if r > 1 {
+                            let lo = walk.block.map(|x| x.saturating_sub(r - 1));
+                            let hi = [0, 1, 2]
+                                .map(|a| (walk.block[a] + r - 1).min(blocks.counts[a] - 1));
+                            t_in = walk.leave(lo, hi);
+                        } else if walk.last {
                             break;
+                        } else {
+                            t_in = walk.exit();
+                            walk.advance();
                         }
-                        i = next;
+                        synced = false;
                         continue;
                     }
-                    let pv = entry_v + dir_v * start(i);
-                    let at = taps.locate(pv);
-                    taken += 1;
-                    let s = taps.at(at);
-                    let mut v = lookup(s);
-                    if v.w > 0.0 {
-                        if i + 1 == n || (i == 0 && offset < 1.0) {
-                            // The last segment, and a jittered first one, are shorter:
-                            // corrected exactly.
-                            let (_, len) = segments.get(i);
-                            v = corrected(lut.classify(s), len, delta0);
+                    let exit = walk.exit();
+                    if !synced {
+                        i = after(t_in, i);
+                        synced = true;
+                    }
+                    let end = after(exit, i);
+                    while i < end {
+                        if let Some(u) = unshaded
+                            .as_ref()
+                            .filter(|_| i + 1 < n && (i > 0 || offset >= 1.0))
+                        {
+                            // Unshaded, full-length segments: the tight loop.
+                            let (next, run_taken) = u.run(&mut acc, i, end.min(n - 1), |i| {
+                                entry_v + dir_v * start(i)
+                            });
+                            taken += run_taken;
+                            if acc.a >= settings.early_termination {
+                                break 'ray;
+                            }
+                            i = next;
+                            continue;
                         }
-                        let mut c = v.truncate();
-                        if let Some(sh) = &settings.shading {
-                            match normal(grad(pv, at), delta0) {
-                                Some(nrm) => {
-                                    let (l, e) = *lit.get_or_insert_with(|| {
-                                        let to_eye = -ray.dir;
-                                        let l = sh.light.to_light(to_eye);
-                                        (l.normalize_or_zero(), to_eye.normalize_or_zero())
-                                    });
-                                    c = sh.phong.shade_unit(c / v.w, nrm, l, e) * v.w;
-                                }
-                                None if settings.gradient_guard => guarded = true,
-                                None => {
-                                    guard_hit = true;
-                                    i += 1;
-                                    continue;
+                        let pv = entry_v + dir_v * start(i);
+                        let at = taps.locate(pv);
+                        taken += 1;
+                        let s = taps.at(at);
+                        let mut v = lookup(s);
+                        if v.w > 0.0 {
+                            if i + 1 == n || (i == 0 && offset < 1.0) {
+                                // The last segment, and a jittered first one, are shorter:
+                                // corrected exactly.
+                                let (_, len) = segments.get(i);
+                                v = corrected(lut.classify(s), len, delta0);
+                            }
+                            let mut c = v.truncate();
+                            if let Some(sh) = &settings.shading {
+                                match normal(grad(pv, at), delta0) {
+                                    Some(nrm) => {
+                                        let (l, e) = *lit.get_or_insert_with(|| {
+                                            let to_eye = -ray.dir;
+                                            let l = sh.light.to_light(to_eye);
+                                            (l.normalize_or_zero(), to_eye.normalize_or_zero())
+                                        });
+                                        c = sh.phong.shade_unit(c / v.w, nrm, l, e) * v.w;
+                                    }
+                                    None if settings.gradient_guard => guarded = true,
+                                    None => {
+                                        guard_hit = true;
+                                        i += 1;
+                                        continue;
+                                    }
                                 }
                             }
+                            acc.front_to_back(c, v.w);
+                            if acc.a >= settings.early_termination {
+                                break 'ray;
+                            }
                         }
-                        acc.front_to_back(c, v.w);
-                        if acc.a >= settings.early_termination {
-                            break;
-                        }
+                        i += 1;
                     }
-                    i += 1;
+                    if walk.last {
+                        break;
+                    }
+                    t_in = exit;
+                    walk.advance();
                 }
                 let colour = crate::render::guard_pixel(
                     acc.finish(settings.background),
