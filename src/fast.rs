@@ -31,6 +31,7 @@ use crate::camera::Camera;
 use crate::classification::{Classify, Lut};
 use crate::compositing::{Accumulator, opacity_correction};
 use crate::gradient::{gradient, normal};
+use crate::illumination::Light;
 use crate::integral::Rule;
 use crate::reconstruction::Filter;
 use crate::render::{Buffer, Classification, Image, RenderSettings, RenderStats, ScalarColour};
@@ -584,29 +585,115 @@ struct Unshaded<'a> {
     until: f32,
 }
 
+/// The ray's samples in voxel coordinates, four at a time: sample i at
+/// `entry + dir·((i − 1 + offset)·step)` (i ≥ 1, or i = 0 with offset 1), in the lanes of one
+/// vector per axis — the same operations in the same order as one sample at a time, so the
+/// same positions to the bit.
+#[derive(Clone, Copy)]
+struct Positions {
+    entry: Vec3,
+    dir: Vec3,
+    offset: f32,
+    step: f32,
+}
+
+impl Positions {
+    /// Samples i, i + 1, i + 2 and i + 3: (x, y, z) lanes.
+    #[inline(always)]
+    fn four(&self, i: u32) -> [Vec4; 3] {
+        let k = Vec4::splat(i as f32) + Vec4::new(0.0, 1.0, 2.0, 3.0);
+        let t = (k - 1.0 + self.offset) * self.step;
+        [
+            Vec4::splat(self.entry.x) + Vec4::splat(self.dir.x) * t,
+            Vec4::splat(self.entry.y) + Vec4::splat(self.dir.y) * t,
+            Vec4::splat(self.entry.z) + Vec4::splat(self.dir.z) * t,
+        ]
+    }
+}
+
+/// The lanes of `v` truncated to integers, for lanes in [0, 2³¹).
+#[inline(always)]
+fn trunc4(v: Vec4) -> [i32; 4] {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{__m128i, _mm_cvttps_epi32};
+        // SAFETY: SSE2 is part of the x86-64 baseline; __m128i and [i32; 4] are both 16
+        // plain bytes.
+        unsafe { std::mem::transmute::<__m128i, [i32; 4]>(_mm_cvttps_epi32(v.into())) }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        v.to_array().map(|x| x as i32)
+    }
+}
+
+impl Taps<'_> {
+    /// Trilinear reconstruction at four voxel positions (x, y, z lanes) in the brick whose
+    /// first node is `brick` and whose first cell is `origin`: each lane's cell within the
+    /// brick, its taps gathered into eight vectors, and the seven lerps done once for all
+    /// four. A lane just outside the brick (rounding at a face) reads the brick's face; cells
+    /// past the grid's last read the bricks' repeated nodes, so the values are those of
+    /// [`Taps::sample`].
+    #[inline(always)]
+    fn sample4(&self, brick: usize, origin: Vec3, [x, y, z]: [Vec4; 3]) -> Vec4 {
+        let last = (BRICK - 1) as f32;
+        let q = [x - origin.x, y - origin.y, z - origin.z];
+        let cell = q.map(|q| q.clamp(Vec4::ZERO, Vec4::splat(last)).trunc());
+        let [fx, fy, fz] = [0, 1, 2].map(|a| (q[a] - cell[a]).clamp(Vec4::ZERO, Vec4::ONE));
+        let local = trunc4(
+            cell[0]
+                + cell[1] * BRICK_NODES as f32
+                + cell[2] * (BRICK_NODES * BRICK_NODES) as f32,
+        );
+        let taps: [&[f32; DX + DY + DZ + 1]; 4] = local.map(|l| {
+            let base = brick + l as usize;
+            self.bricks[base..base + DX + DY + DZ + 1]
+                .try_into()
+                .expect("a cell's taps lie in one brick")
+        });
+        let tap = |o: usize| Vec4::new(taps[0][o], taps[1][o], taps[2][o], taps[3][o]);
+        let l = |a: Vec4, c: Vec4, t: Vec4| a + t * (c - a);
+        let c00 = l(tap(0), tap(DX), fx);
+        let c10 = l(tap(DY), tap(DY + DX), fx);
+        let c01 = l(tap(DZ), tap(DZ + DX), fx);
+        let c11 = l(tap(DZ + DY), tap(DZ + DY + DX), fx);
+        l(l(c00, c10, fy), l(c01, c11, fy), fz)
+    }
+}
+
 impl Unshaded<'_> {
-    /// Composites the full-length segments `i..end` (sample i at voxel position `at(i)`, all
-    /// in one visible block) front to back, stopping once A reaches the early-termination
-    /// opacity. Returns the first index not composited and the samples taken. No branch on
-    /// α: an empty sample adds (1 − A)·0, which keeps the loop predictable.
+    /// Composites the full-length segments `i..end` (all in the visible block `block`, whose
+    /// brick starts at node index `brick`) front to back, stopping once A reaches the
+    /// early-termination opacity. Returns the first index not composited and the samples
+    /// taken. Four samples are reconstructed at once ([`Taps::sample4`]) and composited one
+    /// after another. No branch on α: an empty sample adds (1 − A)·0, which keeps the loop
+    /// predictable.
     #[inline(always)]
     fn run(
         &self,
         acc: &mut Accumulator,
-        mut i: u32,
-        end: u32,
-        at: impl Fn(u32) -> Vec3,
+        (mut i, end): (u32, u32),
+        (brick, block): (usize, [usize; 3]),
+        positions: &Positions,
     ) -> (u32, u64) {
         let (mut c, mut a) = (acc.c, acc.a);
         let start = i;
+        let origin =
+            Vec3::new(block[0] as f32, block[1] as f32, block[2] as f32) * BLOCK as f32;
         while i < end {
-            let v = self.table.lookup(self.taps.sample(at(i)));
-            let t = 1.0 - a;
-            c += t * v.truncate();
-            a += t * v.w;
-            i += 1;
-            if a >= self.until {
-                break;
+            // The last group's lanes past `end` are reconstructed (inside the brick) and
+            // left out.
+            let s = self.taps.sample4(brick, origin, positions.four(i));
+            for s in s.to_array().into_iter().take((end - i) as usize) {
+                let v = self.table.lookup(s);
+                let t = 1.0 - a;
+                c += t * v.truncate();
+                a += t * v.w;
+                i += 1;
+                if a >= self.until {
+                    *acc = Accumulator { c, a };
+                    return (i, (i - start) as u64);
+                }
             }
         }
         *acc = Accumulator { c, a };
@@ -895,6 +982,12 @@ pub fn render_counted(
                 (i as f32 - 1.0 + offset.clamp(1e-4, 1.0)) * step_len
             }
         };
+        let positions = Positions {
+            entry: entry_v,
+            dir: dir_v,
+            offset: offset.clamp(1e-4, 1.0),
+            step: step_len,
+        };
         // ANCHOR: skip
         // The first segment index from `from` on whose start lies at or beyond t = d.
         let after = |d: f32, from: u32| {
@@ -1035,9 +1128,12 @@ pub fn render_counted(
                             .filter(|_| i + 1 < n && (i > 0 || offset >= 1.0))
                         {
                             // Unshaded, full-length segments: the tight loop.
-                            let (next, run_taken) = u.run(&mut acc, i, end.min(n - 1), |i| {
-                                entry_v + dir_v * start(i)
-                            });
+                            let (next, run_taken) = u.run(
+                                &mut acc,
+                                (i, end.min(n - 1)),
+                                (walk.index() * BRICK_NODES.pow(3), walk.block),
+                                &positions,
+                            );
                             taken += run_taken;
                             if acc.a >= settings.early_termination {
                                 break 'ray;
@@ -1066,7 +1162,16 @@ pub fn render_counted(
                                             let l = sh.light.to_light(to_eye);
                                             (l.normalize_or_zero(), to_eye.normalize_or_zero())
                                         });
-                                        c = sh.phong.shade_unit(c / v.w, nrm, l, e) * v.w;
+                                        // Under a headlight N·V alone shades.
+                                        let rgb = c / v.w;
+                                        c = match sh.light {
+                                            Light::Headlight => {
+                                                sh.phong.shade_headlight(rgb, nrm.dot(e))
+                                            }
+                                            Light::Directional(_) => {
+                                                sh.phong.shade_unit(rgb, nrm, l, e)
+                                            }
+                                        } * v.w;
                                     }
                                     None if settings.gradient_guard => guarded = true,
                                     None => {

@@ -97,6 +97,28 @@ impl Phong {
         };
         (rgb * (ambient + diffuse) + Vec3::splat(specular)).clamp(Vec3::ZERO, Vec3::ONE)
     }
+
+    /// [`Phong::shade_unit`] under a headlight (L = V), from `cos` = N·V alone (N and V
+    /// unit). With L = V the reflection R = 2(N·L)N − L gives R·V = 2(N·V)² − 1, so neither
+    /// R nor a second dot product is needed; the fast path calls it once per lit sample.
+    /// Agrees with `shade_unit(rgb, n, v, v)` to 1e-5 (tested).
+    pub fn shade_headlight(&self, rgb: Vec3, cos: f32) -> Vec3 {
+        let ambient = self.i_a * self.k_d;
+        // Two-sided lighting flips N to face the viewer: N·V becomes |N·V|.
+        let d = if self.two_sided { cos.abs() } else { cos };
+        let (diffuse, specular) = if d <= 0.0 {
+            (0.0, 0.0)
+        } else {
+            let base = (2.0 * d * d - 1.0).max(0.0);
+            let power = if self.n.fract() == 0.0 && self.n <= 64.0 {
+                base.powi(self.n as i32)
+            } else {
+                base.powf(self.n)
+            };
+            (self.i_p * self.k_d * d, self.i_p * self.k_s * power)
+        };
+        (rgb * (ambient + diffuse) + Vec3::splat(specular)).clamp(Vec3::ZERO, Vec3::ONE)
+    }
 }
 
 // ANCHOR: phong_terms
@@ -194,6 +216,20 @@ mod tests {
             let l = if none == 1 { Vec3::ZERO } else { l.normalize() };
             let v = if none == 2 { Vec3::ZERO } else { v.normalize() };
             let (a, b) = (p.shade(rgb, n, l, v), p.shade_unit(rgb, n, l, v));
+            prop_assert!((a - b).abs().max_element() < 1e-5, "{a} vs {b}");
+        }
+
+        /// `shade_headlight` is `shade_unit` with the light at the eye (tolerance 1e-5: R·V
+        /// from 2(N·V)² − 1 instead of from R, whose rounding the 20th power amplifies).
+        #[test]
+        fn shade_headlight_is_shade_unit(
+            p in phong(),
+            n in direction(),
+            v in direction(),
+            rgb in prop::array::uniform3(0.0f32..=1.0),
+        ) {
+            let (n, v, rgb) = (n.normalize(), v.normalize(), Vec3::from_array(rgb));
+            let (a, b) = (p.shade_unit(rgb, n, v, v), p.shade_headlight(rgb, n.dot(v)));
             prop_assert!((a - b).abs().max_element() < 1e-5, "{a} vs {b}");
         }
     }
