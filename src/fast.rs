@@ -549,10 +549,15 @@ impl BlockWalk {
         self.t_next[a] = self.face(a);
     }
 
-    /// Leaves the box of blocks `lo`–`hi` (inclusive; it holds the current block) in one
-    /// jump, on from the block the ray enters there. Returns the t at which the ray leaves
-    /// the box (∞ if it ends inside).
+    /// Leaves the box of blocks `lo`–`hi` (inclusive; it holds the current block), on to
+    /// the block the ray enters next. Returns the t at which the ray leaves the box (∞ if it
+    /// ends inside). One jump — a new walk from the point where the ray leaves the box — if
+    /// that walk's block ends past the current one (at a corner of two boxes rounding can
+    /// land a jump back in the box just left, and two jumps then loop forever: found with a
+    /// MIP seed at the ray's maximum), else from the current block; then block by block
+    /// while rounding leaves the walk in the box.
     fn leave(&mut self, lo: [usize; 3], hi: [usize; 3]) -> f32 {
+        let inside = |w: &BlockWalk| (0..3).all(|a| lo[a] <= w.block[a] && w.block[a] <= hi[a]);
         let mut d = f32::INFINITY;
         for a in 0..3 {
             if self.dir[a] != 0.0 {
@@ -560,17 +565,20 @@ impl BlockWalk {
                 d = d.min(((b * BLOCK) as f32 - self.origin[a]) * self.inv_dir[a]);
             }
         }
-        *self = BlockWalk::new(self.origin, self.dir, d, self.counts);
-        // Rounding may leave p(d) in the box, and the grid's edge clamps: walk out of it.
-        let inside = |w: &BlockWalk| (0..3).all(|a| lo[a] <= w.block[a] && w.block[a] <= hi[a]);
+        let jump = BlockWalk::new(self.origin, self.dir, d, self.counts);
+        let mut t = self.exit();
+        if d.is_finite() && jump.exit() > t {
+            *self = jump;
+            t = d;
+        }
         while inside(self) {
             if self.last {
                 return f32::INFINITY;
             }
-            d = d.max(self.exit());
+            t = self.exit();
             self.advance();
         }
-        d
+        t
     }
 }
 // ANCHOR_END: walk
@@ -1008,13 +1016,12 @@ pub fn render_counted(
         let mut taken = 0u64;
         match settings.mode {
             Mode::Mip => {
-                // A seed for the maximum: march the ray a few samples per block, find the
+                // A seed for the maximum: probe the ray once per block's length, find the
                 // block with the largest max, and take the samples around it. The order of
                 // a maximum does not matter, and every seed value is one of the ray's own
                 // samples, so the front-to-back pass that follows still finds exactly the
                 // ray's maximum — it just skips more blocks (those not above the seed).
-                let stride =
-                    ((BLOCK as f32 / 2.0) / (dir_v.length() * step_len)).max(1.0) as u32;
+                let stride = (BLOCK as f32 / (dir_v.length() * step_len)).max(1.0) as u32;
                 let mut best = (f32::NEG_INFINITY, 0u32);
                 let mut j = 0;
                 while j < n {
@@ -1240,6 +1247,77 @@ mod tests {
     use proptest::prelude::*;
 
     proptest! {
+        /// The block walk visits, in order, exactly the blocks a ray crosses: each block's
+        /// exit t is where the ray leaves it, the next block shares a face with it, and the
+        /// walk ends in the block holding the ray's end (rays from any point of a 16³-block
+        /// grid, any direction).
+        #[test]
+        fn the_walk_crosses_the_blocks_in_order(
+            o in prop::array::uniform3(0.0f32..64.0),
+            d in prop::array::uniform3(-1.0f32..1.0),
+        ) {
+            let (origin, dir) = (Vec3::from_array(o), Vec3::from_array(d));
+            prop_assume!(dir.length() > 1e-3);
+            let counts = [16; 3];
+            let mut walk = BlockWalk::new(origin, dir, 0.0, counts);
+            let mut t_in = 0.0f32;
+            let mut steps = 0;
+            while !walk.last {
+                let exit = walk.exit();
+                prop_assert!(exit >= t_in);
+                // The middle of the block's stretch of ray lies in the block.
+                let mid = origin + dir * ((t_in + exit) / 2.0);
+                for a in 0..3 {
+                    let b = walk.block[a] as f32 * BLOCK as f32;
+                    prop_assert!(mid[a] >= b - 1e-3 && mid[a] <= b + BLOCK as f32 + 1e-3);
+                }
+                let before = walk.block;
+                walk.advance();
+                if !walk.last {
+                    let moved: usize = (0..3).map(|a| before[a].abs_diff(walk.block[a])).sum();
+                    prop_assert_eq!(moved, 1);
+                }
+                t_in = exit;
+                steps += 1;
+                prop_assert!(steps <= 3 * 16);
+            }
+        }
+
+        /// Leaving boxes of blocks always moves on: for a ray through a corner shared by
+        /// several boxes (where rounding can put the jump's landing point back in the box
+        /// just left), each `leave` lands outside its box with t no earlier than before, and
+        /// a walk that leaves box after box ends in a bounded number of leaves.
+        #[test]
+        fn leaving_boxes_always_moves_on(
+            corner in prop::array::uniform3(1usize..15),
+            d in prop::array::uniform3(-1.0f32..1.0),
+            back in 1.0f32..60.0,
+            size in 1usize..4,
+        ) {
+            let dir = Vec3::from_array(d);
+            prop_assume!(dir.length() > 1e-3);
+            let c = Vec3::new(corner[0] as f32, corner[1] as f32, corner[2] as f32) * BLOCK as f32;
+            let origin = c - dir * back;
+            let counts = [16; 3];
+            let mut walk = BlockWalk::new(origin, dir, 0.0, counts);
+            let mut t = 0.0f32;
+            let mut leaves = 0;
+            while !walk.last {
+                let lo = walk.block.map(|b| b / size * size);
+                let hi = lo.map(|l| (l + size - 1).min(15));
+                let next = walk.leave(lo, hi);
+                prop_assert!(next >= t, "{next} after {t}");
+                if !next.is_finite() {
+                    break;
+                }
+                let inside = (0..3).all(|a| lo[a] <= walk.block[a] && walk.block[a] <= hi[a]);
+                prop_assert!(!inside || walk.last);
+                t = next;
+                leaves += 1;
+                prop_assert!(leaves <= 3 * 16);
+            }
+        }
+
         /// The two-pass clearance is the chessboard distance to the nearest visible block,
         /// checked against the brute-force minimum over all visible blocks.
         #[test]
