@@ -7,7 +7,9 @@
 //!   tap of a sample inside it is covered). For a transfer function, a block whose s-range
 //!   maps to zero opacity everywhere is invisible: rays jump over it, and since every sample
 //!   there would contribute exactly nothing, the image does not change. MIP skips a block
-//!   whose max cannot beat the ray's current maximum, also exactly.
+//!   whose max cannot beat the ray's current maximum, also exactly. A ray walks the block
+//!   grid (`BlockWalk`), so it knows where it leaves each block instead of testing each
+//!   sample, and inside a visible block reconstructs four samples at once in SIMD lanes.
 //! - **A corrected, premultiplied lookup table.** The reference corrects each sample's α for
 //!   the step with a `powf` and premultiplies its colour; here the table holds
 //!   (α_Δ·rgb, α_Δ) for the nominal step, so a sample is one lerp. Interpolating corrected
