@@ -87,15 +87,22 @@ impl Phong {
             (0.0, 0.0)
         } else {
             let r = 2.0 * n_dot_l * n - to_light;
-            let base = r.dot(to_eye).max(0.0);
-            let power = if self.n.fract() == 0.0 && self.n <= 64.0 {
-                base.powi(self.n as i32)
-            } else {
-                base.powf(self.n)
-            };
-            (self.i_p * self.k_d * n_dot_l, self.i_p * self.k_s * power)
+            self.lit(n_dot_l, r.dot(to_eye))
         };
         (rgb * (ambient + diffuse) + Vec3::splat(specular)).clamp(Vec3::ZERO, Vec3::ONE)
+    }
+
+    /// The diffuse and specular intensities for N·L > 0 and R·V: I_p·k_d·(N·L) and
+    /// I_p·k_s·max(0, R·V)^n, a whole-number shininess up to 64 raised by multiplication.
+    #[inline]
+    fn lit(&self, n_dot_l: f32, r_dot_v: f32) -> (f32, f32) {
+        let base = r_dot_v.max(0.0);
+        let power = if self.n.fract() == 0.0 && self.n <= 64.0 {
+            base.powi(self.n as i32)
+        } else {
+            base.powf(self.n)
+        };
+        (self.i_p * self.k_d * n_dot_l, self.i_p * self.k_s * power)
     }
 
     /// [`Phong::shade_unit`] under a headlight (L = V), from `cos` = N·V alone (N and V
@@ -109,13 +116,7 @@ impl Phong {
         let (diffuse, specular) = if d <= 0.0 {
             (0.0, 0.0)
         } else {
-            let base = (2.0 * d * d - 1.0).max(0.0);
-            let power = if self.n.fract() == 0.0 && self.n <= 64.0 {
-                base.powi(self.n as i32)
-            } else {
-                base.powf(self.n)
-            };
-            (self.i_p * self.k_d * d, self.i_p * self.k_s * power)
+            self.lit(d, 2.0 * d * d - 1.0)
         };
         (rgb * (ambient + diffuse) + Vec3::splat(specular)).clamp(Vec3::ZERO, Vec3::ONE)
     }
