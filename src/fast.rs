@@ -507,7 +507,12 @@ impl BlockWalk {
     /// The t at which the ray crosses the current block's next face along `axis`.
     #[inline(always)]
     fn face(&self, axis: usize) -> f32 {
-        let b = self.block[axis] + usize::from(self.up[axis]);
+        self.crossing(axis, self.block[axis] + usize::from(self.up[axis]))
+    }
+
+    /// The t at which the ray crosses the plane between blocks b − 1 and b along `axis`.
+    #[inline(always)]
+    fn crossing(&self, axis: usize, b: usize) -> f32 {
         ((b * BLOCK) as f32 - self.origin[axis]) * self.inv_dir[axis]
     }
 
@@ -563,8 +568,7 @@ impl BlockWalk {
         let mut d = f32::INFINITY;
         for a in 0..3 {
             if self.dir[a] != 0.0 {
-                let b = if self.up[a] { hi[a] + 1 } else { lo[a] };
-                d = d.min(((b * BLOCK) as f32 - self.origin[a]) * self.inv_dir[a]);
+                d = d.min(self.crossing(a, if self.up[a] { hi[a] + 1 } else { lo[a] }));
             }
         }
         let jump = BlockWalk::new(self.origin, self.dir, d, self.counts);
@@ -608,7 +612,18 @@ struct Positions {
 }
 
 impl Positions {
-    /// Samples i, i + 1, i + 2 and i + 3: (x, y, z) lanes.
+    /// Where segment i starts, in world units along the ray from its entry.
+    #[inline(always)]
+    fn start(&self, i: u32) -> f32 {
+        if i == 0 {
+            0.0
+        } else {
+            (i as f32 - 1.0 + self.offset) * self.step
+        }
+    }
+
+    /// Samples i, i + 1, i + 2 and i + 3 (i ≥ 1, or offset 1): (x, y, z) lanes, as
+    /// [`Positions::start`] places them.
     #[inline(always)]
     fn four(&self, i: u32) -> [Vec4; 3] {
         let k = Vec4::splat(i as f32) + Vec4::new(0.0, 1.0, 2.0, 3.0);
@@ -985,19 +1000,13 @@ pub fn render_counted(
         // The ray in voxel coordinates: sample i at entry_v + dir_v·start(i).
         let (entry_v, dir_v) = (entry * inv_spacing, ray.dir * inv_spacing);
         let n = segments.len();
-        let start = |i: u32| {
-            if i == 0 {
-                0.0
-            } else {
-                (i as f32 - 1.0 + offset.clamp(1e-4, 1.0)) * step_len
-            }
-        };
         let positions = Positions {
             entry: entry_v,
             dir: dir_v,
             offset: offset.clamp(1e-4, 1.0),
             step: step_len,
         };
+        let start = |i: u32| positions.start(i);
         // ANCHOR: skip
         // The first segment index from `from` on whose start lies at or beyond t = d.
         let after = |d: f32, from: u32| {
@@ -1005,7 +1014,8 @@ pub fn render_counted(
                 return n;
             }
             // Jump close (never past the answer), then step to the first start at or past d.
-            let guess = ((d * inv_step + 1.0 - offset).max(0.0) as u32).saturating_sub(1);
+            let guess =
+                ((d * inv_step + 1.0 - positions.offset).max(0.0) as u32).saturating_sub(1);
             let mut i = from.max(guess).min(n);
             while i < n && start(i) < d {
                 i += 1;
