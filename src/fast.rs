@@ -636,6 +636,75 @@ impl Positions {
     }
 }
 
+/// The lanes of `v` truncated to whole numbers, for lanes in [0, 2³¹): two instructions on
+/// x86-64 (glam's `Vec4::trunc` handles every f32, in about eight).
+#[inline(always)]
+fn floor4(v: Vec4) -> Vec4 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_cvtepi32_ps, _mm_cvttps_epi32};
+        // SAFETY: SSE2 is part of the x86-64 baseline.
+        unsafe { _mm_cvtepi32_ps(_mm_cvttps_epi32(v.into())).into() }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        v.trunc()
+    }
+}
+
+/// Floats o and o + 1 of `a`, then of `b`, in two loads of two floats each.
+#[inline(always)]
+fn pair_lanes<const N: usize>(a: &[f32; N], b: &[f32; N], o: usize) -> Vec4 {
+    assert!(o + 1 < N, "a pair lies in the cell's taps");
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{
+            __m128i, _mm_castsi128_ps, _mm_loadl_epi64, _mm_unpacklo_epi64,
+        };
+        // SAFETY: SSE2 is part of the x86-64 baseline; each load reads the 8 bytes of floats
+        // o and o + 1, inside the array (checked above), unaligned.
+        unsafe {
+            let lo = _mm_loadl_epi64(a.as_ptr().add(o).cast::<__m128i>());
+            let hi = _mm_loadl_epi64(b.as_ptr().add(o).cast::<__m128i>());
+            _mm_castsi128_ps(_mm_unpacklo_epi64(lo, hi)).into()
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        Vec4::new(a[o], a[o + 1], b[o], b[o + 1])
+    }
+}
+
+/// Lanes 0 and 2 of `a`, then of `b`.
+#[inline(always)]
+fn evens(a: Vec4, b: Vec4) -> Vec4 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::_mm_shuffle_ps;
+        // SAFETY: SSE is part of the x86-64 baseline.
+        unsafe { _mm_shuffle_ps::<0b10_00_10_00>(a.into(), b.into()).into() }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        Vec4::new(a.x, a.z, b.x, b.z)
+    }
+}
+
+/// Lanes 1 and 3 of `a`, then of `b`.
+#[inline(always)]
+fn odds(a: Vec4, b: Vec4) -> Vec4 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::_mm_shuffle_ps;
+        // SAFETY: SSE is part of the x86-64 baseline.
+        unsafe { _mm_shuffle_ps::<0b11_01_11_01>(a.into(), b.into()).into() }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        Vec4::new(a.y, a.w, b.y, b.w)
+    }
+}
+
 /// The lanes of `v` truncated to integers, for lanes in [0, 2³¹).
 #[inline(always)]
 fn trunc4(v: Vec4) -> [i32; 4] {
@@ -652,77 +721,162 @@ fn trunc4(v: Vec4) -> [i32; 4] {
     }
 }
 
-impl Taps<'_> {
-    /// Trilinear reconstruction at four voxel positions (x, y, z lanes) in the brick whose
-    /// first node is `brick` and whose first cell is `origin`: each lane's cell within the
-    /// brick, its taps gathered into eight vectors, and the seven lerps done once for all
-    /// four. A lane just outside the brick (rounding at a face) reads the brick's face; cells
-    /// past the grid's last read the bricks' repeated nodes, so the values are those of
-    /// [`Taps::sample`].
+/// Four samples located at once: per lane, the cell's first tap in the bricked copy, the
+/// fractional position in the cell (x, y, z lanes), and the brick (= block) holding the cell.
+#[derive(Clone, Copy)]
+struct Located4 {
+    base: [usize; 4],
+    f: [Vec4; 3],
+    block: [usize; 4],
+}
+
+impl Located4 {
+    /// Lane k as [`Taps::locate`] places it.
     #[inline(always)]
-    fn sample4(&self, brick: usize, origin: Vec3, [x, y, z]: [Vec4; 3]) -> Vec4 {
-        let last = (BRICK - 1) as f32;
-        let q = [x - origin.x, y - origin.y, z - origin.z];
-        let cell = q.map(|q| q.clamp(Vec4::ZERO, Vec4::splat(last)).trunc());
-        let [fx, fy, fz] = [0, 1, 2].map(|a| (q[a] - cell[a]).clamp(Vec4::ZERO, Vec4::ONE));
-        let local = trunc4(
-            cell[0]
-                + cell[1] * BRICK_NODES as f32
-                + cell[2] * (BRICK_NODES * BRICK_NODES) as f32,
+    fn lane(&self, k: usize) -> Located {
+        Located {
+            base: self.base[k],
+            f: Vec3::new(self.f[0][k], self.f[1][k], self.f[2][k]),
+            block: self.block[k],
+        }
+    }
+}
+
+/// What shading has met along one ray.
+#[derive(Default)]
+struct RayShading {
+    /// The ray's unit light and eye directions, once it meets a lit sample.
+    lit: Option<(Vec3, Vec3)>,
+    /// Whether a sample met the guard off (the pixel is then GUARD_WARNING).
+    guard_hit: bool,
+    /// Whether a sample met the guard on.
+    guarded: bool,
+}
+
+impl Taps<'_> {
+    /// [`Taps::locate`] for four voxel positions (x, y, z lanes), lane by lane the same
+    /// operations, so the same cells and fractions to the bit. The brick numbers are formed
+    /// in f32, exact while there are at most 2²⁴ bricks ([`Taps::lanes`] says whether).
+    #[inline(always)]
+    fn locate4(&self, [x, y, z]: [Vec4; 3]) -> Located4 {
+        // (Written out per axis and lane: `array::map` is not always inlined.)
+        let cell = |p: Vec4, last: f32| floor4(p.max(Vec4::ZERO).min(Vec4::splat(last)));
+        let (cx, cy, cz) = (
+            cell(x, self.last.x),
+            cell(y, self.last.y),
+            cell(z, self.last.z),
         );
-        let taps: [&[f32; DX + DY + DZ + 1]; 4] = local.map(|l| {
-            let base = brick + l as usize;
-            self.bricks[base..base + DX + DY + DZ + 1]
-                .try_into()
-                .expect("a cell's taps lie in one brick")
-        });
-        let tap = |o: usize| Vec4::new(taps[0][o], taps[1][o], taps[2][o], taps[3][o]);
+        let frac = |p: Vec4, c: Vec4| (p - c).clamp(Vec4::ZERO, Vec4::ONE);
+        let f = [frac(x, cx), frac(y, cy), frac(z, cz)];
+        let brick_of = |c: Vec4| floor4(c * (1.0 / BRICK as f32));
+        let (bx, by, bz) = (brick_of(cx), brick_of(cy), brick_of(cz));
+        let brick = trunc4(
+            bx + Vec4::splat(self.counts[0] as f32)
+                * (by + Vec4::splat(self.counts[1] as f32) * bz),
+        );
+        let local = trunc4(
+            (cx - bx * BRICK as f32)
+                + (cy - by * BRICK as f32) * BRICK_NODES as f32
+                + (cz - bz * BRICK as f32) * (BRICK_NODES * BRICK_NODES) as f32,
+        );
+        let base = |k: usize| brick[k] as usize * BRICK_NODES.pow(3) + local[k] as usize;
+        Located4 {
+            base: [base(0), base(1), base(2), base(3)],
+            f,
+            block: [
+                brick[0] as usize,
+                brick[1] as usize,
+                brick[2] as usize,
+                brick[3] as usize,
+            ],
+        }
+    }
+
+    /// The taps of the cell whose first tap is `base`: one bounds check for all eight (the
+    /// farthest is DX + DY + DZ past the first).
+    #[inline(always)]
+    fn cell(&self, base: usize) -> &[f32; DX + DY + DZ + 1] {
+        match self.bricks.get(base..base + DX + DY + DZ + 1) {
+            Some(c) => c.try_into().unwrap_or_else(|_| unreachable!()),
+            None => panic!("a cell's taps lie in one brick"),
+        }
+    }
+
+    /// Whether [`Taps::locate4`]'s f32 brick numbers are exact for this grid.
+    fn lanes(&self) -> bool {
+        self.counts.iter().product::<usize>() <= 1 << 24
+    }
+
+    /// Trilinear reconstruction at four located samples: each lane's eight taps gathered
+    /// into eight vectors and the seven lerps done once for all four — the values of
+    /// [`Taps::at`] lane by lane.
+    #[inline(always)]
+    fn at_lanes(&self, at: &Located4) -> Vec4 {
+        let (t0, t1, t2, t3) = (
+            self.cell(at.base[0]),
+            self.cell(at.base[1]),
+            self.cell(at.base[2]),
+            self.cell(at.base[3]),
+        );
+        // Per tap offset o, the neighbouring taps o and o + DX of the four cells, read in
+        // pairs (two adjacent floats per load) and split into the o's and the o + DX's.
+        let pairs = |o: usize| {
+            let (a, b) = (pair_lanes(t0, t1, o), pair_lanes(t2, t3, o));
+            (evens(a, b), odds(a, b))
+        };
+        let [fx, fy, fz] = at.f;
         let l = |a: Vec4, c: Vec4, t: Vec4| a + t * (c - a);
-        let c00 = l(tap(0), tap(DX), fx);
-        let c10 = l(tap(DY), tap(DY + DX), fx);
-        let c01 = l(tap(DZ), tap(DZ + DX), fx);
-        let c11 = l(tap(DZ + DY), tap(DZ + DY + DX), fx);
+        let lx = |o: usize| {
+            let (a, c) = pairs(o);
+            l(a, c, fx)
+        };
+        let (c00, c10, c01, c11) = (lx(0), lx(DY), lx(DZ), lx(DZ + DY));
         l(l(c00, c10, fy), l(c01, c11, fy), fz)
     }
 }
 
 impl Unshaded<'_> {
-    /// Composites the full-length segments `i..end` (all in the visible block `block`, whose
-    /// brick starts at node index `brick`) front to back, stopping once A reaches the
-    /// early-termination opacity. Returns the first index not composited and the samples
-    /// taken. Four samples are reconstructed at once ([`Taps::sample4`]) and composited one
-    /// after another. No branch on α: an empty sample adds (1 − A)·0, which keeps the loop
-    /// predictable.
+    /// Composites the full-length segments from `i` on (up to `end`) front to back, four
+    /// reconstructed at once ([`Taps::at_lanes`]) and composited one after another, straight
+    /// through blocks visible or not (an invisible block's samples add exactly nothing), until
+    /// A reaches the early-termination opacity or a group of four starts in a block farther
+    /// than one block from any visible one (`clear` > 1), where a jump pays: the walk takes
+    /// over there. Returns the first index not composited and the samples taken. No branch on
+    /// α: an empty sample adds (1 − A)·0, which keeps the loop predictable.
     #[inline(always)]
     fn run(
         &self,
         acc: &mut Accumulator,
         (mut i, end): (u32, u32),
-        (brick, block): (usize, [usize; 3]),
         positions: &Positions,
+        clear: &[u8],
     ) -> (u32, u64) {
-        let (mut c, mut a) = (acc.c, acc.a);
+        // (C, A) in the lanes of one vector: one multiply-add per sample.
+        let mut ca = acc.c.extend(acc.a);
         let start = i;
-        let origin =
-            Vec3::new(block[0] as f32, block[1] as f32, block[2] as f32) * BLOCK as f32;
+        let done = |ca: Vec4, acc: &mut Accumulator, i: u32| {
+            *acc = Accumulator {
+                c: ca.truncate(),
+                a: ca.w,
+            };
+            (i, (i - start) as u64)
+        };
         while i < end {
-            // The last group's lanes past `end` are reconstructed (inside the brick) and
-            // left out.
-            let s = self.taps.sample4(brick, origin, positions.four(i));
-            for s in s.to_array().into_iter().take((end - i) as usize) {
-                let v = self.table.lookup(s);
-                let t = 1.0 - a;
-                c += t * v.truncate();
-                a += t * v.w;
+            let at = self.taps.locate4(positions.four(i));
+            if clear[at.block[0]] > 0 {
+                break;
+            }
+            // The last group's lanes past `end` are reconstructed and left out.
+            let s = self.taps.at_lanes(&at);
+            for v in self.table.lookup4(s).into_iter().take((end - i) as usize) {
+                ca += (1.0 - ca.w) * v;
                 i += 1;
-                if a >= self.until {
-                    *acc = Accumulator { c, a };
-                    return (i, (i - start) as u64);
+                if ca.w >= self.until {
+                    return done(ca, acc, i);
                 }
             }
         }
-        *acc = Accumulator { c, a };
-        (i, (i - start) as u64)
+        done(ca, acc, i)
     }
 }
 
@@ -749,12 +903,23 @@ pub struct CorrectedTable {
     /// reference's `powf`) instead of interpolating `entries`, because interpolating misses
     /// [`TABLE_TOLERANCE`] there.
     pub exact: Vec<bool>,
+    /// Per table interval, its two ends and whether it is exact: what one lookup reads, in
+    /// one place.
+    intervals: Vec<Interval>,
     /// The LUT, for the exact lookups.
     lut: Vec<Vec4>,
     /// x = s·`scale` in table entries.
     scale: f32,
     step_len: f32,
     delta0: f32,
+}
+
+/// One interval of the corrected table: its ends and [`CorrectedTable::exact`].
+#[derive(Clone, Copy, Debug)]
+struct Interval {
+    lo: Vec4,
+    hi: Vec4,
+    exact: bool,
 }
 
 /// The reference's classified sample for a segment of `step_len`: the LUT's `raw` (rgb, α)
@@ -770,16 +935,43 @@ impl CorrectedTable {
     /// exact in an interval marked [`CorrectedTable::exact`]. A NaN sample is empty.
     #[inline(always)]
     fn lookup(&self, s: f32) -> Vec4 {
-        // `max` maps a NaN to 0 (`clamp` would keep it and make a wild index); an exact
-        // interval's lookup is empty for NaN by itself, an interpolated one is replaced below.
+        // `max` maps a NaN to 0 (`clamp` would keep it and make a wild index); the lookup
+        // there is replaced below.
         #[allow(clippy::manual_clamp)]
         let x = s.max(0.0).min(1.0) * self.scale;
         let e = trunc(x);
-        if self.exact[e] {
+        let v = self.interpolate(e, x - e as f32, s);
+        if s.is_nan() { Vec4::ZERO } else { v }
+    }
+
+    /// [`CorrectedTable::lookup`] for the four lanes of `s`: the table coordinates in the
+    /// lanes of one vector (the same operations, so the same values), the entries read lane
+    /// by lane.
+    #[inline(always)]
+    fn lookup4(&self, s: Vec4) -> [Vec4; 4] {
+        // `Vec4::max` maps a NaN lane to 0, as f32::max does.
+        let x = s.max(Vec4::ZERO).min(Vec4::ONE) * self.scale;
+        let (e, f) = (trunc4(x), x - floor4(x));
+        let at = |k: usize| self.interpolate(e[k] as usize, f[k], s[k]);
+        let mut v = [at(0), at(1), at(2), at(3)];
+        if s.is_nan_mask().any() {
+            for (v, s) in v.iter_mut().zip(s.to_array()) {
+                if s.is_nan() {
+                    *v = Vec4::ZERO;
+                }
+            }
+        }
+        v
+    }
+
+    /// Table interval `e` at fraction `f` (the sample s for an exact interval).
+    #[inline(always)]
+    fn interpolate(&self, e: usize, f: f32, s: f32) -> Vec4 {
+        let interval = &self.intervals[e];
+        if interval.exact {
             return self.exact_at(s);
         }
-        let v = self.entries[e].lerp(self.entries[e + 1], x - e as f32);
-        if s.is_nan() { Vec4::ZERO } else { v }
+        interval.lo.lerp(interval.hi, f)
     }
 
     /// What the reference computes at s: the interpolated LUT entry, corrected for the step
@@ -841,6 +1033,15 @@ pub fn corrected_table(lut: &Lut, step_len: f32, delta0: f32) -> CorrectedTable 
         out
     };
     let done = |entries: Vec<Vec4>, refine: usize, exact: Vec<bool>| CorrectedTable {
+        intervals: exact
+            .iter()
+            .zip(entries.windows(2))
+            .map(|(&exact, pair)| Interval {
+                lo: pair[0],
+                hi: pair[1],
+                exact,
+            })
+            .collect(),
         entries,
         refine,
         exact,
@@ -965,7 +1166,9 @@ pub fn render_counted(
             gradient(field, pv, &settings.gradient)
         }
     };
-    let unshaded = settings.shading.is_none().then_some(Unshaded {
+    // Whether four samples may be located at once (a grid of at most 2²⁴ bricks).
+    let lanes = taps.lanes();
+    let unshaded = (settings.shading.is_none() && lanes).then_some(Unshaded {
         taps,
         table: &table,
         until: settings.early_termination,
@@ -1060,6 +1263,35 @@ pub fn render_counted(
                     if blocks.range[walk.index()].1 > max {
                         let exit = walk.exit();
                         i = after(t_in, i);
+                        if lanes && (i > 0 || positions.offset >= 1.0) {
+                            // Four at a time, on through the blocks while they can beat
+                            // the maximum; the walk resumes from where that stops.
+                            let from = i;
+                            while i < n {
+                                let at = taps.locate4(positions.four(i));
+                                if blocks.range[at.block[0]].1 <= max {
+                                    break;
+                                }
+                                // Lanes past the ray's last sample, and NaN ones, left out.
+                                let s = taps.at_lanes(&at);
+                                let valid = Vec4::new(0.0, 1.0, 2.0, 3.0)
+                                    .cmplt(Vec4::splat((n - i) as f32))
+                                    & s.cmpeq(s);
+                                max = max.max(
+                                    Vec4::select(valid, s, Vec4::NEG_INFINITY).max_element(),
+                                );
+                                i = (i + 4).min(n);
+                            }
+                            taken += u64::from(i - from);
+                            if i > from {
+                                if i == n {
+                                    break;
+                                }
+                                t_in = start(i);
+                                walk = BlockWalk::new(entry_v, dir_v, t_in, blocks.counts);
+                                continue;
+                            }
+                        }
                         let end = after(exit, i);
                         while i < end {
                             // f32::max ignores a NaN sample.
@@ -1105,10 +1337,45 @@ pub fn render_counted(
             }
             _ => {
                 let mut acc = Accumulator::default();
-                // Whether a sample met the guard off (the pixel is then GUARD_WARNING), or on.
-                let (mut guard_hit, mut guarded) = (false, false);
-                // The ray's unit light and eye directions, once it meets a lit sample.
-                let mut lit: Option<(Vec3, Vec3)> = None;
+                let mut state = RayShading::default();
+                // The colour α_Δ·rgb a visible sample v = (α_Δ·rgb, α_Δ) adds, lit where the
+                // settings shade; None where the guard is off and the gradient is zero (the
+                // sample is then left out).
+                let shade = |pv: Vec3, at: Located, v: Vec4, state: &mut RayShading| {
+                    let c = v.truncate();
+                    let Some(sh) = &settings.shading else {
+                        return Some(c);
+                    };
+                    match normal(grad(pv, at), delta0) {
+                        Some(nrm) => {
+                            let (l, e) = *state.lit.get_or_insert_with(|| {
+                                let to_eye = -ray.dir;
+                                let l = sh.light.to_light(to_eye);
+                                (l.normalize_or_zero(), to_eye.normalize_or_zero())
+                            });
+                            // Under a headlight N·V alone shades.
+                            let rgb = c / v.w;
+                            Some(
+                                match sh.light {
+                                    Light::Headlight => {
+                                        sh.phong.shade_headlight(rgb, nrm.dot(e))
+                                    }
+                                    Light::Directional(_) => {
+                                        sh.phong.shade_unit(rgb, nrm, l, e)
+                                    }
+                                } * v.w,
+                            )
+                        }
+                        None if settings.gradient_guard => {
+                            state.guarded = true;
+                            Some(c)
+                        }
+                        None => {
+                            state.guard_hit = true;
+                            None
+                        }
+                    }
+                };
                 // Block by block (t_in: where the ray enters the walk's block): an invisible
                 // one is passed — with its clearance r, the whole cube of blocks within r − 1
                 // of it — and a visible one's samples (those starting from t_in until the ray
@@ -1146,19 +1413,57 @@ pub fn render_counted(
                             .as_ref()
                             .filter(|_| i + 1 < n && (i > 0 || offset >= 1.0))
                         {
-                            // Unshaded, full-length segments: the tight loop.
-                            let (next, run_taken) = u.run(
-                                &mut acc,
-                                (i, end.min(n - 1)),
-                                (walk.index() * BRICK_NODES.pow(3), walk.block),
-                                &positions,
-                            );
+                            // Unshaded, full-length segments: the tight loop, on through
+                            // the blocks until a jump pays; the walk resumes from where it
+                            // stopped.
+                            let (next, run_taken) =
+                                u.run(&mut acc, (i, n - 1), &positions, clear);
                             taken += run_taken;
                             if acc.a >= settings.early_termination {
                                 break 'ray;
                             }
-                            i = next;
-                            continue;
+                            if next > i {
+                                i = next;
+                                t_in = start(i);
+                                walk = BlockWalk::new(entry_v, dir_v, t_in, blocks.counts);
+                                continue 'ray;
+                            }
+                        } else if lanes && i + 1 < n && (i > 0 || offset >= 1.0) {
+                            // Shaded, full-length segments: located and reconstructed four
+                            // at a time, on through the blocks until a jump pays, and lit
+                            // one by one where visible.
+                            let from = i;
+                            'lanes: while i + 1 < n {
+                                let p = positions.four(i);
+                                let at = taps.locate4(p);
+                                if clear[at.block[0]] > 0 {
+                                    break;
+                                }
+                                let v = table.lookup4(taps.at_lanes(&at));
+                                for (k, v) in
+                                    v.into_iter().enumerate().take((n - 1 - i) as usize)
+                                {
+                                    i += 1;
+                                    if v.w > 0.0 {
+                                        let pv = Vec3::new(p[0][k], p[1][k], p[2][k]);
+                                        if let Some(c) = shade(pv, at.lane(k), v, &mut state) {
+                                            acc.front_to_back(c, v.w);
+                                            if acc.a >= settings.early_termination {
+                                                break 'lanes;
+                                            }
+                                        }
+                                    }
+                                }
+                            }
+                            taken += u64::from(i - from);
+                            if acc.a >= settings.early_termination {
+                                break 'ray;
+                            }
+                            if i > from {
+                                t_in = start(i);
+                                walk = BlockWalk::new(entry_v, dir_v, t_in, blocks.counts);
+                                continue 'ray;
+                            }
                         }
                         let pv = entry_v + dir_v * start(i);
                         let at = taps.locate(pv);
@@ -1172,37 +1477,11 @@ pub fn render_counted(
                                 let (_, len) = segments.get(i);
                                 v = corrected(lut.classify(s), len, delta0);
                             }
-                            let mut c = v.truncate();
-                            if let Some(sh) = &settings.shading {
-                                match normal(grad(pv, at), delta0) {
-                                    Some(nrm) => {
-                                        let (l, e) = *lit.get_or_insert_with(|| {
-                                            let to_eye = -ray.dir;
-                                            let l = sh.light.to_light(to_eye);
-                                            (l.normalize_or_zero(), to_eye.normalize_or_zero())
-                                        });
-                                        // Under a headlight N·V alone shades.
-                                        let rgb = c / v.w;
-                                        c = match sh.light {
-                                            Light::Headlight => {
-                                                sh.phong.shade_headlight(rgb, nrm.dot(e))
-                                            }
-                                            Light::Directional(_) => {
-                                                sh.phong.shade_unit(rgb, nrm, l, e)
-                                            }
-                                        } * v.w;
-                                    }
-                                    None if settings.gradient_guard => guarded = true,
-                                    None => {
-                                        guard_hit = true;
-                                        i += 1;
-                                        continue;
-                                    }
+                            if let Some(c) = shade(pv, at, v, &mut state) {
+                                acc.front_to_back(c, v.w);
+                                if acc.a >= settings.early_termination {
+                                    break 'ray;
                                 }
-                            }
-                            acc.front_to_back(c, v.w);
-                            if acc.a >= settings.early_termination {
-                                break 'ray;
                             }
                         }
                         i += 1;
@@ -1215,8 +1494,8 @@ pub fn render_counted(
                 }
                 let colour = crate::render::guard_pixel(
                     acc.finish(settings.background),
-                    guard_hit,
-                    settings.highlight_guarded && guarded,
+                    state.guard_hit,
+                    settings.highlight_guarded && state.guarded,
                 );
                 (colour, taken)
             }
