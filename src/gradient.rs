@@ -191,6 +191,7 @@ pub fn central_normal(
 // ANCHOR: normal
 /// The unit normal N = ∇s/‖∇s‖, or `None` where ‖∇s‖·Δ₀ is below [`ZERO_GRADIENT`] (or not
 /// finite): a zero gradient has no direction.
+#[inline]
 pub fn normal(g: Vec3, delta0: f32) -> Option<Vec3> {
     let len = g.length();
     (len.is_finite() && len * delta0 > ZERO_GRADIENT).then(|| g / len)

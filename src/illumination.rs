@@ -75,6 +75,7 @@ impl Phong {
     /// `to_eye` unit or zero (none) — as the fast path calls it once per sample with the
     /// ray's directions normalised once; a whole-number shininess up to 64 is raised by
     /// multiplication. Agrees with `shade` to 1e-5 (tested).
+    #[inline]
     pub fn shade_unit(&self, rgb: Vec3, normal: Vec3, to_light: Vec3, to_eye: Vec3) -> Vec3 {
         let ambient = self.i_a * self.k_d;
         let n = if self.two_sided && normal.dot(to_eye) < 0.0 {
@@ -97,8 +98,10 @@ impl Phong {
     #[inline]
     fn lit(&self, n_dot_l: f32, r_dot_v: f32) -> (f32, f32) {
         let base = r_dot_v.max(0.0);
-        let power = if self.n.fract() == 0.0 && self.n <= 64.0 {
-            base.powi(self.n as i32)
+        // Whole: the round trip through i32 keeps n (NaN and huge n do not round-trip).
+        let whole = self.n as i32;
+        let power = if whole as f32 == self.n && self.n <= 64.0 {
+            powi(base, whole)
         } else {
             base.powf(self.n)
         };
@@ -109,6 +112,7 @@ impl Phong {
     /// unit). With L = V the reflection R = 2(N·L)N − L gives R·V = 2(N·V)² − 1, so neither
     /// R nor a second dot product is needed; the fast path calls it once per lit sample.
     /// Agrees with `shade_unit(rgb, n, v, v)` to 1e-5 (tested).
+    #[inline]
     pub fn shade_headlight(&self, rgb: Vec3, cos: f32) -> Vec3 {
         let ambient = self.i_a * self.k_d;
         // Two-sided lighting flips N to face the viewer: N·V becomes |N·V|.
@@ -120,6 +124,26 @@ impl Phong {
         };
         (rgb * (ambient + diffuse) + Vec3::splat(specular)).clamp(Vec3::ZERO, Vec3::ONE)
     }
+}
+
+/// `x` raised to the whole power `k` by repeated squaring: the algorithm of the runtime
+/// routine behind `f32::powi` (`__powisf2`), so the same value to the bit, but inlined —
+/// the call made every shaded sample of the fast path spill its vector registers.
+#[inline(always)]
+fn powi(mut x: f32, k: i32) -> f32 {
+    let mut left = k.unsigned_abs();
+    let mut r = 1.0;
+    loop {
+        if left & 1 == 1 {
+            r *= x;
+        }
+        left >>= 1;
+        if left == 0 {
+            break;
+        }
+        x *= x;
+    }
+    if k < 0 { 1.0 / r } else { r }
 }
 
 // ANCHOR: phong_terms
@@ -202,6 +226,13 @@ mod tests {
     use proptest::prelude::*;
 
     proptest! {
+        /// The inlined power is `f32::powi` to the bit (the same multiplications in the same
+        /// order), for any base and whole exponent up to ±64.
+        #[test]
+        fn inlined_powi_is_powi(x in -4.0f32..4.0, k in -64i32..=64) {
+            prop_assert_eq!(powi(x, k).to_bits(), x.powi(k).to_bits(), "{}^{}", x, k);
+        }
+
         /// The fast path's `shade_unit` is `shade` for unit directions (tolerance 1e-5: powi
         /// against powf, and one normalisation fewer), a zero light or eye included.
         #[test]
