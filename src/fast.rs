@@ -1609,6 +1609,46 @@ mod tests {
             }
         }
 
+        /// Four samples located and reconstructed at once are the scalar path's, lane by
+        /// lane and to the bit: the same cell, fractions, block and value, for positions
+        /// anywhere in (and a little outside) a grid of uneven size; and the table's four-lane
+        /// lookup is its scalar one, NaN included.
+        #[test]
+        fn four_lanes_are_four_scalar_samples(
+            dims in prop::array::uniform3(2usize..19),
+            p in prop::collection::vec(prop::array::uniform3(-1.5f32..20.0), 4),
+            nan in prop::option::of(0usize..4),
+        ) {
+            let field = ScalarField::from_fn(dims, Vec3::ONE, |i, j, k| {
+                ((i * 7 + j * 3 + k * 5) % 11) as f32 / 10.0
+            })
+            .unwrap();
+            let blocks = Blocks::new(&field);
+            let taps = Taps::new(&blocks, dims);
+            prop_assert!(taps.lanes());
+            let axis = |a: usize| Vec4::new(p[0][a], p[1][a], p[2][a], p[3][a]);
+            let at = taps.locate4([axis(0), axis(1), axis(2)]);
+            let s = taps.at_lanes(&at);
+            // The ramp at a quarter step has exact intervals (near α = 1) beside interpolated ones.
+            let lut = crate::classification::preset("ramp").unwrap().lut(1024);
+            let table = corrected_table(&lut, 0.25, 1.0);
+            prop_assert!(table.exact.contains(&true));
+            let mut samples = s;
+            if let Some(k) = nan {
+                samples[k] = f32::NAN;
+            }
+            let looked = table.lookup4(samples);
+            for k in 0..4 {
+                let one = taps.locate(Vec3::from_array(p[k]));
+                let two = at.lane(k);
+                prop_assert_eq!((one.base, one.block), (two.base, two.block));
+                prop_assert_eq!(one.f.to_array().map(f32::to_bits), two.f.to_array().map(f32::to_bits));
+                prop_assert_eq!(taps.at(one).to_bits(), s[k].to_bits());
+                let scalar = table.lookup(samples[k]);
+                prop_assert_eq!(scalar.to_array().map(f32::to_bits), looked[k].to_array().map(f32::to_bits));
+            }
+        }
+
         /// The two-pass clearance is the chessboard distance to the nearest visible block,
         /// checked against the brute-force minimum over all visible blocks.
         #[test]
