@@ -9,7 +9,8 @@
 //!   there would contribute exactly nothing, the image does not change. MIP skips a block
 //!   whose max cannot beat the ray's current maximum, also exactly. A ray walks the block
 //!   grid (`BlockWalk`), so it knows where it leaves each block instead of testing each
-//!   sample, and inside a visible block reconstructs four samples at once in SIMD lanes.
+//!   sample, and along a visible stretch takes four samples at once in SIMD lanes, on
+//!   through the blocks until one that is not visible.
 //! - **A corrected, premultiplied lookup table.** The reference corrects each sample's α for
 //!   the step with a `powf` and premultiplies its colour; here the table holds
 //!   (α_Δ·rgb, α_Δ) for the nominal step, so a sample is one lerp. Interpolating corrected
@@ -837,12 +838,12 @@ impl Taps<'_> {
 
 impl Unshaded<'_> {
     /// Composites the full-length segments from `i` on (up to `end`) front to back, four
-    /// reconstructed at once ([`Taps::at_lanes`]) and composited one after another, straight
-    /// through blocks visible or not (an invisible block's samples add exactly nothing), until
-    /// A reaches the early-termination opacity or a group of four starts in a block farther
-    /// than one block from any visible one (`clear` > 1), where a jump pays: the walk takes
-    /// over there. Returns the first index not composited and the samples taken. No branch on
-    /// α: an empty sample adds (1 − A)·0, which keeps the loop predictable.
+    /// reconstructed at once ([`Taps::at_lanes`]) and composited one after another, on
+    /// through the blocks until A reaches the early-termination opacity or a group of four
+    /// starts in a block that is not visible (`clear` > 0), where the walk takes over (and
+    /// jumps where the clearance allows). Returns the first index not composited and the
+    /// samples taken. No branch on α: an empty sample adds (1 − A)·0, which keeps the loop
+    /// predictable.
     #[inline(always)]
     fn run(
         &self,
