@@ -1342,12 +1342,12 @@ pub fn render_counted(
                 // The colour α_Δ·rgb a visible sample v = (α_Δ·rgb, α_Δ) adds, lit where the
                 // settings shade; None where the guard is off and the gradient is zero (the
                 // sample is then left out).
-                let shade = |pv: Vec3, at: Located, v: Vec4, state: &mut RayShading| {
+                let shade = |g: Vec3, v: Vec4, state: &mut RayShading| {
                     let c = v.truncate();
                     let Some(sh) = &settings.shading else {
                         return Some(c);
                     };
-                    match normal(grad(pv, at), delta0) {
+                    match normal(g, delta0) {
                         Some(nrm) => {
                             let (l, e) = *state.lit.get_or_insert_with(|| {
                                 let to_eye = -ray.dir;
@@ -1441,13 +1441,21 @@ pub fn render_counted(
                                     break;
                                 }
                                 let v = table.lookup4(taps.at_lanes(&at));
+                                // The visible lanes' gradients first, so that their loads
+                                // (from a large array) overlap.
+                                let g = [0, 1, 2, 3].map(|k| {
+                                    if v[k].w > 0.0 {
+                                        grad(Vec3::new(p[0][k], p[1][k], p[2][k]), at.lane(k))
+                                    } else {
+                                        Vec3::ZERO
+                                    }
+                                });
                                 for (k, v) in
                                     v.into_iter().enumerate().take((n - 1 - i) as usize)
                                 {
                                     i += 1;
                                     if v.w > 0.0 {
-                                        let pv = Vec3::new(p[0][k], p[1][k], p[2][k]);
-                                        if let Some(c) = shade(pv, at.lane(k), v, &mut state) {
+                                        if let Some(c) = shade(g[k], v, &mut state) {
                                             acc.front_to_back(c, v.w);
                                             if acc.a >= settings.early_termination {
                                                 break 'lanes;
@@ -1478,7 +1486,12 @@ pub fn render_counted(
                                 let (_, len) = segments.get(i);
                                 v = corrected(lut.classify(s), len, delta0);
                             }
-                            if let Some(c) = shade(pv, at, v, &mut state) {
+                            let g = if settings.shading.is_some() {
+                                grad(pv, at)
+                            } else {
+                                Vec3::ZERO
+                            };
+                            if let Some(c) = shade(g, v, &mut state) {
                                 acc.front_to_back(c, v.w);
                                 if acc.a >= settings.early_termination {
                                     break 'ray;
