@@ -676,6 +676,27 @@ fn pair_lanes<const N: usize>(a: &[f32; N], b: &[f32; N], o: usize) -> Vec4 {
     }
 }
 
+/// Asks the CPU to start loading the cache lines of the cell whose first tap is `base` in
+/// `nodes` (bricked per-node vectors: the taps at 0, DX, DY, DZ, … lie on four lines at
+/// most), ahead of its use. A hint: it never faults, whatever the address.
+#[inline(always)]
+fn prefetch_cell(nodes: &[Vec4], base: usize) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        for o in [0, DY + DX, DZ, DZ + DY + DX] {
+            let p = nodes.as_ptr().wrapping_add(base + o).cast::<i8>();
+            // SAFETY: SSE is part of the x86-64 baseline; a prefetch reads nothing and never
+            // faults, so any address is sound.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(p) };
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let _ = (nodes, base);
+    }
+}
+
 /// Lanes 0 and 2 of `a`, then of `b`.
 #[inline(always)]
 fn evens(a: Vec4, b: Vec4) -> Vec4 {
@@ -1434,9 +1455,18 @@ pub fn render_counted(
                             // at a time, on through the blocks until a jump pays, and lit
                             // one by one where visible.
                             let from = i;
+                            let mut next = taps.locate4(positions.four(i));
                             'lanes: while i + 1 < n {
                                 let p = positions.four(i);
-                                let at = taps.locate4(p);
+                                let at = next;
+                                // The next four's cells, located a group ahead so that their
+                                // node gradients can be fetched while these are lit.
+                                next = taps.locate4(positions.four(i + 4));
+                                if let Some(nodes) = node_gradients {
+                                    for base in next.base {
+                                        prefetch_cell(nodes, base);
+                                    }
+                                }
                                 if clear[at.block[0]] > 0 {
                                     break;
                                 }
