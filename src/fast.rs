@@ -680,11 +680,17 @@ fn pair_lanes<const N: usize>(a: &[f32; N], b: &[f32; N], o: usize) -> Vec4 {
 /// `nodes` (bricked per-node vectors: the taps at 0, DX, DY, DZ, … lie on four lines at
 /// most), ahead of its use. A hint: it never faults, whatever the address.
 #[inline(always)]
-fn prefetch_cell(nodes: &[Vec4], base: usize) {
+fn prefetch_cell<T>(nodes: &[T], base: usize) {
     #[cfg(target_arch = "x86_64")]
     {
         use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
-        for o in [0, DY + DX, DZ, DZ + DY + DX] {
+        // The lines of the taps' rows: for floats (32 of them, 128 bytes) three suffice.
+        let rows: &[usize] = if size_of::<T>() <= 4 {
+            &[0, DZ, DZ + DY + DX]
+        } else {
+            &[0, DY + DX, DZ, DZ + DY + DX]
+        };
+        for &o in rows {
             let p = nodes.as_ptr().wrapping_add(base + o).cast::<i8>();
             // SAFETY: SSE is part of the x86-64 baseline; a prefetch reads nothing and never
             // faults, so any address is sound.
@@ -883,8 +889,15 @@ impl Unshaded<'_> {
             };
             (i, (i - start) as u64)
         };
+        let mut next = self.taps.locate4(positions.four(i));
         while i < end {
-            let at = self.taps.locate4(positions.four(i));
+            // The next four's cells, located a group ahead and fetched while these are
+            // composited.
+            let at = next;
+            next = self.taps.locate4(positions.four(i + 4));
+            for base in next.base {
+                prefetch_cell(self.taps.bricks, base);
+            }
             if clear[at.block[0]] > 0 {
                 break;
             }
