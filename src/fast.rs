@@ -1302,8 +1302,14 @@ pub fn render_counted(
                             // Four at a time, on through the blocks while they can beat
                             // the maximum; the walk resumes from where that stops.
                             let from = i;
+                            let mut next = taps.locate4(positions.four(i));
                             while i < n {
-                                let at = taps.locate4(positions.four(i));
+                                // The next four located a group ahead, their taps fetched.
+                                let at = next;
+                                next = taps.locate4(positions.four(i + 4));
+                                for base in next.base {
+                                    prefetch_cell(taps.bricks, base);
+                                }
                                 if blocks.range[at.block[0]].1 <= max {
                                     break;
                                 }
