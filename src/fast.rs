@@ -1503,12 +1503,12 @@ pub fn render_counted(
                                     v.into_iter().enumerate().take((n - 1 - i) as usize)
                                 {
                                     i += 1;
-                                    if v.w > 0.0 {
-                                        if let Some(c) = shade(g[k], v, &mut state) {
-                                            acc.front_to_back(c, v.w);
-                                            if acc.a >= settings.early_termination {
-                                                break 'lanes;
-                                            }
+                                    if v.w > 0.0
+                                        && let Some(c) = shade(g[k], v, &mut state)
+                                    {
+                                        acc.front_to_back(c, v.w);
+                                        if acc.a >= settings.early_termination {
+                                            break 'lanes;
                                         }
                                     }
                                 }

@@ -123,6 +123,12 @@ enum Command {
         /// --frames runs, no warm-up.
         #[arg(long)]
         demos: bool,
+        /// Also measure the viewer (no window) on Marschner–Lobb n³: frames shown per second
+        /// while the camera turns for 3 s under a 60 Hz UI, and the time from stopping to the
+        /// full-quality frame.
+        #[cfg(feature = "viewer")]
+        #[arg(long)]
+        viewer: bool,
     },
 }
 
@@ -1112,6 +1118,8 @@ fn run(cli: Cli) -> Result<()> {
             size,
             frames,
             demos,
+            #[cfg(feature = "viewer")]
+            viewer,
         }) => {
             if !(2..=512).contains(&n) || !(1..=16384).contains(&size) || frames == 0 {
                 bail!("bench needs 2 ≤ n ≤ 512, 1 ≤ size ≤ 16384 and frames ≥ 1");
@@ -1142,6 +1150,24 @@ fn run(cli: Cli) -> Result<()> {
             }
             for row in rows.iter().filter(|r| r.device != "cpu") {
                 println!("{} ran on {}", row.workload, row.device);
+            }
+            #[cfg(feature = "viewer")]
+            if viewer {
+                let spec = format!("marschner-lobb:{n}");
+                let mut v = dvrlab::viewer::Viewer::new(&spec, true, None)
+                    .map_err(anyhow::Error::msg)?;
+                // The first full frame (and the volume's blocks) before the camera moves.
+                v.measure_motion(60.0, 0.0);
+                let m = v.measure_motion(60.0, 3.0);
+                println!(
+                    "viewer on {spec}, {size}: {:.1} frames/s while moving (coarse frames {:.1} ms), \
+                     full frame {:.0} ms after stopping (its render {:.0} ms)",
+                    m.frames_per_s,
+                    m.coarse_ms,
+                    m.full_after_ms,
+                    m.full_ms,
+                    size = dvrlab::view::FULL_SIZE,
+                );
             }
             Ok(())
         }

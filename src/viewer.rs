@@ -137,6 +137,19 @@ pub struct Compare {
     pub psnr: f64,
 }
 
+/// What [`Viewer::measure_motion`] measured.
+#[derive(Clone, Copy, Debug)]
+pub struct MotionMeasure {
+    /// New frames shown per second while the camera moved.
+    pub frames_per_s: f64,
+    /// The median render time of those (coarse) frames, ms.
+    pub coarse_ms: f64,
+    /// From stopping to the full-quality frame of the final view being shown, ms.
+    pub full_after_ms: f64,
+    /// That full frame's render time, ms.
+    pub full_ms: f64,
+}
+
 /// A finished frame.
 pub struct Frame {
     generation: u64,
@@ -783,6 +796,63 @@ impl Viewer {
             zoom: self.state.zoom,
             ..a.clone()
         })
+    }
+
+    /// The loaded volume (before any state's quantization or crop).
+    pub fn field(&self) -> &ScalarField {
+        &self.loaded.field
+    }
+
+    /// Marks the camera as moving (as a drag does): frames are then coarse until it stops.
+    pub fn set_moving(&mut self, moving: bool) {
+        self.dragging = moving;
+    }
+
+    /// Measures what the viewer shows while the camera moves and after it stops, without a
+    /// window: a UI at `ui_hz` turns the camera by one degree per tick for `seconds` (frames
+    /// coarse), then stops. Counts the frames taken in per second of motion and the time from
+    /// stopping to the full-quality frame of the final view. A threaded viewer measures the
+    /// worker as it runs; an inline one renders each frame inside its tick.
+    pub fn measure_motion(&mut self, ui_hz: f64, seconds: f64) -> MotionMeasure {
+        let tick = std::time::Duration::from_secs_f64(1.0 / ui_hz);
+        let generation = |v: &Viewer| v.frame.as_ref().map(|f| (f.generation, f.coarse));
+        // Motion: a drag turning the camera one degree per tick.
+        self.set_moving(true);
+        let (start, mut shown, mut last) = (Instant::now(), 0u32, generation(self));
+        let mut coarse_ms = Vec::new();
+        while start.elapsed().as_secs_f64() < seconds {
+            let t = Instant::now();
+            self.state.azimuth = (self.state.azimuth + 1.0) % 360.0;
+            self.update_frames();
+            let now = generation(self);
+            if now != last {
+                shown += 1;
+                coarse_ms.extend(self.frame.as_ref().map(|f| f.ms));
+                last = now;
+            }
+            std::thread::sleep(tick.saturating_sub(t.elapsed()));
+        }
+        let moving_s = start.elapsed().as_secs_f64();
+        // Stop: ticks until the full frame of the final view arrives (at most 10 s).
+        self.set_moving(false);
+        let stopped = Instant::now();
+        loop {
+            self.update_frames();
+            let full = self
+                .frame
+                .as_ref()
+                .is_some_and(|f| !f.coarse && f.generation == self.generation);
+            if full || stopped.elapsed().as_secs_f64() > 10.0 {
+                break;
+            }
+            std::thread::sleep(tick);
+        }
+        MotionMeasure {
+            frames_per_s: f64::from(shown) / moving_s,
+            coarse_ms: crate::bench::median(&mut coarse_ms),
+            full_after_ms: stopped.elapsed().as_secs_f64() * 1e3,
+            full_ms: self.frame.as_ref().map_or(f64::NAN, |f| f.ms),
+        }
     }
 
     /// Requests a frame if the state changed (coarse while the camera moves), and takes in

@@ -439,6 +439,31 @@ fn loads_run_off_the_ui_thread() {
     assert!(v.summary().starts_with("64×64×64"), "{}", v.summary());
 }
 
+/// Progressive refinement, as `dvrlab bench --viewer` measures it: while the camera turns,
+/// the threaded viewer shows coarse frames (a quarter of the side); once it stops, the frame
+/// shown is the full-quality one of the final view, the same image the CPU renders for that
+/// state (±1/255: one renderer, one state). No timing is asserted (speed lives in the
+/// benchmark), only that frames arrive during motion and the last one is right.
+#[test]
+fn moving_shows_coarse_frames_then_the_full_one() {
+    let mut v = Viewer::new("marschner-lobb:21", true, None).unwrap();
+    let m = v.measure_motion(60.0, 0.5);
+    assert!(m.frames_per_s > 0.0, "{m:?}");
+    assert!(
+        m.full_after_ms < 10_000.0,
+        "no full frame after stopping: {m:?}"
+    );
+    let frame = v.frame.as_ref().expect("a frame");
+    assert!(!frame.coarse);
+    assert_eq!(frame.image.width, dvrlab::view::FULL_SIZE);
+    let (expected, _) = v.state.render_cpu(v.field(), dvrlab::view::FULL_SIZE);
+    let d = frame
+        .image
+        .max_difference(&expected)
+        .expect("the same size");
+    assert!(d <= 1.0 / 255.0, "{d}");
+}
+
 /// The GPU backend in the viewer: a view-aligned state drawn by the slicer matches the CPU's
 /// plane sampling of the same planes (mean ≤ 0.25/255 and p99 ≤ 1.5/255: tests/gpu.rs's
 /// bounds, the same float paths); a state the slicer cannot draw (shading) falls back to the
