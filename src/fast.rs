@@ -623,6 +623,28 @@ impl Positions {
         }
     }
 
+    /// Samples i, i + stride, i + 2·stride and i + 3·stride: (x, y, z) lanes, as
+    /// [`Positions::start`] places them (sample 0 at the entry).
+    #[inline(always)]
+    fn strided(&self, i: u32, stride: u32) -> [Vec4; 3] {
+        let k = Vec4::new(
+            i as f32,
+            (i + stride) as f32,
+            (i + 2 * stride) as f32,
+            (i + 3 * stride) as f32,
+        );
+        let t = Vec4::select(
+            k.cmpeq(Vec4::ZERO),
+            Vec4::ZERO,
+            (k - 1.0 + self.offset) * self.step,
+        );
+        [
+            Vec4::splat(self.entry.x) + Vec4::splat(self.dir.x) * t,
+            Vec4::splat(self.entry.y) + Vec4::splat(self.dir.y) * t,
+            Vec4::splat(self.entry.z) + Vec4::splat(self.dir.z) * t,
+        ]
+    }
+
     /// Samples i, i + 1, i + 2 and i + 3 (i ≥ 1, or offset 1): (x, y, z) lanes, as
     /// [`Positions::start`] places them.
     #[inline(always)]
@@ -1272,17 +1294,52 @@ pub fn render_counted(
                 // samples, so the front-to-back pass that follows still finds exactly the
                 // ray's maximum — it just skips more blocks (those not above the seed).
                 let stride = (BLOCK as f32 / (dir_v.length() * step_len)).max(1.0) as u32;
+                // The largest of the first `count` lanes of four located samples (f32::max
+                // ignores a NaN sample, and so does this).
+                let lanes_max = |at: &Located4, count: u32| {
+                    let s = taps.at_lanes(at);
+                    let valid = Vec4::new(0.0, 1.0, 2.0, 3.0).cmplt(Vec4::splat(count as f32))
+                        & s.cmpeq(s);
+                    Vec4::select(valid, s, Vec4::NEG_INFINITY).max_element()
+                };
+                // Probes four at a time, the first largest kept (as one at a time would).
                 let mut best = (f32::NEG_INFINITY, 0u32);
                 let mut j = 0;
                 while j < n {
-                    let top = blocks.range[taps.locate(entry_v + dir_v * start(j)).block].1;
-                    if top > best.0 {
-                        best = (top, j);
+                    let probes = if lanes {
+                        taps.locate4(positions.strided(j, stride)).block
+                    } else {
+                        let one = |k: u32| taps.locate(entry_v + dir_v * start(j + k * stride));
+                        [one(0).block, one(1).block, one(2).block, one(3).block]
+                    };
+                    for (k, &block) in probes.iter().enumerate() {
+                        let probe = j + k as u32 * stride;
+                        if probe >= n {
+                            break;
+                        }
+                        let top = blocks.range[block].1;
+                        if top > best.0 {
+                            best = (top, probe);
+                        }
                     }
-                    j += stride;
+                    j += 4 * stride;
                 }
                 let mut max = f32::NEG_INFINITY;
-                if best.0 > f32::NEG_INFINITY {
+                if best.0 > f32::NEG_INFINITY && lanes {
+                    // The samples around the best probe, four at a time (a jittered first
+                    // one alone).
+                    let (from, to) = (best.1.saturating_sub(stride), (best.1 + stride).min(n));
+                    let mut j = from;
+                    if j == 0 && positions.offset < 1.0 {
+                        max = max.max(taps.sample(entry_v + dir_v * start(0)));
+                        j = 1;
+                    }
+                    while j < to {
+                        max = max.max(lanes_max(&taps.locate4(positions.four(j)), to - j));
+                        j = (j + 4).min(to);
+                    }
+                    taken += u64::from(to - from);
+                } else if best.0 > f32::NEG_INFINITY {
                     let from = best.1.saturating_sub(stride);
                     for j in from..(best.1 + stride).min(n) {
                         max = max.max(taps.sample(entry_v + dir_v * start(j)));
@@ -1314,13 +1371,7 @@ pub fn render_counted(
                                     break;
                                 }
                                 // Lanes past the ray's last sample, and NaN ones, left out.
-                                let s = taps.at_lanes(&at);
-                                let valid = Vec4::new(0.0, 1.0, 2.0, 3.0)
-                                    .cmplt(Vec4::splat((n - i) as f32))
-                                    & s.cmpeq(s);
-                                max = max.max(
-                                    Vec4::select(valid, s, Vec4::NEG_INFINITY).max_element(),
-                                );
+                                max = max.max(lanes_max(&at, n - i));
                                 i = (i + 4).min(n);
                             }
                             taken += u64::from(i - from);
