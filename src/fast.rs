@@ -67,8 +67,9 @@ pub struct Blocks {
     /// world units, bricked like `bricks`: built on the first shaded frame. Costs 16 bytes ×
     /// (5/4)³ ≈ 31 bytes per node (525 MB for 256³, 262 MB for the engine's 256²×128).
     gradients: OnceLock<Vec<Vec4>>,
-    /// MIP's second skipping level, built on the first MIP frame.
-    groups: OnceLock<(Vec<f32>, [usize; 3])>,
+    /// Per block, its max and its group's (MIP's two skipping levels), built on the first
+    /// MIP frame.
+    tops: OnceLock<Vec<(f32, f32)>>,
     /// The visibility of the blocks under the last transfer function drawn with.
     visibility: Cache<Visibility>,
 }
@@ -178,7 +179,7 @@ impl Blocks {
             bricks,
             brick_counts,
             gradients: OnceLock::new(),
-            groups: OnceLock::new(),
+            tops: OnceLock::new(),
             visibility: Cache::default(),
         }
     }
@@ -258,25 +259,32 @@ impl Blocks {
         })
     }
 
-    /// Per group of [`GROUP`]³ blocks, the largest block max (MIP's second level), and the
-    /// groups per axis; built once.
-    fn group_max(&self) -> &(Vec<f32>, [usize; 3]) {
-        self.groups.get_or_init(|| self.build_group_max())
+    /// Per block, the largest s of its nodes and the largest of its group of [`GROUP`]³
+    /// blocks (MIP's two skipping levels, read together in one step of the walk); built
+    /// once.
+    fn tops(&self) -> &[(f32, f32)] {
+        self.tops.get_or_init(|| self.build_tops())
     }
 
-    fn build_group_max(&self) -> (Vec<f32>, [usize; 3]) {
+    fn build_tops(&self) -> Vec<(f32, f32)> {
         let g = self.counts.map(|c| c.div_ceil(GROUP));
-        let mut max = vec![f32::NEG_INFINITY; g.iter().product()];
-        for (n, &(_, hi)) in self.range.iter().enumerate() {
+        let group = |n: usize| {
             let (i, j, k) = (
                 n % self.counts[0],
                 (n / self.counts[0]) % self.counts[1],
                 n / (self.counts[0] * self.counts[1]),
             );
-            let q = i / GROUP + g[0] * (j / GROUP + g[1] * (k / GROUP));
-            max[q] = max[q].max(hi);
+            i / GROUP + g[0] * (j / GROUP + g[1] * (k / GROUP))
+        };
+        let mut max = vec![f32::NEG_INFINITY; g.iter().product()];
+        for (n, &(_, hi)) in self.range.iter().enumerate() {
+            max[group(n)] = max[group(n)].max(hi);
         }
-        (max, g)
+        self.range
+            .iter()
+            .enumerate()
+            .map(|(n, &(_, hi))| (hi, max[group(n)]))
+            .collect()
     }
 }
 
@@ -1164,12 +1172,9 @@ pub fn render_counted(
     let (visible, clear) = visibility
         .as_deref()
         .map_or((&[][..], &[][..]), |v| (&v.visible[..], &v.clear[..]));
-    let (group_max, groups) = match settings.mode {
-        Mode::Mip => {
-            let (max, groups) = blocks.group_max();
-            (&max[..], *groups)
-        }
-        _ => (&[][..], [0; 3]),
+    let tops = match settings.mode {
+        Mode::Mip => blocks.tops(),
+        _ => &[],
     };
     let lookup = |s: f32| table.lookup(s);
     let inv_spacing = spacing.recip();
@@ -1317,7 +1322,7 @@ pub fn render_counted(
                         if probe >= n {
                             break;
                         }
-                        let top = blocks.range[block].1;
+                        let top = tops[block].0;
                         if top > best.0 {
                             best = (top, probe);
                         }
@@ -1352,7 +1357,8 @@ pub fn render_counted(
                 let mut walk = BlockWalk::new(entry_v, dir_v, 0.0, blocks.counts);
                 let (mut t_in, mut i) = (0.0, 0);
                 while t_in <= t_last {
-                    if blocks.range[walk.index()].1 > max {
+                    let (top, group_top) = tops[walk.index()];
+                    if top > max {
                         let exit = walk.exit();
                         i = after(t_in, i);
                         if lanes && (i > 0 || positions.offset >= 1.0) {
@@ -1367,7 +1373,7 @@ pub fn render_counted(
                                 for base in next.base {
                                     prefetch_cell(taps.bricks, base);
                                 }
-                                if blocks.range[at.block[0]].1 <= max {
+                                if tops[at.block[0]].0 <= max {
                                     break;
                                 }
                                 // Lanes past the ray's last sample, and NaN ones, left out.
@@ -1396,19 +1402,16 @@ pub fn render_counted(
                         }
                         t_in = exit;
                         walk.advance();
+                    } else if group_top <= max {
+                        let lo = walk.block.map(|b| b / GROUP * GROUP);
+                        let hi =
+                            [0, 1, 2].map(|a| (lo[a] + GROUP - 1).min(blocks.counts[a] - 1));
+                        t_in = walk.leave(lo, hi);
+                    } else if walk.last {
+                        break;
                     } else {
-                        let g = walk.block.map(|b| b / GROUP);
-                        if group_max[g[0] + groups[0] * (g[1] + groups[1] * g[2])] <= max {
-                            let lo = g.map(|g| g * GROUP);
-                            let hi = [0, 1, 2]
-                                .map(|a| (lo[a] + GROUP - 1).min(blocks.counts[a] - 1));
-                            t_in = walk.leave(lo, hi);
-                        } else if walk.last {
-                            break;
-                        } else {
-                            t_in = walk.exit();
-                            walk.advance();
-                        }
+                        t_in = walk.exit();
+                        walk.advance();
                     }
                 }
                 // The exit point, as the reference's left rule also visits.
