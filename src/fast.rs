@@ -609,7 +609,7 @@ struct Unshaded<'a> {
 }
 
 /// The ray's samples in voxel coordinates, four at a time: sample i at
-/// `entry + dir·((i − 1 + offset)·step)` (i ≥ 1, or i = 0 with offset 1), in the lanes of one
+/// `entry + dir·((i − 1 + offset)·step)` for i ≥ 1 and sample 0 at `entry`, in the lanes of one
 /// vector per axis — the same operations in the same order as one sample at a time, so the
 /// same positions to the bit.
 #[derive(Clone, Copy)]
@@ -653,17 +653,12 @@ impl Positions {
         ]
     }
 
-    /// Samples i, i + 1, i + 2 and i + 3 (i ≥ 1, or offset 1): (x, y, z) lanes, as
-    /// [`Positions::start`] places them.
+    /// Samples i, i + 1, i + 2 and i + 3: (x, y, z) lanes, as [`Positions::start`] places
+    /// them — sample 0 at the entry itself, whatever the step (an infinite step made
+    /// 0·∞ = NaN there: found by the render fuzzer).
     #[inline(always)]
     fn four(&self, i: u32) -> [Vec4; 3] {
-        let k = Vec4::splat(i as f32) + Vec4::new(0.0, 1.0, 2.0, 3.0);
-        let t = (k - 1.0 + self.offset) * self.step;
-        [
-            Vec4::splat(self.entry.x) + Vec4::splat(self.dir.x) * t,
-            Vec4::splat(self.entry.y) + Vec4::splat(self.dir.y) * t,
-            Vec4::splat(self.entry.z) + Vec4::splat(self.dir.z) * t,
-        ]
+        self.strided(i, 1)
     }
 }
 
@@ -1790,6 +1785,44 @@ mod tests {
                     .min()
                     .map_or(u8::MAX, |v| v.min(255) as u8);
                 prop_assert_eq!(dn, brute, "block {:?}", p);
+            }
+        }
+    }
+
+    /// Four positions at once are the scalar starts', lane by lane and to the bit (or both
+    /// NaN), for any sample index, jitter offset and step — an infinite one included, where
+    /// sample 0 must still lie at the entry (0·∞ is NaN: found by the render fuzzer).
+    #[test]
+    fn four_positions_are_the_scalar_ones() {
+        for step in [0.5, 3.0, f32::INFINITY] {
+            for offset in [1e-4, 0.3, 1.0] {
+                let p = Positions {
+                    entry: Vec3::new(1.0, 2.0, 3.0),
+                    dir: Vec3::new(0.5, 0.0, -0.25),
+                    offset,
+                    step,
+                };
+                for (i, stride) in [(0, 1), (1, 1), (5, 1), (0, 3), (2, 7)] {
+                    let lanes = p.strided(i, stride);
+                    for k in 0..4 {
+                        let one = p.entry + p.dir * p.start(i + k * stride);
+                        for a in 0..3 {
+                            let (x, y) = (one[a], lanes[a][k as usize]);
+                            assert!(
+                                x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan()),
+                                "step {step}, offset {offset}, sample {}: {x} vs {y}",
+                                i + k * stride
+                            );
+                        }
+                    }
+                    if stride == 1 {
+                        assert_eq!(
+                            p.four(i).map(|v| v.to_array().map(f32::to_bits)),
+                            lanes.map(|v| v.to_array().map(f32::to_bits))
+                        );
+                    }
+                }
+                assert_eq!(p.four(0).map(|v| v.x), p.entry.to_array());
             }
         }
     }
