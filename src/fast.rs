@@ -278,7 +278,8 @@ impl Blocks {
         };
         let mut max = vec![f32::NEG_INFINITY; g.iter().product()];
         for (n, &(_, hi)) in self.range.iter().enumerate() {
-            max[group(n)] = max[group(n)].max(hi);
+            let q = group(n);
+            max[q] = max[q].max(hi);
         }
         self.range
             .iter()
@@ -1326,14 +1327,9 @@ pub fn render_counted(
                 }
                 let mut max = f32::NEG_INFINITY;
                 if best.0 > f32::NEG_INFINITY && lanes {
-                    // The samples around the best probe, four at a time (a jittered first
-                    // one alone).
+                    // The samples around the best probe, four at a time.
                     let (from, to) = (best.1.saturating_sub(stride), (best.1 + stride).min(n));
                     let mut j = from;
-                    if j == 0 && positions.offset < 1.0 {
-                        max = max.max(taps.sample(entry_v + dir_v * start(0)));
-                        j = 1;
-                    }
                     while j < to {
                         max = max.max(lanes_max(&taps.locate4(positions.four(j)), to - j));
                         j = (j + 4).min(to);
@@ -1356,7 +1352,7 @@ pub fn render_counted(
                     if top > max {
                         let exit = walk.exit();
                         i = after(t_in, i);
-                        if lanes && (i > 0 || positions.offset >= 1.0) {
+                        if lanes {
                             // Four at a time, on through the blocks while they can beat
                             // the maximum; the walk resumes from where that stops.
                             let from = i;
