@@ -357,6 +357,9 @@ struct Taps<'b> {
     bricks: &'b [f32],
     /// Bricks per axis.
     counts: [usize; 3],
+    /// Bricks along x and y, as f32 (exact: at most 2²⁴ bricks where the lanes use them).
+    row: f32,
+    plane_rows: f32,
     /// The last cell's index per axis, as f32 (n − 2, or 0 on a one-node axis).
     last: Vec3,
 }
@@ -401,6 +404,8 @@ impl<'b> Taps<'b> {
         Taps {
             bricks: &blocks.bricks,
             counts: blocks.brick_counts,
+            row: blocks.brick_counts[0] as f32,
+            plane_rows: blocks.brick_counts[1] as f32,
             last: Vec3::new(
                 dims[0].saturating_sub(2) as f32,
                 dims[1].saturating_sub(2) as f32,
@@ -514,6 +519,25 @@ impl BlockWalk {
         walk
     }
 
+    /// The same ray's walk from the block holding p(t): [`BlockWalk::new`] without forming
+    /// 1/dir again.
+    #[inline(always)]
+    fn restart(&self, t: f32) -> BlockWalk {
+        let p = self.origin + self.dir * t;
+        let mut walk = BlockWalk {
+            t_next: Vec3::INFINITY,
+            last: false,
+            ..*self
+        };
+        for a in 0..3 {
+            walk.block[a] = (trunc(p[a].max(0.0)) / BLOCK).min(self.counts[a] - 1);
+            if self.dir[a] != 0.0 {
+                walk.t_next[a] = walk.face(a);
+            }
+        }
+        walk
+    }
+
     /// The t at which the ray crosses the current block's next face along `axis`.
     #[inline(always)]
     fn face(&self, axis: usize) -> f32 {
@@ -581,7 +605,7 @@ impl BlockWalk {
                 d = d.min(self.crossing(a, if self.up[a] { hi[a] + 1 } else { lo[a] }));
             }
         }
-        let jump = BlockWalk::new(self.origin, self.dir, d, self.counts);
+        let jump = self.restart(d);
         let mut t = self.exit();
         if d.is_finite() && jump.exit() > t {
             *self = jump;
@@ -615,13 +639,24 @@ struct Unshaded<'a> {
 /// same positions to the bit.
 #[derive(Clone, Copy)]
 struct Positions {
-    entry: Vec3,
-    dir: Vec3,
     offset: f32,
     step: f32,
+    /// The entry and the direction per axis, in all four lanes.
+    entry4: [Vec4; 3],
+    dir4: [Vec4; 3],
 }
 
 impl Positions {
+    fn new(entry: Vec3, dir: Vec3, offset: f32, step: f32) -> Positions {
+        let splat = |v: Vec3| [Vec4::splat(v.x), Vec4::splat(v.y), Vec4::splat(v.z)];
+        Positions {
+            offset,
+            step,
+            entry4: splat(entry),
+            dir4: splat(dir),
+        }
+    }
+
     /// Where segment i starts, in world units along the ray from its entry.
     #[inline(always)]
     fn start(&self, i: u32) -> f32 {
@@ -636,22 +671,18 @@ impl Positions {
     /// [`Positions::start`] places them (sample 0 at the entry).
     #[inline(always)]
     fn strided(&self, i: u32, stride: u32) -> [Vec4; 3] {
-        let k = Vec4::new(
-            i as f32,
-            (i + stride) as f32,
-            (i + 2 * stride) as f32,
-            (i + 3 * stride) as f32,
-        );
+        // Whole numbers below 2²⁴ (i + 3·stride is at most a few MAX_SEGMENTS), so the sum in
+        // f32 is each index converted exactly.
+        let s = stride as f32;
+        let k = Vec4::splat(i as f32) + Vec4::new(0.0, s, 2.0 * s, 3.0 * s);
         let t = Vec4::select(
             k.cmpeq(Vec4::ZERO),
             Vec4::ZERO,
             (k - 1.0 + self.offset) * self.step,
         );
-        [
-            Vec4::splat(self.entry.x) + Vec4::splat(self.dir.x) * t,
-            Vec4::splat(self.entry.y) + Vec4::splat(self.dir.y) * t,
-            Vec4::splat(self.entry.z) + Vec4::splat(self.dir.z) * t,
-        ]
+        let [ex, ey, ez] = self.entry4;
+        let [dx, dy, dz] = self.dir4;
+        [ex + dx * t, ey + dy * t, ez + dz * t]
     }
 
     /// Samples i, i + 1, i + 2 and i + 3: (x, y, z) lanes, as [`Positions::start`] places
@@ -775,13 +806,53 @@ fn trunc4(v: Vec4) -> [i32; 4] {
     }
 }
 
+/// Per lane, from whole-number brick numbers below 2²⁴ and local tap offsets below
+/// (BRICK + 1)³: the first tap brick·(BRICK + 1)³ + local, and the brick, as u32 (both below
+/// 2³¹). On x86-64 in integer lanes: ·125 is ·128 − ·2 − ·1, three shifts and subtractions
+/// for all four.
+#[inline(always)]
+fn bases4(brick: Vec4, local: Vec4) -> ([u32; 4], [u32; 4]) {
+    const _: () = assert!(
+        BRICK_NODES.pow(3) == 125,
+        "the shifts below multiply by 125"
+    );
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{
+            __m128i, _mm_add_epi32, _mm_cvttps_epi32, _mm_slli_epi32, _mm_sub_epi32,
+        };
+        // SAFETY: SSE2 is part of the x86-64 baseline; __m128i and [u32; 4] are both 16
+        // plain bytes.
+        unsafe {
+            let b = _mm_cvttps_epi32(brick.into());
+            let b125 = _mm_sub_epi32(
+                _mm_sub_epi32(_mm_slli_epi32::<7>(b), _mm_slli_epi32::<1>(b)),
+                b,
+            );
+            let base = _mm_add_epi32(b125, _mm_cvttps_epi32(local.into()));
+            (
+                std::mem::transmute::<__m128i, [u32; 4]>(base),
+                std::mem::transmute::<__m128i, [u32; 4]>(b),
+            )
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let (b, l) = (brick.to_array(), local.to_array());
+        (
+            [0, 1, 2, 3].map(|k| b[k] as u32 * 125 + l[k] as u32),
+            b.map(|x| x as u32),
+        )
+    }
+}
+
 /// Four samples located at once: per lane, the cell's first tap in the bricked copy, the
 /// fractional position in the cell (x, y, z lanes), and the brick (= block) holding the cell.
 #[derive(Clone, Copy)]
 struct Located4 {
-    base: [usize; 4],
+    base: [u32; 4],
     f: [Vec4; 3],
-    block: [usize; 4],
+    block: [u32; 4],
 }
 
 impl Located4 {
@@ -789,10 +860,16 @@ impl Located4 {
     #[inline(always)]
     fn lane(&self, k: usize) -> Located {
         Located {
-            base: self.base[k],
+            base: self.base[k] as usize,
             f: Vec3::new(self.f[0][k], self.f[1][k], self.f[2][k]),
-            block: self.block[k],
+            block: self.block[k] as usize,
         }
+    }
+
+    /// The block of lane 0.
+    #[inline(always)]
+    fn block0(&self) -> usize {
+        self.block[0] as usize
     }
 }
 
@@ -824,26 +901,12 @@ impl Taps<'_> {
         let f = [frac(x, cx), frac(y, cy), frac(z, cz)];
         let brick_of = |c: Vec4| floor4(c * (1.0 / BRICK as f32));
         let (bx, by, bz) = (brick_of(cx), brick_of(cy), brick_of(cz));
-        let brick = trunc4(
-            bx + Vec4::splat(self.counts[0] as f32)
-                * (by + Vec4::splat(self.counts[1] as f32) * bz),
-        );
-        let local = trunc4(
-            (cx - bx * BRICK as f32)
-                + (cy - by * BRICK as f32) * BRICK_NODES as f32
-                + (cz - bz * BRICK as f32) * (BRICK_NODES * BRICK_NODES) as f32,
-        );
-        let base = |k: usize| brick[k] as usize * BRICK_NODES.pow(3) + local[k] as usize;
-        Located4 {
-            base: [base(0), base(1), base(2), base(3)],
-            f,
-            block: [
-                brick[0] as usize,
-                brick[1] as usize,
-                brick[2] as usize,
-                brick[3] as usize,
-            ],
-        }
+        let brick = bx + Vec4::splat(self.row) * (by + Vec4::splat(self.plane_rows) * bz);
+        let local = (cx - bx * BRICK as f32)
+            + (cy - by * BRICK as f32) * BRICK_NODES as f32
+            + (cz - bz * BRICK as f32) * (BRICK_NODES * BRICK_NODES) as f32;
+        let (base, block) = bases4(brick, local);
+        Located4 { base, f, block }
     }
 
     /// The taps of the cell whose first tap is `base`: one bounds check for all eight (the
@@ -856,7 +919,8 @@ impl Taps<'_> {
         }
     }
 
-    /// Whether [`Taps::locate4`]'s f32 brick numbers are exact for this grid.
+    /// Whether [`Taps::locate4`]'s f32 brick numbers are exact for this grid (and its u32
+    /// first taps, below 2²⁴·(BRICK + 1)³ < 2³¹, too).
     fn lanes(&self) -> bool {
         self.counts.iter().product::<usize>() <= 1 << 24
     }
@@ -867,10 +931,10 @@ impl Taps<'_> {
     #[inline(always)]
     fn at_lanes(&self, at: &Located4) -> Vec4 {
         let (t0, t1, t2, t3) = (
-            self.cell(at.base[0]),
-            self.cell(at.base[1]),
-            self.cell(at.base[2]),
-            self.cell(at.base[3]),
+            self.cell(at.base[0] as usize),
+            self.cell(at.base[1] as usize),
+            self.cell(at.base[2] as usize),
+            self.cell(at.base[3] as usize),
         );
         // Per tap offset o, the neighbouring taps o and o + DX of the four cells, read in
         // pairs (two adjacent floats per load) and split into the o's and the o + DX's.
@@ -922,9 +986,9 @@ impl Unshaded<'_> {
             let at = next;
             next = self.taps.locate4(positions.four(i + 4));
             for base in next.base {
-                prefetch_cell(self.taps.bricks, base);
+                prefetch_cell(self.taps.bricks, base as usize);
             }
-            if clear[at.block[0]] > 0 {
+            if clear[at.block0()] > 0 {
                 break;
             }
             // The last group's lanes past `end` are reconstructed and left out.
@@ -1142,6 +1206,13 @@ pub fn render(
     render_counted(field, lut, blocks, camera, settings).map(|(image, stats, _)| (image, stats))
 }
 
+/// What MIP's rays of a tile pass on to their neighbours: per column of the tile, where the
+/// last ray traced there found its maximum (voxel coordinates), if it found one.
+#[derive(Default)]
+struct Maxima {
+    at: [Option<Vec3>; crate::render::TILE as usize],
+}
+
 /// [`render`], with the samples each ray took, row by row (the acceleration lesson's
 /// figure).
 pub fn render_counted(
@@ -1231,7 +1302,7 @@ pub fn render_counted(
         table: &table,
         until: settings.early_termination,
     });
-    let trace = |x: u32, y: u32| -> (Vec3, u64) {
+    let trace = |seen: &mut Maxima, x: u32, y: u32| -> (Vec3, u64) {
         let ray = camera.ray(x, y);
         let Some((t_entry, t_exit)) = ray.box_interval(Vec3::ZERO, box_max) else {
             return (settings.background, 0);
@@ -1261,12 +1332,7 @@ pub fn render_counted(
         // The ray in voxel coordinates: sample i at entry_v + dir_v·start(i).
         let (entry_v, dir_v) = (entry * inv_spacing, ray.dir * inv_spacing);
         let n = segments.len();
-        let positions = Positions {
-            entry: entry_v,
-            dir: dir_v,
-            offset: offset.clamp(1e-4, 1.0),
-            step: step_len,
-        };
+        let positions = Positions::new(entry_v, dir_v, offset.clamp(1e-4, 1.0), step_len);
         let start = |i: u32| positions.start(i);
         // ANCHOR: skip
         // The first segment index from `from` on whose start lies at or beyond t = d.
@@ -1289,12 +1355,16 @@ pub fn render_counted(
         let mut taken = 0u64;
         match settings.mode {
             Mode::Mip => {
-                // A seed for the maximum: probe the ray once per block's length, find the
-                // block with the largest max, and take the samples around it. The order of
-                // a maximum does not matter, and every seed value is one of the ray's own
-                // samples, so the front-to-back pass that follows still finds exactly the
-                // ray's maximum — it just skips more blocks (those not above the seed).
-                let stride = (BLOCK as f32 / (dir_v.length() * step_len)).max(1.0) as u32;
+                // A seed for the maximum: the four samples nearest where the ray to the left
+                // (or, first in its row of the tile, the ray above) found its maximum —
+                // neighbouring rays mostly peak in the same feature — or, where there is no
+                // such ray, probes once per block's length and the samples around the block
+                // with the largest max. The order of a maximum does not matter, and every
+                // seed value is one of the ray's own samples, so the front-to-back pass that
+                // follows still finds exactly the ray's maximum — it just skips more blocks
+                // (those not above the seed).
+                let stride =
+                    ((BLOCK as f32 / (dir_v.length() * step_len)).max(1.0) as u32).min(n);
                 // The largest of the first `count` lanes of four located samples (f32::max
                 // ignores a NaN sample, and so does this).
                 let lanes_max = |at: &Located4, count: u32| {
@@ -1303,12 +1373,31 @@ pub fn render_counted(
                         & s.cmpeq(s);
                     Vec4::select(valid, s, Vec4::NEG_INFINITY).max_element()
                 };
+                let column = (x % crate::render::TILE) as usize;
+                let mut max = f32::NEG_INFINITY;
+                // Where `max` was found: sample `arg` or one of the three after it.
+                let mut arg = None;
+                let neighbour = column.checked_sub(1).or(Some(column));
+                if let Some(p) = neighbour.and_then(|c| seen.at[c]).filter(|_| lanes) {
+                    // The sample nearest p's projection on the ray, and its neighbours.
+                    let t = (p - entry_v).dot(dir_v) / dir_v.length_squared();
+                    let j = ((t * inv_step + 1.0 - positions.offset).max(0.0) as u32)
+                        .saturating_sub(1)
+                        .min(n - 1);
+                    let m = lanes_max(&taps.locate4(positions.four(j)), n - j);
+                    taken += u64::from((n - j).min(4));
+                    if m > max {
+                        (max, arg) = (m, Some(j));
+                    }
+                }
                 // Probes four at a time, the first largest kept (as one at a time would).
                 let mut best = (f32::NEG_INFINITY, 0u32);
-                let mut j = 0;
+                let mut j = if arg.is_none() { 0 } else { n };
                 while j < n {
                     let probes = if lanes {
-                        taps.locate4(positions.strided(j, stride)).block
+                        taps.locate4(positions.strided(j, stride))
+                            .block
+                            .map(|b| b as usize)
                     } else {
                         let one = |k: u32| taps.locate(entry_v + dir_v * start(j + k * stride));
                         [one(0).block, one(1).block, one(2).block, one(3).block]
@@ -1325,17 +1414,19 @@ pub fn render_counted(
                     }
                     j += 4 * stride;
                 }
-                let mut max = f32::NEG_INFINITY;
-                if best.0 > f32::NEG_INFINITY && lanes {
+                if best.0 > max && lanes {
                     // The samples around the best probe, four at a time.
                     let (from, to) = (best.1.saturating_sub(stride), (best.1 + stride).min(n));
                     let mut j = from;
                     while j < to {
-                        max = max.max(lanes_max(&taps.locate4(positions.four(j)), to - j));
+                        let m = lanes_max(&taps.locate4(positions.four(j)), to - j);
+                        if m > max {
+                            (max, arg) = (m, Some(j));
+                        }
                         j = (j + 4).min(to);
                     }
                     taken += u64::from(to - from);
-                } else if best.0 > f32::NEG_INFINITY {
+                } else if best.0 > max {
                     let from = best.1.saturating_sub(stride);
                     for j in from..(best.1 + stride).min(n) {
                         max = max.max(taps.sample(entry_v + dir_v * start(j)));
@@ -1362,13 +1453,16 @@ pub fn render_counted(
                                 let at = next;
                                 next = taps.locate4(positions.four(i + 4));
                                 for base in next.base {
-                                    prefetch_cell(taps.bricks, base);
+                                    prefetch_cell(taps.bricks, base as usize);
                                 }
-                                if tops[at.block[0]].0 <= max {
+                                if tops[at.block0()].0 <= max {
                                     break;
                                 }
                                 // Lanes past the ray's last sample, and NaN ones, left out.
-                                max = max.max(lanes_max(&at, n - i));
+                                let m = lanes_max(&at, n - i);
+                                if m > max {
+                                    (max, arg) = (m, Some(i));
+                                }
                                 i = (i + 4).min(n);
                             }
                             taken += u64::from(i - from);
@@ -1377,14 +1471,17 @@ pub fn render_counted(
                                     break;
                                 }
                                 t_in = start(i);
-                                walk = BlockWalk::new(entry_v, dir_v, t_in, blocks.counts);
+                                walk = walk.restart(t_in);
                                 continue;
                             }
                         }
                         let end = after(exit, i);
                         while i < end {
-                            // f32::max ignores a NaN sample.
-                            max = max.max(taps.sample(entry_v + dir_v * start(i)));
+                            // A NaN sample is never larger.
+                            let s = taps.sample(entry_v + dir_v * start(i));
+                            if s > max {
+                                (max, arg) = (s, Some(i));
+                            }
                             taken += 1;
                             i += 1;
                         }
@@ -1408,8 +1505,11 @@ pub fn render_counted(
                 // The exit point, as the reference's left rule also visits.
                 let s = taps.sample(entry_v + dir_v * segments.length);
                 taken += 1;
-                if !s.is_nan() {
-                    max = max.max(s);
+                if s > max {
+                    max = s;
+                    seen.at[column] = Some(entry_v + dir_v * segments.length);
+                } else if let Some(i) = arg {
+                    seen.at[column] = Some(entry_v + dir_v * start(i));
                 }
                 let colour = if max == f32::NEG_INFINITY {
                     settings.background
@@ -1511,7 +1611,7 @@ pub fn render_counted(
                             if next > i {
                                 i = next;
                                 t_in = start(i);
-                                walk = BlockWalk::new(entry_v, dir_v, t_in, blocks.counts);
+                                walk = walk.restart(t_in);
                                 continue 'ray;
                             }
                         } else if lanes && i + 1 < n && (i > 0 || offset >= 1.0) {
@@ -1528,10 +1628,10 @@ pub fn render_counted(
                                 next = taps.locate4(positions.four(i + 4));
                                 if let Some(nodes) = node_gradients {
                                     for base in next.base {
-                                        prefetch_cell(nodes, base);
+                                        prefetch_cell(nodes, base as usize);
                                     }
                                 }
-                                if clear[at.block[0]] > 0 {
+                                if clear[at.block0()] > 0 {
                                     break;
                                 }
                                 let v = table.lookup4(taps.at_lanes(&at));
@@ -1564,7 +1664,7 @@ pub fn render_counted(
                             }
                             if i > from {
                                 t_in = start(i);
-                                walk = BlockWalk::new(entry_v, dir_v, t_in, blocks.counts);
+                                walk = walk.restart(t_in);
                                 continue 'ray;
                             }
                         }
@@ -1682,6 +1782,24 @@ mod tests {
             }
         }
 
+        /// A walk restarted at t is the walk begun there: the same block, faces and
+        /// directions (rays from any point of a 16³-block grid, any direction, any t).
+        #[test]
+        fn a_restarted_walk_is_a_new_one(
+            o in prop::array::uniform3(0.0f32..64.0),
+            d in prop::array::uniform3(-1.0f32..1.0),
+            t in 0.0f32..80.0,
+        ) {
+            let (origin, dir) = (Vec3::from_array(o), Vec3::from_array(d));
+            let counts = [16; 3];
+            let (one, two) = (
+                BlockWalk::new(origin, dir, t, counts),
+                BlockWalk::new(origin, dir, 0.0, counts).restart(t),
+            );
+            prop_assert_eq!((one.block, one.up, one.last), (two.block, two.up, two.last));
+            prop_assert_eq!(one.t_next.to_array().map(f32::to_bits), two.t_next.to_array().map(f32::to_bits));
+        }
+
         /// Leaving boxes of blocks always moves on: for a ray through a corner shared by
         /// several boxes (where rounding can put the jump's landing point back in the box
         /// just left), each `leave` lands outside its box with t no earlier than before, and
@@ -1792,16 +1910,12 @@ mod tests {
     fn four_positions_are_the_scalar_ones() {
         for step in [0.5, 3.0, f32::INFINITY] {
             for offset in [1e-4, 0.3, 1.0] {
-                let p = Positions {
-                    entry: Vec3::new(1.0, 2.0, 3.0),
-                    dir: Vec3::new(0.5, 0.0, -0.25),
-                    offset,
-                    step,
-                };
+                let (entry, dir) = (Vec3::new(1.0, 2.0, 3.0), Vec3::new(0.5, 0.0, -0.25));
+                let p = Positions::new(entry, dir, offset, step);
                 for (i, stride) in [(0, 1), (1, 1), (5, 1), (0, 3), (2, 7)] {
                     let lanes = p.strided(i, stride);
                     for k in 0..4 {
-                        let one = p.entry + p.dir * p.start(i + k * stride);
+                        let one = entry + dir * p.start(i + k * stride);
                         for a in 0..3 {
                             let (x, y) = (one[a], lanes[a][k as usize]);
                             assert!(
@@ -1818,7 +1932,7 @@ mod tests {
                         );
                     }
                 }
-                assert_eq!(p.four(0).map(|v| v.x), p.entry.to_array());
+                assert_eq!(p.four(0).map(|v| v.x), entry.to_array());
             }
         }
     }

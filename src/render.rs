@@ -1063,13 +1063,19 @@ pub fn render(
     settings: &RenderSettings,
     progress: &(dyn Fn(u64) + Sync),
 ) -> (Image, RenderStats) {
-    let traced = per_pixel_tiled(camera.width, camera.height, TILE, progress, |x, y| {
-        let offset = settings
-            .jitter
-            .map_or(1.0, |seed| jitter_offset(seed, x, y));
-        let r = cast_ray(field, tf, &camera.ray(x, y), settings, offset);
-        (r.colour, r.samples)
-    });
+    let traced = per_pixel_tiled(
+        camera.width,
+        camera.height,
+        TILE,
+        progress,
+        |_: &mut (), x, y| {
+            let offset = settings
+                .jitter
+                .map_or(1.0, |seed| jitter_offset(seed, x, y));
+            let r = cast_ray(field, tf, &camera.ray(x, y), settings, offset);
+            (r.colour, r.samples)
+        },
+    );
     let stats = RenderStats {
         rays: camera.width as u64 * camera.height as u64,
         samples: traced.iter().map(|&(_, n)| n as u64).sum(),
@@ -1082,16 +1088,18 @@ pub fn render(
     (image, stats)
 }
 
-/// `trace(x, y)` for every pixel of a `w`×`h` image, row-major, computed in parallel over
-/// `tile`×`tile` tiles: the rays of a tile pass through the same part of the volume, which
-/// stays in the core's cache from one ray to the next. `progress` is called with the number
-/// of finished pixels after each tile (from worker threads).
-pub(crate) fn per_pixel_tiled<T: Copy + Default + Send>(
+/// `trace(state, x, y)` for every pixel of a `w`×`h` image, row-major, computed in parallel
+/// over `tile`×`tile` tiles: the rays of a tile pass through the same part of the volume,
+/// which stays in the core's cache from one ray to the next. Each tile starts a fresh
+/// `state` and traces its rows in order, left to right, so a ray may read what its
+/// neighbours to the left and above left there. `progress` is called with the number of
+/// finished pixels after each tile (from worker threads).
+pub(crate) fn per_pixel_tiled<S: Default, T: Copy + Default + Send>(
     w: u32,
     h: u32,
     tile: u32,
     progress: &(dyn Fn(u64) + Sync),
-    trace: impl Fn(u32, u32) -> T + Sync,
+    trace: impl Fn(&mut S, u32, u32) -> T + Sync,
 ) -> Vec<T> {
     let tiles_x = w.div_ceil(tile);
     let tiles = tiles_x * h.div_ceil(tile);
@@ -1102,9 +1110,10 @@ pub(crate) fn per_pixel_tiled<T: Copy + Default + Send>(
             let (x0, y0) = ((t % tiles_x) * tile, (t / tiles_x) * tile);
             let (x1, y1) = ((x0 + tile).min(w), (y0 + tile).min(h));
             let mut out = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize);
+            let mut state = S::default();
             for y in y0..y1 {
                 for x in x0..x1 {
-                    out.push(trace(x, y));
+                    out.push(trace(&mut state, x, y));
                 }
             }
             let finished = done.fetch_add(out.len(), Ordering::Relaxed) + out.len();
