@@ -34,7 +34,7 @@ use crate::camera::Camera;
 use crate::classification::{Classify, Lut};
 use crate::compositing::{Accumulator, opacity_correction};
 use crate::gradient::{gradient, normal};
-use crate::illumination::Light;
+use crate::illumination::{Light, Prepared};
 use crate::integral::Rule;
 use crate::reconstruction::Filter;
 use crate::render::{Buffer, Classification, Image, RenderSettings, RenderStats, ScalarColour};
@@ -873,15 +873,86 @@ impl Located4 {
     }
 }
 
-/// What shading has met along one ray.
-#[derive(Default)]
+/// Shading's inputs for a frame, copied out of the settings and prepared once.
+#[derive(Clone, Copy)]
+struct Lighting {
+    phong: Prepared,
+    light: Light,
+    /// The grid's Δ₀, which scales the zero-gradient threshold.
+    delta0: f32,
+    /// Whether a zero gradient's sample keeps its unlit colour (else the ray is flagged).
+    guard: bool,
+}
+
+/// What shading knows and has met along one ray.
 struct RayShading {
-    /// The ray's unit light and eye directions, once it meets a lit sample.
-    lit: Option<(Vec3, Vec3)>,
+    /// The ray's unit light and eye directions (zero for none).
+    to_light: Vec3,
+    to_eye: Vec3,
     /// Whether a sample met the guard off (the pixel is then GUARD_WARNING).
     guard_hit: bool,
     /// Whether a sample met the guard on.
     guarded: bool,
+}
+
+impl RayShading {
+    /// Along a ray of direction `dir` under `light`.
+    fn new(dir: Vec3, light: Light) -> RayShading {
+        let to_eye = -dir;
+        RayShading {
+            to_light: light.to_light(to_eye).normalize_or_zero(),
+            to_eye: to_eye.normalize_or_zero(),
+            guard_hit: false,
+            guarded: false,
+        }
+    }
+}
+
+/// The colour α_Δ·rgb a visible sample v = (α_Δ·rgb, α_Δ) with gradient `g` adds: lit where
+/// there is `lighting`, `None` where the guard is off and the gradient is zero (the sample
+/// is then left out).
+#[inline(always)]
+fn lit_colour(
+    lighting: Option<&Lighting>,
+    g: Vec3,
+    v: Vec4,
+    ray: &mut RayShading,
+) -> Option<Vec3> {
+    let c = v.truncate();
+    let Some(lighting) = lighting else {
+        return Some(c);
+    };
+    match normal(g, lighting.delta0) {
+        Some(n) => {
+            let rgb = c / v.w;
+            // Under a headlight N·V alone shades.
+            Some(
+                match lighting.light {
+                    Light::Headlight => lighting.phong.shade_headlight(rgb, n.dot(ray.to_eye)),
+                    Light::Directional(_) => {
+                        lighting.phong.shade_unit(rgb, n, ray.to_light, ray.to_eye)
+                    }
+                } * v.w,
+            )
+        }
+        None if lighting.guard => {
+            ray.guarded = true;
+            Some(c)
+        }
+        None => {
+            ray.guard_hit = true;
+            None
+        }
+    }
+}
+
+/// `grad(p, at)`, out of line: the gradient at a sample the node gradients do not give (near
+/// the grid's faces, or another estimator), which is rare enough that the loops calling it
+/// are better off without its code.
+#[cold]
+#[inline(never)]
+fn gradient_out_of_line(grad: &dyn Fn(Vec3, Located) -> Vec3, p: Vec3, at: Located) -> Vec3 {
+    grad(p, at)
 }
 
 impl Taps<'_> {
@@ -1262,6 +1333,13 @@ pub fn render_counted(
     // precomputed node gradients: one interpolation of a vector instead of six of s.
     let node_gradients =
         (settings.shading.is_some() && central && h == 1.0).then(|| blocks.gradients(field));
+    let interior_hi = top - h;
+    let lighting = settings.shading.as_ref().map(|sh| Lighting {
+        phong: sh.phong.prepare(),
+        light: sh.light,
+        delta0,
+        guard: settings.gradient_guard,
+    });
     let grad = |pv: Vec3, at: Located| -> Vec3 {
         if central && pv.cmpge(Vec3::splat(h)).all() && pv.cmple(top - h).all() {
             if let Some(nodes) = node_gradients {
@@ -1277,9 +1355,20 @@ pub fn render_counted(
             )
         } else if central {
             // At the faces the reference's offsets x ± h are clipped to the box, making the
-            // difference one-sided; the same quotients from the direct taps.
+            // difference one-sided; the same quotients from the direct taps. Along an axis
+            // on which the sample is still inside, the difference is a central one, which
+            // the node gradients give as inside the grid (∂s/∂x of a node does not depend on
+            // its y and z lying on a face).
+            let nodes = node_gradients.map(|nodes| taps.at4(nodes, at).truncate());
             let mut g = Vec3::ZERO;
             for axis in 0..3 {
+                if let Some(n) = nodes
+                    && pv[axis] >= h
+                    && pv[axis] <= top[axis] - h
+                {
+                    g[axis] = n[axis];
+                    continue;
+                }
                 let x = pv[axis].clamp(0.0, top[axis]);
                 let (lo, hi) = ((x - h).max(0.0), (x + h).min(top[axis]));
                 let dx = (hi - lo) * spacing[axis];
@@ -1523,45 +1612,14 @@ pub fn render_counted(
             }
             _ => {
                 let mut acc = Accumulator::default();
-                let mut state = RayShading::default();
-                // The colour α_Δ·rgb a visible sample v = (α_Δ·rgb, α_Δ) adds, lit where the
-                // settings shade; None where the guard is off and the gradient is zero (the
-                // sample is then left out).
-                let shade = |g: Vec3, v: Vec4, state: &mut RayShading| {
-                    let c = v.truncate();
-                    let Some(sh) = &settings.shading else {
-                        return Some(c);
-                    };
-                    match normal(g, delta0) {
-                        Some(nrm) => {
-                            let (l, e) = *state.lit.get_or_insert_with(|| {
-                                let to_eye = -ray.dir;
-                                let l = sh.light.to_light(to_eye);
-                                (l.normalize_or_zero(), to_eye.normalize_or_zero())
-                            });
-                            // Under a headlight N·V alone shades.
-                            let rgb = c / v.w;
-                            Some(
-                                match sh.light {
-                                    Light::Headlight => {
-                                        sh.phong.shade_headlight(rgb, nrm.dot(e))
-                                    }
-                                    Light::Directional(_) => {
-                                        sh.phong.shade_unit(rgb, nrm, l, e)
-                                    }
-                                } * v.w,
-                            )
-                        }
-                        None if settings.gradient_guard => {
-                            state.guarded = true;
-                            Some(c)
-                        }
-                        None => {
-                            state.guard_hit = true;
-                            None
-                        }
-                    }
-                };
+                let lighting = lighting.as_ref();
+                let mut state = RayShading::new(
+                    ray.dir,
+                    settings
+                        .shading
+                        .as_ref()
+                        .map_or(Light::Headlight, |sh| sh.light),
+                );
                 // Block by block (t_in: where the ray enters the walk's block): an invisible
                 // one is passed — with its clearance r, the whole cube of blocks within r − 1
                 // of it — and a visible one's samples (those starting from t_in until the ray
@@ -1619,13 +1677,16 @@ pub fn render_counted(
                             // at a time, on through the blocks until a jump pays, and lit
                             // one by one where visible.
                             let from = i;
-                            let mut next = taps.locate4(positions.four(i));
+                            let mut p_next = positions.four(i);
+                            let mut next = taps.locate4(p_next);
+                            // (C, A) in the lanes of one vector.
+                            let mut ca = acc.c.extend(acc.a);
                             'lanes: while i + 1 < n {
-                                let p = positions.four(i);
-                                let at = next;
+                                let (p, at) = (p_next, next);
                                 // The next four's cells, located a group ahead so that their
                                 // node gradients can be fetched while these are lit.
-                                next = taps.locate4(positions.four(i + 4));
+                                p_next = positions.four(i + 4);
+                                next = taps.locate4(p_next);
                                 if let Some(nodes) = node_gradients {
                                     for base in next.base {
                                         prefetch_cell(nodes, base as usize);
@@ -1637,27 +1698,49 @@ pub fn render_counted(
                                 let v = table.lookup4(taps.at_lanes(&at));
                                 // The visible lanes' gradients first, so that their loads
                                 // (from a large array) overlap.
-                                let g = [0, 1, 2, 3].map(|k| {
-                                    if v[k].w > 0.0 {
-                                        grad(Vec3::new(p[0][k], p[1][k], p[2][k]), at.lane(k))
-                                    } else {
-                                        Vec3::ZERO
+                                // The lanes inside the interior, whose ∇s the node gradients
+                                // give (as `grad` tests it, lane by lane).
+                                let inside = match node_gradients {
+                                    Some(_) => {
+                                        let within = |q: Vec4, hi: f32| {
+                                            q.cmpge(Vec4::splat(h)) & q.cmple(Vec4::splat(hi))
+                                        };
+                                        (within(p[0], interior_hi.x)
+                                            & within(p[1], interior_hi.y)
+                                            & within(p[2], interior_hi.z))
+                                        .bitmask()
                                     }
-                                });
-                                for (k, v) in
-                                    v.into_iter().enumerate().take((n - 1 - i) as usize)
-                                {
+                                    None => 0,
+                                };
+                                let gradient = |k: usize| match node_gradients {
+                                    _ if v[k].w <= 0.0 => Vec3::ZERO,
+                                    Some(nodes) if inside & (1 << k) != 0 => {
+                                        taps.at4(nodes, at.lane(k)).truncate()
+                                    }
+                                    _ => gradient_out_of_line(
+                                        &grad,
+                                        Vec3::new(p[0][k], p[1][k], p[2][k]),
+                                        at.lane(k),
+                                    ),
+                                };
+                                let g = [gradient(0), gradient(1), gradient(2), gradient(3)];
+                                for k in 0..(n - 1 - i).min(4) as usize {
                                     i += 1;
-                                    if v.w > 0.0
-                                        && let Some(c) = shade(g[k], v, &mut state)
+                                    if v[k].w > 0.0
+                                        && let Some(c) =
+                                            lit_colour(lighting, g[k], v[k], &mut state)
                                     {
-                                        acc.front_to_back(c, v.w);
-                                        if acc.a >= settings.early_termination {
+                                        ca += (1.0 - ca.w) * c.extend(v[k].w);
+                                        if ca.w >= settings.early_termination {
                                             break 'lanes;
                                         }
                                     }
                                 }
                             }
+                            acc = Accumulator {
+                                c: ca.truncate(),
+                                a: ca.w,
+                            };
                             taken += u64::from(i - from);
                             if acc.a >= settings.early_termination {
                                 break 'ray;
@@ -1685,7 +1768,7 @@ pub fn render_counted(
                             } else {
                                 Vec3::ZERO
                             };
-                            if let Some(c) = shade(g, v, &mut state) {
+                            if let Some(c) = lit_colour(lighting, g, v, &mut state) {
                                 acc.front_to_back(c, v.w);
                                 if acc.a >= settings.early_termination {
                                     break 'ray;

@@ -77,7 +77,56 @@ impl Phong {
     /// multiplication. Agrees with `shade` to 1e-5 (tested).
     #[inline]
     pub fn shade_unit(&self, rgb: Vec3, normal: Vec3, to_light: Vec3, to_eye: Vec3) -> Vec3 {
-        let ambient = self.i_a * self.k_d;
+        self.prepare().shade_unit(rgb, normal, to_light, to_eye)
+    }
+
+    /// [`Phong::shade_unit`] under a headlight (L = V), from `cos` = N·V alone (N and V
+    /// unit). With L = V the reflection R = 2(N·L)N − L gives R·V = 2(N·V)² − 1, so neither
+    /// R nor a second dot product is needed. Agrees with `shade_unit(rgb, n, v, v)` to 1e-5
+    /// (tested).
+    #[inline]
+    pub fn shade_headlight(&self, rgb: Vec3, cos: f32) -> Vec3 {
+        self.prepare().shade_headlight(rgb, cos)
+    }
+
+    /// The coefficients' products and the kind of shininess, formed once for many samples
+    /// (the fast path prepares them once per frame).
+    #[inline]
+    pub fn prepare(&self) -> Prepared {
+        // Whole: the round trip through i32 keeps n (NaN and huge n do not round-trip).
+        let whole = self.n as i32;
+        Prepared {
+            ambient: self.i_a * self.k_d,
+            diffuse: self.i_p * self.k_d,
+            specular: self.i_p * self.k_s,
+            whole: (whole as f32 == self.n && self.n <= 64.0).then_some(whole),
+            n: self.n,
+            two_sided: self.two_sided,
+        }
+    }
+}
+
+/// A [`Phong`] prepared for shading many samples ([`Phong::prepare`]): the same values, to
+/// the bit, as shading with the `Phong` itself.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Prepared {
+    /// I_a·k_d.
+    ambient: f32,
+    /// I_p·k_d.
+    diffuse: f32,
+    /// I_p·k_s.
+    specular: f32,
+    /// The shininess, where it is a whole number up to 64 (raised by multiplication).
+    whole: Option<i32>,
+    /// The shininess n.
+    n: f32,
+    two_sided: bool,
+}
+
+impl Prepared {
+    /// [`Phong::shade_unit`].
+    #[inline]
+    pub fn shade_unit(&self, rgb: Vec3, normal: Vec3, to_light: Vec3, to_eye: Vec3) -> Vec3 {
         let n = if self.two_sided && normal.dot(to_eye) < 0.0 {
             -normal
         } else {
@@ -90,31 +139,12 @@ impl Phong {
             let r = 2.0 * n_dot_l * n - to_light;
             self.lit(n_dot_l, r.dot(to_eye))
         };
-        (rgb * (ambient + diffuse) + Vec3::splat(specular)).clamp(Vec3::ZERO, Vec3::ONE)
+        (rgb * (self.ambient + diffuse) + Vec3::splat(specular)).clamp(Vec3::ZERO, Vec3::ONE)
     }
 
-    /// The diffuse and specular intensities for N·L > 0 and R·V: I_p·k_d·(N·L) and
-    /// I_p·k_s·max(0, R·V)^n, a whole-number shininess up to 64 raised by multiplication.
-    #[inline]
-    fn lit(&self, n_dot_l: f32, r_dot_v: f32) -> (f32, f32) {
-        let base = r_dot_v.max(0.0);
-        // Whole: the round trip through i32 keeps n (NaN and huge n do not round-trip).
-        let whole = self.n as i32;
-        let power = if whole as f32 == self.n && self.n <= 64.0 {
-            powi(base, whole)
-        } else {
-            base.powf(self.n)
-        };
-        (self.i_p * self.k_d * n_dot_l, self.i_p * self.k_s * power)
-    }
-
-    /// [`Phong::shade_unit`] under a headlight (L = V), from `cos` = N·V alone (N and V
-    /// unit). With L = V the reflection R = 2(N·L)N − L gives R·V = 2(N·V)² − 1, so neither
-    /// R nor a second dot product is needed; the fast path calls it once per lit sample.
-    /// Agrees with `shade_unit(rgb, n, v, v)` to 1e-5 (tested).
+    /// [`Phong::shade_headlight`].
     #[inline]
     pub fn shade_headlight(&self, rgb: Vec3, cos: f32) -> Vec3 {
-        let ambient = self.i_a * self.k_d;
         // Two-sided lighting flips N to face the viewer: N·V becomes |N·V|.
         let d = if self.two_sided { cos.abs() } else { cos };
         let (diffuse, specular) = if d <= 0.0 {
@@ -122,7 +152,19 @@ impl Phong {
         } else {
             self.lit(d, 2.0 * d * d - 1.0)
         };
-        (rgb * (ambient + diffuse) + Vec3::splat(specular)).clamp(Vec3::ZERO, Vec3::ONE)
+        (rgb * (self.ambient + diffuse) + Vec3::splat(specular)).clamp(Vec3::ZERO, Vec3::ONE)
+    }
+
+    /// The diffuse and specular intensities for N·L > 0 and R·V: I_p·k_d·(N·L) and
+    /// I_p·k_s·max(0, R·V)^n.
+    #[inline(always)]
+    fn lit(&self, n_dot_l: f32, r_dot_v: f32) -> (f32, f32) {
+        let base = r_dot_v.max(0.0);
+        let power = match self.whole {
+            Some(k) => powi(base, k),
+            None => base.powf(self.n),
+        };
+        (self.diffuse * n_dot_l, self.specular * power)
     }
 }
 
