@@ -33,14 +33,14 @@
 use crate::camera::Camera;
 use crate::classification::{Classify, Lut};
 use crate::compositing::{Accumulator, opacity_correction};
-use crate::gradient::{gradient, normal};
+use crate::gradient::{ZERO_GRADIENT, gradient, normal};
 use crate::illumination::{Light, Prepared};
 use crate::integral::Rule;
 use crate::reconstruction::Filter;
 use crate::render::{Buffer, Classification, Image, RenderSettings, RenderStats, ScalarColour};
 use crate::traversal::{Mode, Order, Segments, jitter_offset};
 use crate::volume::ScalarField;
-use glam::{Vec3, Vec4};
+use glam::{Mat4, Vec3, Vec4};
 use rayon::prelude::*;
 use std::sync::OnceLock;
 
@@ -1340,6 +1340,10 @@ pub fn render_counted(
         delta0,
         guard: settings.gradient_guard,
     });
+    // Where the four lanes of a group are lit at once: a headlight and a whole shininess.
+    let headlight4 = lighting
+        .as_ref()
+        .filter(|l| l.light == Light::Headlight && l.phong.has_lanes());
     let grad = |pv: Vec3, at: Located| -> Vec3 {
         if central && pv.cmpge(Vec3::splat(h)).all() && pv.cmple(top - h).all() {
             if let Some(nodes) = node_gradients {
@@ -1724,6 +1728,51 @@ pub fn render_counted(
                                     ),
                                 };
                                 let g = [gradient(0), gradient(1), gradient(2), gradient(3)];
+                                if let Some(light) = headlight4 {
+                                    // Under a headlight, the four lit at once: normals,
+                                    // N·V and Phong in lanes, as `lit_colour` lights each.
+                                    let lanes = |a: [Vec4; 4]| {
+                                        Mat4::from_cols(a[0], a[1], a[2], a[3]).transpose()
+                                    };
+                                    let gm = lanes(g.map(|g| g.extend(0.0)));
+                                    let (gx, gy, gz) = (gm.x_axis, gm.y_axis, gm.z_axis);
+                                    let len = (gx * gx + gy * gy + gz * gz).sqrt();
+                                    let has_normal = (len.cmplt(Vec4::INFINITY)
+                                        & (len * delta0).cmpgt(Vec4::splat(ZERO_GRADIENT)))
+                                    .bitmask();
+                                    let e = state.to_eye;
+                                    let cos = gx / len * e.x + gy / len * e.y + gz / len * e.z;
+                                    let vm = lanes(v);
+                                    let w = vm.w_axis;
+                                    let [r, gr, b] = light
+                                        .phong
+                                        .shade_headlight4(
+                                            [vm.x_axis / w, vm.y_axis / w, vm.z_axis / w],
+                                            cos,
+                                        )
+                                        .unwrap_or_else(|| unreachable!("a whole shininess"));
+                                    let shaded = lanes([r * w, gr * w, b * w, w]);
+                                    let count = (n - 1 - i).min(4) as usize;
+                                    for (k, &v) in v.iter().enumerate().take(count) {
+                                        i += 1;
+                                        if v.w > 0.0 {
+                                            let c = if has_normal & (1 << k) != 0 {
+                                                shaded.col(k)
+                                            } else if light.guard {
+                                                state.guarded = true;
+                                                v
+                                            } else {
+                                                state.guard_hit = true;
+                                                continue;
+                                            };
+                                            ca += (1.0 - ca.w) * c;
+                                            if ca.w >= settings.early_termination {
+                                                break 'lanes;
+                                            }
+                                        }
+                                    }
+                                    continue;
+                                }
                                 for k in 0..(n - 1 - i).min(4) as usize {
                                     i += 1;
                                     if v[k].w > 0.0

@@ -2,7 +2,7 @@
 //! (scattering), with a headlight or a fixed directional light (lesson 5; book chapter
 //! "Illumination"; viewer panel "Illumination").
 
-use glam::Vec3;
+use glam::{Vec3, Vec4};
 
 /// Phong coefficients: I = I_a·k_d + I_p·k_d·max(0, N·L) + I_p·k_s·max(0, R·V)^n.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -155,6 +155,46 @@ impl Prepared {
         (rgb * (self.ambient + diffuse) + Vec3::splat(specular)).clamp(Vec3::ZERO, Vec3::ONE)
     }
 
+    /// Whether [`Prepared::shade_headlight4`] shades (a whole shininess up to 64).
+    pub fn has_lanes(&self) -> bool {
+        self.whole.is_some()
+    }
+
+    /// [`Prepared::shade_headlight`] for four samples at once, one per lane: the colours'
+    /// channels `rgb` and N·V `cos` in lanes, the lit channels returned in lanes — the same
+    /// operations lane by lane, so the same values to the bit. Only for a whole shininess
+    /// up to 64 (`None` otherwise: its `powf` has no lane form here).
+    #[inline(always)]
+    pub fn shade_headlight4(&self, [r, g, b]: [Vec4; 3], cos: Vec4) -> Option<[Vec4; 3]> {
+        let k = self.whole?;
+        let d = if self.two_sided { cos.abs() } else { cos };
+        // R·V = 2(N·V)² − 1, and max(0, R·V) as f32::max takes it (a NaN gives 0).
+        let base = (2.0 * d * d - 1.0).max(Vec4::ZERO);
+        // Raised as `powi` raises one lane: the same multiplications in the same order.
+        let (mut x, mut left, mut power) = (base, k.unsigned_abs(), Vec4::ONE);
+        loop {
+            if left & 1 == 1 {
+                power *= x;
+            }
+            left >>= 1;
+            if left == 0 {
+                break;
+            }
+            x *= x;
+        }
+        if k < 0 {
+            power = power.recip();
+        }
+        // Where N·V ≤ 0 neither term lights.
+        let dark = d.cmple(Vec4::ZERO);
+        let diffuse = Vec4::select(dark, Vec4::ZERO, Vec4::splat(self.diffuse) * d);
+        let specular = Vec4::select(dark, Vec4::ZERO, Vec4::splat(self.specular) * power);
+        let shade = |c: Vec4| {
+            (c * (Vec4::splat(self.ambient) + diffuse) + specular).clamp(Vec4::ZERO, Vec4::ONE)
+        };
+        Some([shade(r), shade(g), shade(b)])
+    }
+
     /// The diffuse and specular intensities for N·L > 0 and R·V: I_p·k_d·(N·L) and
     /// I_p·k_s·max(0, R·V)^n.
     #[inline(always)]
@@ -305,6 +345,30 @@ mod tests {
             let (n, v, rgb) = (n.normalize(), v.normalize(), Vec3::from_array(rgb));
             let (a, b) = (p.shade_unit(rgb, n, v, v), p.shade_headlight(rgb, n.dot(v)));
             prop_assert!((a - b).abs().max_element() < 1e-5, "{a} vs {b}");
+        }
+    }
+
+    proptest! {
+        /// Four lanes under a headlight are four `shade_headlight`s, to the bit (any
+        /// coefficients with a whole shininess, either side, N·V in [−1, 1]).
+        #[test]
+        fn four_lanes_are_four_headlights(
+            p in phong(),
+            k in 1i32..=64,
+            cos in prop::array::uniform4(-1.0f32..=1.0),
+            rgb in prop::array::uniform4(prop::array::uniform3(0.0f32..=1.0)),
+        ) {
+            let p = Phong { n: k as f32, ..p }.prepare();
+            let lanes = |a: usize| Vec4::from_array([0, 1, 2, 3].map(|l| rgb[l][a]));
+            let four = p
+                .shade_headlight4([lanes(0), lanes(1), lanes(2)], Vec4::from_array(cos))
+                .expect("a whole shininess");
+            for l in 0..4 {
+                let one = p.shade_headlight(Vec3::from_array(rgb[l]), cos[l]);
+                for a in 0..3 {
+                    prop_assert_eq!(four[a][l].to_bits(), one[a].to_bits(), "lane {} channel {}", l, a);
+                }
+            }
         }
     }
 
