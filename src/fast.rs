@@ -1752,15 +1752,16 @@ pub fn render_counted(
                                         )
                                         .unwrap_or_else(|| unreachable!("a whole shininess"));
                                     let shaded = lanes([r * w, gr * w, b * w, w]);
-                                    let count = (n - 1 - i).min(4) as usize;
-                                    for (k, &v) in v.iter().enumerate().take(count) {
+                                    // (Indexed: iterating `v` costs 13 M more instructions a frame.)
+                                    #[allow(clippy::needless_range_loop)]
+                                    for k in 0..(n - 1 - i).min(4) as usize {
                                         i += 1;
-                                        if v.w > 0.0 {
+                                        if v[k].w > 0.0 {
                                             let c = if has_normal & (1 << k) != 0 {
                                                 shaded.col(k)
                                             } else if light.guard {
                                                 state.guarded = true;
-                                                v
+                                                v[k]
                                             } else {
                                                 state.guard_hit = true;
                                                 continue;
