@@ -1615,6 +1615,13 @@ pub fn render_counted(
                 (colour, taken)
             }
             _ => {
+                // Copies of what the loops below read every group, so that they are not
+                // read through the closure's references each time.
+                let (h, interior_hi, delta0) = (h, interior_hi, delta0);
+                let (taps, node_gradients, clear, visible) =
+                    (taps, node_gradients, clear, visible);
+                let headlight4 = headlight4.copied();
+                let until = settings.early_termination;
                 let mut acc = Accumulator::default();
                 let lighting = lighting.as_ref();
                 let mut state = RayShading::new(
@@ -1716,25 +1723,28 @@ pub fn render_counted(
                                     }
                                     None => 0,
                                 };
+                                // (As (∂s/∂x, ∂s/∂y, ∂s/∂z, 0): four of them stay in vector
+                                // registers where four Vec3 went through the stack.)
                                 let gradient = |k: usize| match node_gradients {
-                                    _ if v[k].w <= 0.0 => Vec3::ZERO,
+                                    _ if v[k].w <= 0.0 => Vec4::ZERO,
                                     Some(nodes) if inside & (1 << k) != 0 => {
-                                        taps.at4(nodes, at.lane(k)).truncate()
+                                        taps.at4(nodes, at.lane(k))
                                     }
                                     _ => gradient_out_of_line(
                                         &grad,
                                         Vec3::new(p[0][k], p[1][k], p[2][k]),
                                         at.lane(k),
-                                    ),
+                                    )
+                                    .extend(0.0),
                                 };
                                 let g = [gradient(0), gradient(1), gradient(2), gradient(3)];
-                                if let Some(light) = headlight4 {
+                                if let Some(light) = &headlight4 {
                                     // Under a headlight, the four lit at once: normals,
                                     // N·V and Phong in lanes, as `lit_colour` lights each.
                                     let lanes = |a: [Vec4; 4]| {
                                         Mat4::from_cols(a[0], a[1], a[2], a[3]).transpose()
                                     };
-                                    let gm = lanes(g.map(|g| g.extend(0.0)));
+                                    let gm = lanes(g);
                                     let (gx, gy, gz) = (gm.x_axis, gm.y_axis, gm.z_axis);
                                     let len = (gx * gx + gy * gy + gz * gz).sqrt();
                                     let has_normal = (len.cmplt(Vec4::INFINITY)
@@ -1767,7 +1777,7 @@ pub fn render_counted(
                                                 continue;
                                             };
                                             ca += (1.0 - ca.w) * c;
-                                            if ca.w >= settings.early_termination {
+                                            if ca.w >= until {
                                                 break 'lanes;
                                             }
                                         }
@@ -1777,11 +1787,15 @@ pub fn render_counted(
                                 for k in 0..(n - 1 - i).min(4) as usize {
                                     i += 1;
                                     if v[k].w > 0.0
-                                        && let Some(c) =
-                                            lit_colour(lighting, g[k], v[k], &mut state)
+                                        && let Some(c) = lit_colour(
+                                            lighting,
+                                            g[k].truncate(),
+                                            v[k],
+                                            &mut state,
+                                        )
                                     {
                                         ca += (1.0 - ca.w) * c.extend(v[k].w);
-                                        if ca.w >= settings.early_termination {
+                                        if ca.w >= until {
                                             break 'lanes;
                                         }
                                     }
