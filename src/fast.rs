@@ -1707,6 +1707,16 @@ pub fn render_counted(
                                     break;
                                 }
                                 let v = table.lookup4(taps.at_lanes(&at));
+                                let count = (n - 1 - i).min(4);
+                                if v[0].w <= 0.0
+                                    && v[1].w <= 0.0
+                                    && v[2].w <= 0.0
+                                    && v[3].w <= 0.0
+                                {
+                                    // Four empty samples: nothing to light or add.
+                                    i += count;
+                                    continue;
+                                }
                                 // The visible lanes' gradients first, so that their loads
                                 // (from a large array) overlap.
                                 // The lanes inside the interior, whose ∇s the node gradients
