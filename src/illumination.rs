@@ -74,7 +74,7 @@ impl Phong {
     /// [`Phong::shade`] for directions already normalised — `normal` unit, `to_light` and
     /// `to_eye` unit or zero (none) — as the fast path calls it once per sample with the
     /// ray's directions normalised once; a whole-number shininess up to 64 is raised by
-    /// multiplication. Agrees with `shade` to 1e-5 (tested).
+    /// multiplication. Agrees with `shade` to 1e-5 for n up to 25, 4e-7·n beyond (tested).
     #[inline]
     pub fn shade_unit(&self, rgb: Vec3, normal: Vec3, to_light: Vec3, to_eye: Vec3) -> Vec3 {
         self.prepare().shade_unit(rgb, normal, to_light, to_eye)
@@ -83,7 +83,7 @@ impl Phong {
     /// [`Phong::shade_unit`] under a headlight (L = V), from `cos` = N·V alone (N and V
     /// unit). With L = V the reflection R = 2(N·L)N − L gives R·V = 2(N·V)² − 1, so neither
     /// R nor a second dot product is needed. Agrees with `shade_unit(rgb, n, v, v)` to 1e-5
-    /// (tested).
+    /// for n up to 25, 4e-7·n beyond (tested).
     #[inline]
     pub fn shade_headlight(&self, rgb: Vec3, cos: f32) -> Vec3 {
         self.prepare().shade_headlight(rgb, cos)
@@ -307,6 +307,14 @@ mod tests {
     use crate::labs::{direction, phong};
     use proptest::prelude::*;
 
+    /// How far two ways of forming R·V may shade apart: R·V differs by a few ulp (some
+    /// 10⁻⁷ relative) between them, and raising it to the n-th power multiplies that relative
+    /// error by n — 1e-5 holds to n ≈ 25 (found by proptest: 1.6e-5 at n = 97.5), so the
+    /// bound grows as 4e-7·n beyond.
+    fn power_tolerance(n: f32) -> f32 {
+        1e-5f32.max(4e-7 * n)
+    }
+
     proptest! {
         /// The inlined power is `f32::powi` to the bit (the same multiplications in the same
         /// order), for any base and whole exponent up to ±64.
@@ -315,8 +323,9 @@ mod tests {
             prop_assert_eq!(powi(x, k).to_bits(), x.powi(k).to_bits(), "{}^{}", x, k);
         }
 
-        /// The fast path's `shade_unit` is `shade` for unit directions (tolerance 1e-5: powi
-        /// against powf, and one normalisation fewer), a zero light or eye included.
+        /// The fast path's `shade_unit` is `shade` for unit directions (tolerance
+        /// [`power_tolerance`]: powi against powf, and one normalisation fewer), a zero light
+        /// or eye included.
         #[test]
         fn shade_unit_is_shade(
             p in phong(),
@@ -330,11 +339,11 @@ mod tests {
             let l = if none == 1 { Vec3::ZERO } else { l.normalize() };
             let v = if none == 2 { Vec3::ZERO } else { v.normalize() };
             let (a, b) = (p.shade(rgb, n, l, v), p.shade_unit(rgb, n, l, v));
-            prop_assert!((a - b).abs().max_element() < 1e-5, "{a} vs {b}");
+            prop_assert!((a - b).abs().max_element() < power_tolerance(p.n), "{a} vs {b}");
         }
 
-        /// `shade_headlight` is `shade_unit` with the light at the eye (tolerance 1e-5: R·V
-        /// from 2(N·V)² − 1 instead of from R, whose rounding the 20th power amplifies).
+        /// `shade_headlight` is `shade_unit` with the light at the eye (tolerance
+        /// [`power_tolerance`]: R·V from 2(N·V)² − 1 instead of from R).
         #[test]
         fn shade_headlight_is_shade_unit(
             p in phong(),
@@ -344,7 +353,7 @@ mod tests {
         ) {
             let (n, v, rgb) = (n.normalize(), v.normalize(), Vec3::from_array(rgb));
             let (a, b) = (p.shade_unit(rgb, n, v, v), p.shade_headlight(rgb, n.dot(v)));
-            prop_assert!((a - b).abs().max_element() < 1e-5, "{a} vs {b}");
+            prop_assert!((a - b).abs().max_element() < power_tolerance(p.n), "{a} vs {b}");
         }
     }
 
