@@ -1774,7 +1774,7 @@ pub fn render_counted(
                                     let shaded = lanes([r * w, gr * w, b * w, w]);
                                     // (Indexed: iterating `v` costs 13 M more instructions a frame.)
                                     #[allow(clippy::needless_range_loop)]
-                                    for k in 0..(n - 1 - i).min(4) as usize {
+                                    for k in 0..count as usize {
                                         i += 1;
                                         if v[k].w > 0.0 {
                                             let c = if has_normal & (1 << k) != 0 {
@@ -1794,7 +1794,7 @@ pub fn render_counted(
                                     }
                                     continue;
                                 }
-                                for k in 0..(n - 1 - i).min(4) as usize {
+                                for k in 0..count as usize {
                                     i += 1;
                                     if v[k].w > 0.0
                                         && let Some(c) = lit_colour(

@@ -170,21 +170,8 @@ impl Prepared {
         let d = if self.two_sided { cos.abs() } else { cos };
         // R·V = 2(N·V)² − 1, and max(0, R·V) as f32::max takes it (a NaN gives 0).
         let base = (2.0 * d * d - 1.0).max(Vec4::ZERO);
-        // Raised as `powi` raises one lane: the same multiplications in the same order.
-        let (mut x, mut left, mut power) = (base, k.unsigned_abs(), Vec4::ONE);
-        loop {
-            if left & 1 == 1 {
-                power *= x;
-            }
-            left >>= 1;
-            if left == 0 {
-                break;
-            }
-            x *= x;
-        }
-        if k < 0 {
-            power = power.recip();
-        }
+        // Raised as one lane is: the same multiplications in the same order.
+        let power = powi(base, k, Vec4::ONE);
         // Where N·V ≤ 0 neither term lights.
         let dark = d.cmple(Vec4::ZERO);
         let diffuse = Vec4::select(dark, Vec4::ZERO, Vec4::splat(self.diffuse) * d);
@@ -201,7 +188,7 @@ impl Prepared {
     fn lit(&self, n_dot_l: f32, r_dot_v: f32) -> (f32, f32) {
         let base = r_dot_v.max(0.0);
         let power = match self.whole {
-            Some(k) => powi(base, k),
+            Some(k) => powi(base, k, 1.0),
             None => base.powf(self.n),
         };
         (self.diffuse * n_dot_l, self.specular * power)
@@ -210,11 +197,16 @@ impl Prepared {
 
 /// `x` raised to the whole power `k` by repeated squaring: the algorithm of the runtime
 /// routine behind `f32::powi` (`__powisf2`), so the same value to the bit, but inlined —
-/// the call made every shaded sample of the fast path spill its vector registers.
+/// the call made every shaded sample of the fast path spill its vector registers. For an
+/// f32 (`one` = 1) or four lanes at once (`one` = `Vec4::ONE`).
 #[inline(always)]
-fn powi(mut x: f32, k: i32) -> f32 {
+fn powi<T: Copy + std::ops::MulAssign + std::ops::Div<Output = T>>(
+    mut x: T,
+    k: i32,
+    one: T,
+) -> T {
     let mut left = k.unsigned_abs();
-    let mut r = 1.0;
+    let mut r = one;
     loop {
         if left & 1 == 1 {
             r *= x;
@@ -225,7 +217,7 @@ fn powi(mut x: f32, k: i32) -> f32 {
         }
         x *= x;
     }
-    if k < 0 { 1.0 / r } else { r }
+    if k < 0 { one / r } else { r }
 }
 
 // ANCHOR: phong_terms
@@ -320,7 +312,7 @@ mod tests {
         /// order), for any base and whole exponent up to ±64.
         #[test]
         fn inlined_powi_is_powi(x in -4.0f32..4.0, k in -64i32..=64) {
-            prop_assert_eq!(powi(x, k).to_bits(), x.powi(k).to_bits(), "{}^{}", x, k);
+            prop_assert_eq!(powi(x, k, 1.0).to_bits(), x.powi(k).to_bits(), "{}^{}", x, k);
         }
 
         /// The fast path's `shade_unit` is `shade` for unit directions (tolerance
