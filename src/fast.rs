@@ -1064,7 +1064,13 @@ impl Unshaded<'_> {
             }
             // The last group's lanes past `end` are reconstructed and left out.
             let s = self.taps.at_lanes(&at);
-            for v in self.table.lookup4(s).into_iter().take((end - i) as usize) {
+            let v = self.table.lookup4(s);
+            if v.iter().all(|v| v.cmpeq(Vec4::ZERO).all()) {
+                // Four empty samples add nothing, (1 − A)·0 each: on to the next four.
+                i = (i + 4).min(end);
+                continue;
+            }
+            for v in v.into_iter().take((end - i) as usize) {
                 ca += (1.0 - ca.w) * v;
                 i += 1;
                 if ca.w >= self.until {
