@@ -490,6 +490,10 @@ struct BlockWalk {
     dir: Vec3,
     /// Blocks per axis.
     counts: [usize; 3],
+    /// The current block's index in the block grid, and how far a step along each axis
+    /// moves it (1, counts x, counts x·y).
+    index: usize,
+    strides: [usize; 3],
     /// Set once the walk would leave the grid: the last block then lasts to the ray's end.
     last: bool,
 }
@@ -507,6 +511,8 @@ impl BlockWalk {
             origin,
             dir,
             counts,
+            index: 0,
+            strides: [1, counts[0], counts[0] * counts[1]],
             last: false,
         };
         for a in 0..3 {
@@ -516,6 +522,7 @@ impl BlockWalk {
                 walk.t_next[a] = walk.face(a);
             }
         }
+        walk.index = walk.index_of_block();
         walk
     }
 
@@ -535,7 +542,15 @@ impl BlockWalk {
                 walk.t_next[a] = walk.face(a);
             }
         }
+        walk.index = walk.index_of_block();
         walk
+    }
+
+    /// The current block's index, formed from its coordinates.
+    #[inline(always)]
+    fn index_of_block(&self) -> usize {
+        let [x, y, z] = self.block;
+        x + self.counts[0] * (y + self.counts[1] * z)
     }
 
     /// The t at which the ray crosses the current block's next face along `axis`.
@@ -553,8 +568,7 @@ impl BlockWalk {
     /// The current block's index in the block grid.
     #[inline(always)]
     fn index(&self) -> usize {
-        let [x, y, z] = self.block;
-        x + self.counts[0] * (y + self.counts[1] * z)
+        self.index
     }
 
     /// The t at which the ray leaves the current block (∞ for the last).
@@ -581,8 +595,10 @@ impl BlockWalk {
         let b = self.block[a];
         if self.up[a] && b + 1 < self.counts[a] {
             self.block[a] = b + 1;
+            self.index += self.strides[a];
         } else if !self.up[a] && b > 0 {
             self.block[a] = b - 1;
+            self.index -= self.strides[a];
         } else {
             self.last = true;
             return;
@@ -1933,6 +1949,8 @@ mod tests {
                     let b = walk.block[a] as f32 * BLOCK as f32;
                     prop_assert!(mid[a] >= b - 1e-3 && mid[a] <= b + BLOCK as f32 + 1e-3);
                 }
+                // The index kept step by step is the block's.
+                prop_assert_eq!(walk.index(), walk.index_of_block());
                 let before = walk.block;
                 walk.advance();
                 if !walk.last {
@@ -1954,13 +1972,19 @@ mod tests {
             t in 0.0f32..80.0,
         ) {
             let (origin, dir) = (Vec3::from_array(o), Vec3::from_array(d));
-            let counts = [16; 3];
-            let (one, two) = (
+            // (A grid of unequal counts, so that the index's strides are told apart.)
+            let counts = [16, 11, 7];
+            let (one, mut two) = (
                 BlockWalk::new(origin, dir, t, counts),
                 BlockWalk::new(origin, dir, 0.0, counts).restart(t),
             );
             prop_assert_eq!((one.block, one.up, one.last), (two.block, two.up, two.last));
             prop_assert_eq!(one.t_next.to_array().map(f32::to_bits), two.t_next.to_array().map(f32::to_bits));
+            // The index kept step by step stays the block's.
+            while !two.last {
+                prop_assert_eq!(two.index(), two.index_of_block());
+                two.advance();
+            }
         }
 
         /// Leaving boxes of blocks always moves on: for a ray through a corner shared by
