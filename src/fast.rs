@@ -1740,9 +1740,9 @@ pub fn render_counted(
                                     continue;
                                 }
                                 // The visible lanes' gradients first, so that their loads
-                                // (from a large array) overlap.
-                                // The lanes inside the interior, whose ∇s the node gradients
-                                // give (as `grad` tests it, lane by lane).
+                                // (from a large array) overlap. The lanes inside the
+                                // interior, whose ∇s the node gradients give (as `grad` tests
+                                // it, lane by lane):
                                 let inside = match node_gradients {
                                     Some(_) => {
                                         let within = |q: Vec4, hi: f32| {
