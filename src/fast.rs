@@ -962,6 +962,37 @@ fn lit_colour(
     }
 }
 
+/// [`lit_colour`] under a headlight for four samples at once (gradients `g` as (∇s, 0),
+/// values `v`, unit `to_eye`), for a [`Lighting`] whose shininess has lanes: per lane, the
+/// colour with its α, (α_Δ·rgb lit, α_Δ), and, as a bit mask, which lanes have a normal
+/// (those without are `lit_colour`'s guard cases, for the caller). Normals, N·V and Phong
+/// in lanes, with the same operations as `lit_colour`, so the same colours to the bit.
+#[inline(always)]
+fn headlight_colours4(
+    lighting: &Lighting,
+    g: [Vec4; 4],
+    v: [Vec4; 4],
+    to_eye: Vec3,
+) -> (Mat4, u32) {
+    let lanes = |a: [Vec4; 4]| Mat4::from_cols(a[0], a[1], a[2], a[3]).transpose();
+    let gm = lanes(g);
+    let (gx, gy, gz) = (gm.x_axis, gm.y_axis, gm.z_axis);
+    // `normal`: ‖g‖ finite and above the zero-gradient threshold, then g/‖g‖.
+    let len = (gx * gx + gy * gy + gz * gz).sqrt();
+    let has_normal = (len.cmplt(Vec4::INFINITY)
+        & (len * lighting.delta0).cmpgt(Vec4::splat(ZERO_GRADIENT)))
+    .bitmask();
+    let e = to_eye;
+    let cos = gx / len * e.x + gy / len * e.y + gz / len * e.z;
+    let vm = lanes(v);
+    let w = vm.w_axis;
+    let [r, gr, b] = lighting
+        .phong
+        .shade_headlight4([vm.x_axis / w, vm.y_axis / w, vm.z_axis / w], cos)
+        .unwrap_or_else(|| unreachable!("a whole shininess"));
+    (lanes([r * w, gr * w, b * w, w]), has_normal)
+}
+
 /// `grad(p, at)`, out of line: the gradient at a sample the node gradients do not give (near
 /// the grid's faces, or another estimator), which is rare enough that the loops calling it
 /// are better off without its code.
@@ -1478,6 +1509,8 @@ pub fn render_counted(
                 // seed value is one of the ray's own samples, so the front-to-back pass that
                 // follows still finds exactly the ray's maximum — it just skips more blocks
                 // (those not above the seed).
+                // (At most n: probes past the ray are never taken, and i + 3·stride stays
+                // far below 2²⁴.)
                 let stride =
                     ((BLOCK as f32 / (dir_v.length() * step_len)).max(1.0) as u32).min(n);
                 // The largest of the first `count` lanes of four located samples (f32::max
@@ -1708,7 +1741,7 @@ pub fn render_counted(
                         } else if lanes && i + 1 < n && (i > 0 || offset >= 1.0) {
                             // Shaded, full-length segments: located and reconstructed four
                             // at a time, on through the blocks until a jump pays, and lit
-                            // one by one where visible.
+                            // where visible (four at once under a headlight).
                             let from = i;
                             let mut p_next = positions.four(i);
                             let mut next = taps.locate4(p_next);
@@ -1771,29 +1804,8 @@ pub fn render_counted(
                                 };
                                 let g = [gradient(0), gradient(1), gradient(2), gradient(3)];
                                 if let Some(light) = &headlight4 {
-                                    // Under a headlight, the four lit at once: normals,
-                                    // N·V and Phong in lanes, as `lit_colour` lights each.
-                                    let lanes = |a: [Vec4; 4]| {
-                                        Mat4::from_cols(a[0], a[1], a[2], a[3]).transpose()
-                                    };
-                                    let gm = lanes(g);
-                                    let (gx, gy, gz) = (gm.x_axis, gm.y_axis, gm.z_axis);
-                                    let len = (gx * gx + gy * gy + gz * gz).sqrt();
-                                    let has_normal = (len.cmplt(Vec4::INFINITY)
-                                        & (len * delta0).cmpgt(Vec4::splat(ZERO_GRADIENT)))
-                                    .bitmask();
-                                    let e = state.to_eye;
-                                    let cos = gx / len * e.x + gy / len * e.y + gz / len * e.z;
-                                    let vm = lanes(v);
-                                    let w = vm.w_axis;
-                                    let [r, gr, b] = light
-                                        .phong
-                                        .shade_headlight4(
-                                            [vm.x_axis / w, vm.y_axis / w, vm.z_axis / w],
-                                            cos,
-                                        )
-                                        .unwrap_or_else(|| unreachable!("a whole shininess"));
-                                    let shaded = lanes([r * w, gr * w, b * w, w]);
+                                    let (shaded, has_normal) =
+                                        headlight_colours4(light, g, v, state.to_eye);
                                     // (Indexed: iterating `v` costs 13 M more instructions a frame.)
                                     #[allow(clippy::needless_range_loop)]
                                     for k in 0..count as usize {
@@ -2086,6 +2098,71 @@ mod tests {
                     .min()
                     .map_or(u8::MAX, |v| v.min(255) as u8);
                 prop_assert_eq!(dn, brute, "block {:?}", p);
+            }
+        }
+    }
+
+    /// Four samples lit at once under a headlight are four `lit_colour`s, to the bit: the
+    /// colour where a lane has a normal, and no normal exactly where `lit_colour` meets the
+    /// guard (zero, tiny, huge and NaN gradients included).
+    #[test]
+    fn four_lit_lanes_are_four_lit_samples() {
+        use crate::illumination::Phong;
+        let lighting = Lighting {
+            phong: Phong::default().prepare(),
+            light: Light::Headlight,
+            delta0: 0.5,
+            guard: true,
+        };
+        let mut rng = 0x2545_f491_u32;
+        let mut next = || {
+            rng ^= rng << 13;
+            rng ^= rng >> 17;
+            rng ^= rng << 5;
+            rng as f32 / u32::MAX as f32
+        };
+        let special = [
+            Vec3::ZERO,
+            Vec3::splat(1e-5),
+            Vec3::splat(f32::MAX),
+            Vec3::NAN,
+        ];
+        for round in 0..500 {
+            let to_eye = Vec3::new(next() - 0.5, next() - 0.5, next() - 0.5).normalize();
+            let g: [Vec3; 4] = std::array::from_fn(|k| match (round + k) % 7 {
+                0..4 if round % 3 == 0 => special[(round + k) % 4],
+                _ => Vec3::new(next() - 0.5, next() - 0.5, next() - 0.5) * 4.0,
+            });
+            let v: [Vec4; 4] = std::array::from_fn(|_| {
+                let a = next().max(1e-3);
+                Vec4::new(next() * a, next() * a, next() * a, a)
+            });
+            let (four, has_normal) =
+                headlight_colours4(&lighting, g.map(|g| g.extend(0.0)), v, to_eye);
+            for k in 0..4 {
+                let mut ray = RayShading {
+                    to_light: to_eye,
+                    to_eye,
+                    guard_hit: false,
+                    guarded: false,
+                };
+                let one = lit_colour(Some(&lighting), g[k], v[k], &mut ray).unwrap();
+                assert_eq!(
+                    has_normal & (1 << k) == 0,
+                    ray.guarded,
+                    "lane {k}: {:?}",
+                    g[k]
+                );
+                if !ray.guarded {
+                    let lane = four.col(k);
+                    assert_eq!(
+                        lane.truncate().to_array().map(f32::to_bits),
+                        one.to_array().map(f32::to_bits),
+                        "lane {k}: {:?}",
+                        g[k]
+                    );
+                    assert_eq!(lane.w.to_bits(), v[k].w.to_bits());
+                }
             }
         }
     }
