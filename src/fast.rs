@@ -33,7 +33,7 @@
 use crate::camera::Camera;
 use crate::classification::{Classify, Lut};
 use crate::compositing::{Accumulator, opacity_correction};
-use crate::gradient::{ZERO_GRADIENT, gradient, normal};
+use crate::gradient::{ZERO_GRADIENT, gradient, normal, normal_length};
 use crate::illumination::{Light, Prepared};
 use crate::integral::Rule;
 use crate::reconstruction::Filter;
@@ -938,19 +938,22 @@ fn lit_colour(
     let Some(lighting) = lighting else {
         return Some(c);
     };
-    match normal(g, lighting.delta0) {
-        Some(n) => {
-            let rgb = c / v.w;
-            // Under a headlight N·V alone shades.
-            Some(
-                match lighting.light {
-                    Light::Headlight => lighting.phong.shade_headlight(rgb, n.dot(ray.to_eye)),
-                    Light::Directional(_) => {
-                        lighting.phong.shade_unit(rgb, n, ray.to_light, ray.to_eye)
-                    }
-                } * v.w,
-            )
-        }
+    let lit = match lighting.light {
+        // Under a headlight N·V alone shades: (∇s·V)/‖∇s‖, N itself never formed, and the
+        // colour shaded premultiplied.
+        Light::Headlight => normal_length(g, lighting.delta0).map(|len| {
+            let cos = g.dot(ray.to_eye) / len;
+            lighting.phong.shade_headlight_premultiplied(c, v.w, cos)
+        }),
+        Light::Directional(_) => normal(g, lighting.delta0).map(|n| {
+            lighting
+                .phong
+                .shade_unit(c / v.w, n, ray.to_light, ray.to_eye)
+                * v.w
+        }),
+    };
+    match lit {
+        Some(c) => Some(c),
         None if lighting.guard => {
             ray.guarded = true;
             Some(c)
@@ -977,20 +980,21 @@ fn headlight_colours4(
     let lanes = |a: [Vec4; 4]| Mat4::from_cols(a[0], a[1], a[2], a[3]).transpose();
     let gm = lanes(g);
     let (gx, gy, gz) = (gm.x_axis, gm.y_axis, gm.z_axis);
-    // `normal`: ‖g‖ finite and above the zero-gradient threshold, then g/‖g‖.
+    // `normal_length`: ‖g‖ finite and above the zero-gradient threshold; then N·V as
+    // (g·V)/‖g‖.
     let len = (gx * gx + gy * gy + gz * gz).sqrt();
     let has_normal = (len.cmplt(Vec4::INFINITY)
         & (len * lighting.delta0).cmpgt(Vec4::splat(ZERO_GRADIENT)))
     .bitmask();
     let e = to_eye;
-    let cos = gx / len * e.x + gy / len * e.y + gz / len * e.z;
+    let cos = (gx * e.x + gy * e.y + gz * e.z) / len;
     let vm = lanes(v);
     let w = vm.w_axis;
     let [r, gr, b] = lighting
         .phong
-        .shade_headlight4([vm.x_axis / w, vm.y_axis / w, vm.z_axis / w], cos)
+        .shade_headlight4([vm.x_axis, vm.y_axis, vm.z_axis], w, cos)
         .unwrap_or_else(|| unreachable!("a whole shininess"));
-    (lanes([r * w, gr * w, b * w, w]), has_normal)
+    (lanes([r, gr, b, w]), has_normal)
 }
 
 /// `grad(p, at)`, out of line: the gradient at a sample the node gradients do not give (near
@@ -1650,12 +1654,21 @@ pub fn render_counted(
                         walk.advance();
                     }
                 }
-                // The exit point, as the reference's left rule also visits.
-                let s = taps.sample(entry_v + dir_v * segments.length);
-                taken += 1;
-                if s > max {
-                    max = s;
-                    seen.at[column] = Some(entry_v + dir_v * segments.length);
+                // The exit point, as the reference's left rule also visits — where its
+                // block's max can beat the maximum (a trilinear sample never exceeds its
+                // cell's nodes, so elsewhere it cannot).
+                let exit_v = entry_v + dir_v * segments.length;
+                let at = taps.locate(exit_v);
+                let mut at_exit = false;
+                if tops[at.block].0 > max {
+                    let s = taps.at(at);
+                    taken += 1;
+                    if s > max {
+                        (max, at_exit) = (s, true);
+                    }
+                }
+                if at_exit {
+                    seen.at[column] = Some(exit_v);
                 } else if let Some(i) = arg {
                     seen.at[column] = Some(entry_v + dir_v * start(i));
                 }

@@ -193,8 +193,15 @@ pub fn central_normal(
 /// finite): a zero gradient has no direction.
 #[inline]
 pub fn normal(g: Vec3, delta0: f32) -> Option<Vec3> {
+    normal_length(g, delta0).map(|len| g / len)
+}
+
+/// ‖∇s‖ where [`normal`] gives a normal (the guard's test), `None` where it does not: what
+/// N·V = (∇s·V)/‖∇s‖ needs without forming N.
+#[inline]
+pub fn normal_length(g: Vec3, delta0: f32) -> Option<f32> {
     let len = g.length();
-    (len.is_finite() && len * delta0 > ZERO_GRADIENT).then(|| g / len)
+    (len.is_finite() && len * delta0 > ZERO_GRADIENT).then_some(len)
 }
 // ANCHOR_END: normal
 

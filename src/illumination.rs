@@ -160,12 +160,35 @@ impl Prepared {
         self.whole.is_some()
     }
 
-    /// [`Prepared::shade_headlight`] for four samples at once, one per lane: the colours'
-    /// channels `rgb` and N·V `cos` in lanes, the lit channels returned in lanes — the same
-    /// operations lane by lane, so the same values to the bit. Only for a whole shininess
-    /// up to 64 (`None` otherwise: its `powf` has no lane form here).
+    /// [`Prepared::shade_headlight`] for a colour premultiplied by its opacity, as the fast
+    /// path composites it: α·rgb in, α·(lit rgb) out, that is clamp(c·(ambient + diffuse) +
+    /// α·specular, 0, α) for c = α·rgb — no division by α and none by it multiplied back.
+    /// Equal to α·shade_headlight(c/α, cos) but for rounding (within 2e-6 + the powers'
+    /// tolerance, tested).
     #[inline(always)]
-    pub fn shade_headlight4(&self, [r, g, b]: [Vec4; 3], cos: Vec4) -> Option<[Vec4; 3]> {
+    pub fn shade_headlight_premultiplied(&self, c: Vec3, alpha: f32, cos: f32) -> Vec3 {
+        let d = if self.two_sided { cos.abs() } else { cos };
+        let (diffuse, specular) = if d <= 0.0 {
+            (0.0, 0.0)
+        } else {
+            self.lit(d, 2.0 * d * d - 1.0)
+        };
+        (c * (self.ambient + diffuse) + Vec3::splat(alpha * specular))
+            .clamp(Vec3::ZERO, Vec3::splat(alpha))
+    }
+
+    /// [`Prepared::shade_headlight_premultiplied`] for four samples at once, one per lane:
+    /// the premultiplied channels `c`, the opacities `alpha` and N·V `cos` in lanes, the lit
+    /// channels returned in lanes — the same operations lane by lane, so the same values to
+    /// the bit. Only for a whole shininess up to 64 (`None` otherwise: its `powf` has no lane
+    /// form here).
+    #[inline(always)]
+    pub fn shade_headlight4(
+        &self,
+        [r, g, b]: [Vec4; 3],
+        alpha: Vec4,
+        cos: Vec4,
+    ) -> Option<[Vec4; 3]> {
         let k = self.whole?;
         let d = if self.two_sided { cos.abs() } else { cos };
         // R·V = 2(N·V)² − 1, and max(0, R·V) as f32::max takes it (a NaN gives 0).
@@ -175,9 +198,10 @@ impl Prepared {
         // Where N·V ≤ 0 neither term lights.
         let dark = d.cmple(Vec4::ZERO);
         let diffuse = Vec4::select(dark, Vec4::ZERO, Vec4::splat(self.diffuse) * d);
-        let specular = Vec4::select(dark, Vec4::ZERO, Vec4::splat(self.specular) * power);
+        let specular =
+            alpha * Vec4::select(dark, Vec4::ZERO, Vec4::splat(self.specular) * power);
         let shade = |c: Vec4| {
-            (c * (Vec4::splat(self.ambient) + diffuse) + specular).clamp(Vec4::ZERO, Vec4::ONE)
+            (c * (Vec4::splat(self.ambient) + diffuse) + specular).clamp(Vec4::ZERO, alpha)
         };
         Some([shade(r), shade(g), shade(b)])
     }
@@ -350,26 +374,47 @@ mod tests {
     }
 
     proptest! {
-        /// Four lanes under a headlight are four `shade_headlight`s, to the bit (any
-        /// coefficients with a whole shininess, either side, N·V in [−1, 1]).
+        /// Four lanes under a headlight are four `shade_headlight_premultiplied`s, to the
+        /// bit (any coefficients with a whole shininess, either side, N·V in [−1, 1]).
         #[test]
         fn four_lanes_are_four_headlights(
             p in phong(),
             k in 1i32..=64,
             cos in prop::array::uniform4(-1.0f32..=1.0),
             rgb in prop::array::uniform4(prop::array::uniform3(0.0f32..=1.0)),
+            alpha in prop::array::uniform4(0.0f32..=1.0),
         ) {
             let p = Phong { n: k as f32, ..p }.prepare();
-            let lanes = |a: usize| Vec4::from_array([0, 1, 2, 3].map(|l| rgb[l][a]));
+            let c = |l: usize| Vec3::from_array(rgb[l]) * alpha[l];
+            let lanes = |a: usize| Vec4::from_array([0, 1, 2, 3].map(|l| c(l)[a]));
             let four = p
-                .shade_headlight4([lanes(0), lanes(1), lanes(2)], Vec4::from_array(cos))
+                .shade_headlight4([lanes(0), lanes(1), lanes(2)], Vec4::from_array(alpha), Vec4::from_array(cos))
                 .expect("a whole shininess");
             for l in 0..4 {
-                let one = p.shade_headlight(Vec3::from_array(rgb[l]), cos[l]);
+                let one = p.shade_headlight_premultiplied(c(l), alpha[l], cos[l]);
                 for a in 0..3 {
                     prop_assert_eq!(four[a][l].to_bits(), one[a].to_bits(), "lane {} channel {}", l, a);
                 }
             }
+        }
+
+        /// Shading the premultiplied colour is premultiplying the shaded colour: within 2e-6
+        /// (a few ulps of a value in [0, 1] from the division and multiplication it leaves
+        /// out, and the clamp at α instead of at 1), plus α times the powers' tolerance for
+        /// a fractional shininess ([`power_tolerance`]: `powf` against repeated squaring).
+        #[test]
+        fn premultiplied_shading_is_shading_premultiplied(
+            p in phong(),
+            cos in -1.0f32..=1.0,
+            rgb in prop::array::uniform3(0.0f32..=1.0),
+            alpha in 1e-3f32..=1.0,
+        ) {
+            let (rgb, p) = (Vec3::from_array(rgb), p);
+            let c = rgb * alpha;
+            let a = p.prepare().shade_headlight_premultiplied(c, alpha, cos);
+            let b = p.shade_headlight(c / alpha, cos) * alpha;
+            let tolerance = 2e-6 + alpha * power_tolerance(p.n);
+            prop_assert!((a - b).abs().max_element() < tolerance, "{a} vs {b}");
         }
     }
 
