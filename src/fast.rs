@@ -581,29 +581,42 @@ impl BlockWalk {
         }
     }
 
-    /// On to the next block: across the face the ray meets first.
+    /// On to the next block: across the face the ray meets first. Returns the t at which it
+    /// crosses it ([`BlockWalk::exit`] before the step, for a walk not yet at its last
+    /// block).
     #[inline(always)]
-    fn advance(&mut self) {
+    fn advance(&mut self) -> f32 {
+        // One step written out per axis: a constant axis keeps the walk's fields at fixed
+        // places (an axis index held in a register made every field access an indexed one,
+        // 15 % slower on engine MIP).
         let t = self.t_next;
-        let a = if t.x <= t.y && t.x <= t.z {
-            0
+        if t.x <= t.y && t.x <= t.z {
+            self.step::<0>();
+            t.x
         } else if t.y <= t.z {
-            1
+            self.step::<1>();
+            t.y
         } else {
-            2
-        };
-        let b = self.block[a];
-        if self.up[a] && b + 1 < self.counts[a] {
-            self.block[a] = b + 1;
-            self.index += self.strides[a];
-        } else if !self.up[a] && b > 0 {
-            self.block[a] = b - 1;
-            self.index -= self.strides[a];
+            self.step::<2>();
+            t.z
+        }
+    }
+
+    /// One block on along axis `A` (or the last block, if that leaves the grid).
+    #[inline(always)]
+    fn step<const A: usize>(&mut self) {
+        let b = self.block[A];
+        if self.up[A] && b + 1 < self.counts[A] {
+            self.block[A] = b + 1;
+            self.index += self.strides[A];
+        } else if !self.up[A] && b > 0 {
+            self.block[A] = b - 1;
+            self.index -= self.strides[A];
         } else {
             self.last = true;
             return;
         }
-        self.t_next[a] = self.face(a);
+        self.t_next[A] = self.face(A);
     }
 
     /// Leaves the box of blocks `lo`–`hi` (inclusive; it holds the current block), on to
@@ -631,8 +644,7 @@ impl BlockWalk {
             if self.last {
                 return f32::INFINITY;
             }
-            t = self.exit();
-            self.advance();
+            t = self.advance();
         }
         t
     }
@@ -1650,8 +1662,7 @@ pub fn render_counted(
                     } else if walk.last {
                         break;
                     } else {
-                        t_in = walk.exit();
-                        walk.advance();
+                        t_in = walk.advance();
                     }
                 }
                 // The exit point, as the reference's left rule also visits — where its
@@ -1719,8 +1730,7 @@ pub fn render_counted(
                         } else if walk.last {
                             break;
                         } else {
-                            t_in = walk.exit();
-                            walk.advance();
+                            t_in = walk.advance();
                         }
                         synced = false;
                         continue;
@@ -1977,7 +1987,8 @@ mod tests {
                 // The index kept step by step is the block's.
                 prop_assert_eq!(walk.index(), walk.index_of_block());
                 let before = walk.block;
-                walk.advance();
+                // A step crosses where the block's stretch ends.
+                prop_assert_eq!(walk.advance(), exit);
                 if !walk.last {
                     let moved: usize = (0..3).map(|a| before[a].abs_diff(walk.block[a])).sum();
                     prop_assert_eq!(moved, 1);
