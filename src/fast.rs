@@ -1353,6 +1353,48 @@ struct Maxima {
     at: [Option<Vec3>; crate::render::TILE as usize],
 }
 
+/// A sample near the grid's faces, where the reference's central differences have their
+/// offsets clipped to the box.
+struct FaceSample<'a, 'b> {
+    taps: &'a Taps<'b>,
+    /// The node gradients' interpolant at the sample, if there are node gradients.
+    nodes: Option<Vec3>,
+    /// The sample's voxel position, the offset h and the grid's last node per axis.
+    pv: Vec3,
+    h: f32,
+    top: Vec3,
+    spacing: Vec3,
+}
+
+impl FaceSample<'_, '_> {
+    /// ∂s/∂x_A as the reference forms it: the node gradients' central difference where the
+    /// sample lies at least h inside along A, else the one-sided quotient of the clipped
+    /// offsets (0 where they coincide). One function per axis, so that A is a constant
+    /// (a loop over the axes indexed the vectors with a branch each time: the face samples
+    /// cost 570 instructions each, 10 % of a Marschner–Lobb Phong frame).
+    #[inline(always)]
+    fn axis<const A: usize>(&self) -> f32 {
+        let (pv, h, top) = (self.pv, self.h, self.top[A]);
+        if let Some(n) = self.nodes
+            && pv[A] >= h
+            && pv[A] <= top - h
+        {
+            return n[A];
+        }
+        let x = pv[A].clamp(0.0, top);
+        let (lo, hi) = ((x - h).max(0.0), (x + h).min(top));
+        let dx = (hi - lo) * self.spacing[A];
+        if dx > 0.0 {
+            let (mut a, mut b) = (pv, pv);
+            a[A] = lo;
+            b[A] = hi;
+            (self.taps.sample(b) - self.taps.sample(a)) / dx
+        } else {
+            0.0
+        }
+    }
+}
+
 /// [`render`], with the samples each ray took, row by row (the acceleration lesson's
 /// figure).
 pub fn render_counted(
@@ -1433,26 +1475,15 @@ pub fn render_counted(
             // the node gradients give as inside the grid (∂s/∂x of a node does not depend on
             // its y and z lying on a face).
             let nodes = node_gradients.map(|nodes| taps.at4(nodes, at).truncate());
-            let mut g = Vec3::ZERO;
-            for axis in 0..3 {
-                if let Some(n) = nodes
-                    && pv[axis] >= h
-                    && pv[axis] <= top[axis] - h
-                {
-                    g[axis] = n[axis];
-                    continue;
-                }
-                let x = pv[axis].clamp(0.0, top[axis]);
-                let (lo, hi) = ((x - h).max(0.0), (x + h).min(top[axis]));
-                let dx = (hi - lo) * spacing[axis];
-                if dx > 0.0 {
-                    let (mut a, mut b) = (pv, pv);
-                    a[axis] = lo;
-                    b[axis] = hi;
-                    g[axis] = (taps.sample(b) - taps.sample(a)) / dx;
-                }
-            }
-            g
+            let face = FaceSample {
+                taps: &taps,
+                nodes,
+                pv,
+                h,
+                top,
+                spacing,
+            };
+            Vec3::new(face.axis::<0>(), face.axis::<1>(), face.axis::<2>())
         } else {
             gradient(field, pv, &settings.gradient)
         }
@@ -1829,6 +1860,37 @@ pub fn render_counted(
                                 if let Some(light) = &headlight4 {
                                     let (shaded, has_normal) =
                                         headlight_colours4(light, g, v, state.to_eye);
+                                    // The group at once, where none of its visible samples
+                                    // meets the guard: composited among themselves as a
+                                    // tree, (c₀ over c₁) over (c₂ over c₃) — "over" is
+                                    // associative — and then over the ray's (C, A): one
+                                    // step of the ray's chain of dependent sums instead of
+                                    // four. A group that takes A to the early-termination
+                                    // opacity is composited again one sample at a time, so
+                                    // the ray ends where the reference's does.
+                                    let alphas = Vec4::new(v[0].w, v[1].w, v[2].w, v[3].w);
+                                    let lit =
+                                        alphas.cmpgt(Vec4::ZERO).bitmask() & ((1 << count) - 1);
+                                    if lit & !has_normal == 0 {
+                                        let col = |k: usize| {
+                                            if lit & (1 << k) != 0 {
+                                                shaded.col(k)
+                                            } else {
+                                                Vec4::ZERO
+                                            }
+                                        };
+                                        let over = |front: Vec4, back: Vec4| {
+                                            front + (1.0 - front.w) * back
+                                        };
+                                        let group =
+                                            over(over(col(0), col(1)), over(col(2), col(3)));
+                                        let next = over(ca, group);
+                                        if next.w < until {
+                                            ca = next;
+                                            i += count;
+                                            continue;
+                                        }
+                                    }
                                     // (Indexed: iterating `v` costs 13 M more instructions a frame.)
                                     #[allow(clippy::needless_range_loop)]
                                     for k in 0..count as usize {
