@@ -1087,6 +1087,17 @@ impl Taps<'_> {
     }
 }
 
+/// Four premultiplied samples (α·rgb, α), front to back, composited over the ray's (C, A):
+/// among themselves first, as a tree — (c₀ over c₁) over (c₂ over c₃), where a over b = a +
+/// (1 − α_a)·b — and then over (C, A). "Over" is associative, so this is compositing them
+/// one after another up to rounding, but the ray's chain of dependent sums takes one step
+/// instead of four: the sums within the group do not wait for the ray's.
+#[inline(always)]
+fn over4(ca: Vec4, [c0, c1, c2, c3]: [Vec4; 4]) -> Vec4 {
+    let over = |front: Vec4, back: Vec4| front + (1.0 - front.w) * back;
+    over(ca, over(over(c0, c1), over(c2, c3)))
+}
+
 impl Unshaded<'_> {
     /// Composites the full-length segments from `i` on (up to `end`) front to back, four
     /// reconstructed at once ([`Taps::at_lanes`]) and composited one after another, on
@@ -1860,14 +1871,12 @@ pub fn render_counted(
                                 if let Some(light) = &headlight4 {
                                     let (shaded, has_normal) =
                                         headlight_colours4(light, g, v, state.to_eye);
-                                    // The group at once, where none of its visible samples
-                                    // meets the guard: composited among themselves as a
-                                    // tree, (c₀ over c₁) over (c₂ over c₃) — "over" is
-                                    // associative — and then over the ray's (C, A): one
-                                    // step of the ray's chain of dependent sums instead of
-                                    // four. A group that takes A to the early-termination
-                                    // opacity is composited again one sample at a time, so
-                                    // the ray ends where the reference's does.
+                                    // The group at once ([`over4`]), where none of its
+                                    // visible samples meets the guard (the invisible ones
+                                    // add nothing). A group that takes A to the
+                                    // early-termination opacity is composited again one
+                                    // sample at a time, so the ray ends where the
+                                    // reference's does.
                                     let alphas = Vec4::new(v[0].w, v[1].w, v[2].w, v[3].w);
                                     let lit =
                                         alphas.cmpgt(Vec4::ZERO).bitmask() & ((1 << count) - 1);
@@ -1879,12 +1888,7 @@ pub fn render_counted(
                                                 Vec4::ZERO
                                             }
                                         };
-                                        let over = |front: Vec4, back: Vec4| {
-                                            front + (1.0 - front.w) * back
-                                        };
-                                        let group =
-                                            over(over(col(0), col(1)), over(col(2), col(3)));
-                                        let next = over(ca, group);
+                                        let next = over4(ca, [col(0), col(1), col(2), col(3)]);
                                         if next.w < until {
                                             ca = next;
                                             i += count;
