@@ -347,8 +347,8 @@ pub fn blend_state(order: Order) -> wgpu::BlendState {
 }
 // ANCHOR_END: blend
 
-/// Size of the shader's `Params` uniform: a 4×4 matrix, four vec4<f32>, two vec4<u32> and
-/// one more vec4<f32>.
+/// Size of the shader's `Params` uniform: a 4×4 matrix, four `vec4<f32>`, two `vec4<u32>` and
+/// one more `vec4<f32>`.
 const PARAMS_BYTES: u64 = 64 + 4 * 16 + 2 * 16 + 16 + 3 * 16;
 
 /// What classifies the fragments: a LUT (post- or pre-classification) or a pre-integration

@@ -1251,7 +1251,7 @@ pub struct LabView {
     pub crop: Option<CropBox>,
 }
 
-/// A ray's classified samples as a medium for lab 1: k = −ln(1 − α)/Δ₀ and q = k·rgb[channel]
+/// A ray's classified samples as a medium for lab 1: k = −ln(1 − α)/Δ₀ and q = k·rgb\[channel\]
 /// per segment (piecewise constant).
 struct RayMedium {
     len: f64,
