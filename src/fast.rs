@@ -586,9 +586,9 @@ impl BlockWalk {
     /// block).
     #[inline(always)]
     fn advance(&mut self) -> f32 {
-        // One step written out per axis: a constant axis keeps the walk's fields at fixed
-        // places (an axis index held in a register made every field access an indexed one,
-        // 15 % slower on engine MIP).
+        // One step written out per axis, so that each field access has a constant axis
+        // (with the axis a variable, `Vec3`'s indexing branched on it at every access: the
+        // engine's MIP frame took 103 ms on one core where this takes 81).
         let t = self.t_next;
         if t.x <= t.y && t.x <= t.z {
             self.step::<0>();
@@ -2107,6 +2107,24 @@ mod tests {
                 leaves += 1;
                 prop_assert!(leaves <= 3 * 16);
             }
+        }
+
+        /// A group of four composited as a tree over the ray's (C, A) is the four composited
+        /// one after another, to 1e-6 (a few ulps of values in [0, 1]: "over" is
+        /// associative, only the rounding differs), for any premultiplied samples.
+        #[test]
+        fn four_over_at_once_is_four_in_order(
+            front in (0.0f32..=1.0, prop::array::uniform3(0.0f32..=1.0)),
+            samples in prop::array::uniform4((0.0f32..=1.0, prop::array::uniform3(0.0f32..=1.0))),
+        ) {
+            let premultiplied = |(a, rgb): (f32, [f32; 3])| (Vec3::from_array(rgb) * a).extend(a);
+            let (ca, c) = (premultiplied(front), samples.map(premultiplied));
+            let mut one_by_one = ca;
+            for c in c {
+                one_by_one += (1.0 - one_by_one.w) * c;
+            }
+            let tree = over4(ca, c);
+            prop_assert!((tree - one_by_one).abs().max_element() < 1e-6, "{tree} vs {one_by_one}");
         }
 
         /// Four samples located and reconstructed at once are the scalar path's, lane by
