@@ -1795,10 +1795,11 @@ pub fn render_counted(
                             let from = i;
                             let mut p_next = positions.four(i);
                             let mut next = taps.locate4(p_next);
+                            let mut s_next = taps.at_lanes(&next);
                             // (C, A) in the lanes of one vector.
                             let mut ca = acc.c.extend(acc.a);
                             'lanes: while i + 1 < n {
-                                let (p, at) = (p_next, next);
+                                let (p, at, s) = (p_next, next, s_next);
                                 // The next four's cells, located a group ahead so that their
                                 // node gradients can be fetched while these are lit.
                                 p_next = positions.four(i + 4);
@@ -1811,7 +1812,10 @@ pub fn render_counted(
                                 if clear[at.block0()] > 0 {
                                     break;
                                 }
-                                let v = table.lookup4(taps.at_lanes(&at));
+                                // The next four reconstructed a group ahead too, so that
+                                // their scalar taps' loads complete while these are lit.
+                                s_next = taps.at_lanes(&next);
+                                let v = table.lookup4(s);
                                 let count = (n - 1 - i).min(4);
                                 if v[0].w <= 0.0
                                     && v[1].w <= 0.0
