@@ -163,8 +163,7 @@ impl Prepared {
     /// [`Prepared::shade_headlight`] for a colour premultiplied by its opacity, as the fast
     /// path composites it: α·rgb in, α·(lit rgb) out, that is clamp(c·(ambient + diffuse) +
     /// α·specular, 0, α) for c = α·rgb — no division by α and none by it multiplied back.
-    /// Equal to α·shade_headlight(c/α, cos) but for rounding (within 2e-6 + the powers'
-    /// tolerance, tested).
+    /// Equal to α·shade_headlight(c/α, cos) but for rounding (within 2e-6, tested).
     #[inline(always)]
     pub fn shade_headlight_premultiplied(&self, c: Vec3, alpha: f32, cos: f32) -> Vec3 {
         let d = if self.two_sided { cos.abs() } else { cos };
@@ -398,10 +397,9 @@ mod tests {
             }
         }
 
-        /// Shading the premultiplied colour is premultiplying the shaded colour: within 2e-6
-        /// (a few ulps of a value in [0, 1] from the division and multiplication it leaves
-        /// out, and the clamp at α instead of at 1), plus α times the powers' tolerance for
-        /// a fractional shininess ([`power_tolerance`]: `powf` against repeated squaring).
+        /// Shading the premultiplied colour is premultiplying the shaded colour: within 2e-6,
+        /// a few ulps of a value in [0, 1] from the division and multiplication it leaves out
+        /// and the clamp at α instead of at 1 (both sides raise the same power).
         #[test]
         fn premultiplied_shading_is_shading_premultiplied(
             p in phong(),
@@ -409,12 +407,10 @@ mod tests {
             rgb in prop::array::uniform3(0.0f32..=1.0),
             alpha in 1e-3f32..=1.0,
         ) {
-            let (rgb, p) = (Vec3::from_array(rgb), p);
-            let c = rgb * alpha;
+            let c = Vec3::from_array(rgb) * alpha;
             let a = p.prepare().shade_headlight_premultiplied(c, alpha, cos);
             let b = p.shade_headlight(c / alpha, cos) * alpha;
-            let tolerance = 2e-6 + alpha * power_tolerance(p.n);
-            prop_assert!((a - b).abs().max_element() < tolerance, "{a} vs {b}");
+            prop_assert!((a - b).abs().max_element() < 2e-6, "{a} vs {b}");
         }
     }
 
