@@ -42,7 +42,7 @@ fn main() -> anyhow::Result<()> {
     print!("{}", ConvergenceStudy::run(&piecewise, i0, 4, 11).table());
 
     let dir = output_dir(this);
-    for path in write_figures(this, &dir)? {
+    for path in write_figures(this, &dir)?.all()? {
         println!("wrote {}", path.display());
     }
     Ok(())

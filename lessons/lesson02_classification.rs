@@ -25,7 +25,7 @@ fn main() -> anyhow::Result<()> {
         println!();
     }
     let dir = output_dir(this);
-    for path in write_figures(this, &dir)? {
+    for path in write_figures(this, &dir)?.all()? {
         println!("wrote {}", path.display());
     }
     Ok(())

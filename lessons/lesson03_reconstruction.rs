@@ -13,7 +13,7 @@ fn main() -> anyhow::Result<()> {
         println!("{}", reconstruction_table(n, 24));
     }
     let dir = output_dir(this);
-    for path in write_figures(this, &dir)? {
+    for path in write_figures(this, &dir)?.all()? {
         println!("wrote {}", path.display());
     }
     Ok(())

@@ -18,7 +18,7 @@ fn main() -> anyhow::Result<()> {
         "\nBelow ‖∇s‖·Δ₀ = {ZERO_GRADIENT:e} a sample has no normal and keeps its unshaded colour."
     );
     let dir = output_dir(this);
-    for path in write_figures(this, &dir)? {
+    for path in write_figures(this, &dir)?.all()? {
         println!("wrote {}", path.display());
     }
     Ok(())

@@ -67,7 +67,7 @@ fn main() -> anyhow::Result<()> {
         println!("{:>22}  {:?}", mode.name(), img.get(64, 64));
     }
     let dir = output_dir(this);
-    for path in write_figures(this, &dir)? {
+    for path in write_figures(this, &dir)?.all()? {
         println!("wrote {}", path.display());
     }
     Ok(())

@@ -30,7 +30,7 @@ fn main() -> anyhow::Result<()> {
     #[cfg(feature = "gpu")]
     gpu_tables(&field, &cam);
     let dir = output_dir(this);
-    for path in write_figures(this, &dir)? {
+    for path in write_figures(this, &dir)?.all()? {
         println!("wrote {}", path.display());
     }
     Ok(())

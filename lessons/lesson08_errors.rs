@@ -25,5 +25,10 @@ fn main() -> anyhow::Result<()> {
         report.figures.len(),
         dir.display()
     );
-    Ok(())
+    dvrlab::lessons::Written {
+        paths: report.figures,
+        skipped: report.skipped,
+    }
+    .all()
+    .map(|_| ())
 }

@@ -8,6 +8,7 @@
 use crate::classification::{ControlPoint, TransferFunction, preset};
 use crate::illumination::{Light, Phong};
 use crate::io::{self, LoadOptions, VolumeSpec};
+use crate::lessons::Unavailable;
 use crate::plot;
 use crate::preintegration::{Integration, PreIntegrated};
 use crate::render::{Buffer, Classification, Image, RaySampling, Shading};
@@ -25,8 +26,9 @@ pub const SIZE: u32 = 256;
 /// The difference images show |panel − reference| times this.
 pub const GAIN: f32 = 4.0;
 
-/// The real volume of the demos, beside the project (see its README for attribution).
-pub const REAL_VOLUME: &str = "../shared/data/vtk_headsq.nrrd";
+/// The real volume of the demos: VTK's CT head, compiled in ([`crate::data::HEAD_BYTES`]
+/// gives its source and licence), so the demos draw it from any folder.
+pub const REAL_VOLUME: &str = crate::data::HEAD_SPEC;
 
 /// Every figure of the demos, in the order `demo all` writes them: the lesson registry's
 /// figure list for lesson 8, and the source of each figure's title.
@@ -99,15 +101,15 @@ fn caption(file: &str) -> String {
 }
 
 /// Every figure of every demo at `size`² per panel, in [`FIGURES`]' order (the lesson 8
-/// figures).
-pub fn figure_images(size: u32) -> Vec<image::RgbImage> {
+/// figures); a figure whose input cannot be had is [`Unavailable`].
+pub fn figure_images(size: u32) -> Vec<Result<image::RgbImage, Unavailable>> {
     let mut session = Session::new();
     let all: Vec<Figure> = DEMOS.iter().flat_map(|d| figures(d.name)).collect();
     FIGURES
         .iter()
         .map(|f| {
             let figure = all.iter().find(|g| g.file() == f.file).expect("listed");
-            session.render(figure, size, None).image
+            session.render(figure, size, None).map(|r| r.image)
         })
         .collect()
 }
@@ -277,8 +279,8 @@ fn custom_tf(state: &ViewState, points: &[(f32, [f32; 4])]) -> ViewState {
     })
 }
 
-/// The figures of demo `name` (empty for an unknown name). Figures on the real volume are
-/// included whether or not it is present; [`Session::render`] says when it is missing.
+/// The figures of demo `name` (empty for an unknown name). Figures on the GPU are included
+/// whether or not an adapter opens; [`Session::render`] says when one cannot be drawn.
 pub fn figures(name: &str) -> Vec<Figure> {
     let figure = |file: &str, panels: Vec<Panel>, reference: Panel| Figure::Panels {
         file: file.into(),
@@ -652,7 +654,7 @@ pub struct Rendered {
     pub file: String,
     /// Title.
     pub title: String,
-    /// The reference, then the panels (empty for a skipped figure).
+    /// The reference, then the panels that could be drawn.
     pub panels: Vec<Shown>,
     /// What was skipped and why, and other remarks (build times).
     pub notes: Vec<String>,
@@ -704,7 +706,7 @@ impl Session {
             Backend::Gpu => {
                 #[cfg(feature = "gpu")]
                 {
-                    let gpu = crate::gpu::Gpu::shared().ok_or("no GPU adapter")?;
+                    let gpu = crate::gpu::Gpu::shared_or_why().map_err(|e| e.to_string())?;
                     let image = state
                         .render_gpu(gpu, &field, size)
                         .map_err(|e| e.to_string())?;
@@ -717,12 +719,19 @@ impl Session {
     }
 
     /// Renders `figure` at `size`² per panel; panel PNGs (and the TF files their commands
-    /// name) go under `panel_dir` when given, and the commands name those paths.
-    pub fn render(&mut self, figure: &Figure, size: u32, panel_dir: Option<&Path>) -> Rendered {
+    /// name) go under `panel_dir` when given, and the commands name those paths. A panel
+    /// that cannot be drawn is left out with a note; a figure whose reference or every panel
+    /// cannot be drawn is [`Unavailable`], and nothing of it is written.
+    pub fn render(
+        &mut self,
+        figure: &Figure,
+        size: u32,
+        panel_dir: Option<&Path>,
+    ) -> Result<Rendered, Unavailable> {
         let file = figure.file().to_string();
         let stem = file.trim_end_matches(".png").to_string();
         let (title, panels, reference) = match figure {
-            Figure::Tables { .. } => return table_figure(file),
+            Figure::Tables { .. } => return Ok(table_figure(file)),
             Figure::Panels {
                 title,
                 panels,
@@ -738,12 +747,9 @@ impl Session {
             let out = path.display().to_string();
             format!("dvrlab render {}", state.command_line(&out, size).join(" "))
         };
-        let skipped = |why: String| Rendered {
+        let unavailable = |reason: String| Unavailable {
             file: file.clone(),
-            title: title.clone(),
-            panels: Vec::new(),
-            notes: vec![why],
-            image: plot::panels(&[]),
+            reason,
         };
         // The reference, once per session.
         let key = (command(&reference.state, Path::new("-")), size);
@@ -754,7 +760,7 @@ impl Session {
                     self.references.insert(key, img.clone());
                     img
                 }
-                Err(e) => return skipped(format!("{title}: skipped ({e})")),
+                Err(e) => return Err(unavailable(format!("its reference: {e}"))),
             },
         };
         let mut shown = vec![Shown {
@@ -765,6 +771,7 @@ impl Session {
             renderer: "CPU".into(),
         }];
         let mut notes = Vec::new();
+        let mut reasons = Vec::new();
         for (k, p) in panels.iter().enumerate() {
             match self.draw(&p.state, size) {
                 Ok((image, renderer)) => shown.push(Shown {
@@ -774,8 +781,19 @@ impl Session {
                     command: command(&p.state, &out(k + 1)),
                     renderer,
                 }),
-                Err(e) => notes.push(format!("{}: skipped ({e})", p.label)),
+                Err(e) => {
+                    notes.push(format!("{}: skipped ({e})", p.label));
+                    if !reasons.contains(&e) {
+                        reasons.push(e);
+                    }
+                }
             }
+        }
+        if shown.len() == 1 && !panels.is_empty() {
+            return Err(unavailable(format!(
+                "none of its panels could be drawn: {}",
+                reasons.join("; ")
+            )));
         }
         if panel_dir.is_some() {
             let states =
@@ -795,13 +813,13 @@ impl Session {
             }
         }
         let image = compose(&title, &shown);
-        Rendered {
+        Ok(Rendered {
             file,
             title,
             panels: shown,
             notes,
             image,
-        }
+        })
     }
 }
 
@@ -888,13 +906,16 @@ fn table_figure(file: String) -> Rendered {
 pub struct Report {
     /// The figures' paths.
     pub figures: Vec<PathBuf>,
+    /// The figures not written, with why.
+    pub skipped: Vec<Unavailable>,
     /// The text of the `NAME.txt` files, concatenated: every panel's PSNR and command.
     pub text: String,
 }
 
 /// Runs demo `name` (or every demo for "all") at `size`² per panel: writes each figure as
 /// `dir/FILE`, its panels under `dir/NAME/` and `dir/NAME.txt` with every panel's PSNR and
-/// command. Unknown names list the demos in the error.
+/// command. A figure that cannot be drawn is not written (a stale file of that name is
+/// removed) and is listed in [`Report::skipped`]. Unknown names list the demos in the error.
 pub fn run(name: &str, dir: &Path, size: u32) -> anyhow::Result<Report> {
     let names: Vec<&str> = match name {
         "all" => DEMOS.iter().map(|d| d.name).collect(),
@@ -907,6 +928,7 @@ pub fn run(name: &str, dir: &Path, size: u32) -> anyhow::Result<Report> {
     std::fs::create_dir_all(dir)?;
     let mut session = Session::new();
     let mut written = Vec::new();
+    let mut skipped = Vec::new();
     let mut all_text = String::new();
     for name in names {
         let d = demo(name).expect("listed");
@@ -915,8 +937,18 @@ pub fn run(name: &str, dir: &Path, size: u32) -> anyhow::Result<Report> {
         let mut text = format!("{}: {}\n{}\n\n", d.name, d.title, d.about);
         for figure in figures(name) {
             let start = Instant::now();
-            let r = session.render(&figure, size, Some(&panel_dir));
-            let path = dir.join(&r.file);
+            let path = dir.join(figure.file());
+            let r = match session.render(&figure, size, Some(&panel_dir)) {
+                Ok(r) => r,
+                Err(unavailable) => {
+                    if path.exists() {
+                        std::fs::remove_file(&path)?;
+                    }
+                    text += &format!("{unavailable}\n\n");
+                    skipped.push(unavailable);
+                    continue;
+                }
+            };
             r.image.save_with_format(&path, image::ImageFormat::Png)?;
             text += &format!(
                 "{} ({}, {:.1} s)\n",
@@ -941,6 +973,7 @@ pub fn run(name: &str, dir: &Path, size: u32) -> anyhow::Result<Report> {
     }
     Ok(Report {
         figures: written,
+        skipped,
         text: all_text,
     })
 }

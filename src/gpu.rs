@@ -140,8 +140,13 @@ impl Gpu {
     /// One device for the whole process, opened on first use (the figures and demos share
     /// it); `None` where no adapter opens.
     pub fn shared() -> Option<&'static Gpu> {
-        static GPU: std::sync::OnceLock<Option<Gpu>> = std::sync::OnceLock::new();
-        GPU.get_or_init(|| Gpu::new().ok()).as_ref()
+        Gpu::shared_or_why().ok()
+    }
+
+    /// [`Gpu::shared`], or why it could not be opened.
+    pub fn shared_or_why() -> Result<&'static Gpu, &'static GpuError> {
+        static GPU: std::sync::OnceLock<Result<Gpu, GpuError>> = std::sync::OnceLock::new();
+        GPU.get_or_init(Gpu::new).as_ref()
     }
 
     /// Why the device was lost, or `None` while it works.

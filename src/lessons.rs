@@ -53,6 +53,43 @@ pub struct Figure {
     pub caption: &'static str,
 }
 
+/// A figure that is not written because its input cannot be had (a data file, a GPU
+/// adapter): an empty image in its place would pass for a result.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{file}: not written: {reason}")]
+pub struct Unavailable {
+    /// The figure's file name.
+    pub file: String,
+    /// What is missing, and where it was looked for.
+    pub reason: String,
+}
+
+/// What [`write_figures`] wrote, and what it could not.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Written {
+    /// The figures written, in the registry's order.
+    pub paths: Vec<PathBuf>,
+    /// The figures not written, with why.
+    pub skipped: Vec<Unavailable>,
+}
+
+impl Written {
+    /// The paths, or an error naming every figure not written: for a caller that asked for
+    /// these figures (a lesson program, `dvrlab figures`), where a missing one is a failure.
+    pub fn all(self) -> anyhow::Result<Vec<PathBuf>> {
+        if self.skipped.is_empty() {
+            return Ok(self.paths);
+        }
+        let lines: Vec<String> = self.skipped.iter().map(|u| u.to_string()).collect();
+        anyhow::bail!(
+            "{} of {} figures not written:\n  {}",
+            self.skipped.len(),
+            self.paths.len() + self.skipped.len(),
+            lines.join("\n  ")
+        )
+    }
+}
+
 /// A viewer control of a lesson and the CLI flag that does the same.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Toggle {
@@ -522,9 +559,11 @@ pub fn lesson_piecewise_medium() -> PiecewiseConstant {
     .expect("valid pieces")
 }
 
-/// The figures of `lesson`, in the order of its registry entry.
-pub fn figures(lesson: &Lesson) -> Vec<image::RgbImage> {
-    match lesson.stage {
+/// The figures of `lesson`, in the order of its registry entry; a figure whose input cannot
+/// be had is [`Unavailable`].
+pub fn figures(lesson: &Lesson) -> Vec<Result<image::RgbImage, Unavailable>> {
+    // Every lesson's inputs but lesson 8's are built in, so its figures are always drawn.
+    let drawn = match lesson.stage {
         Stage::Integral => vec![
             study_plot(
                 "Smooth medium: k falls 2 -> 0.5, q = 0.8, I0 = 0.5",
@@ -686,7 +725,7 @@ pub fn figures(lesson: &Lesson) -> Vec<image::RgbImage> {
             vec![plot::panels(&terms), plot::panels(&shift)]
         }
         Stage::Hardware => hardware_figures(),
-        Stage::Errors => crate::demos::figure_images(crate::demos::SIZE),
+        Stage::Errors => return crate::demos::figure_images(crate::demos::SIZE),
         Stage::Acceleration => vec![acceleration_figure(200)],
         Stage::Traversal => {
             let spectrum = preset(DEFAULT_PRESET).expect("exists");
@@ -817,7 +856,8 @@ pub fn figures(lesson: &Lesson) -> Vec<image::RgbImage> {
                 plot::panels(&clipping),
             ]
         }
-    }
+    };
+    drawn.into_iter().map(Ok).collect()
 }
 
 /// Renders with the GPU slicer when an adapter is present, else with the CPU renderer on the
@@ -922,8 +962,10 @@ fn hardware_figures() -> Vec<image::RgbImage> {
     vec![plot::panels(&backends), plot::panels(&classification)]
 }
 
-/// Writes the figures of `lesson` into `dir` (created if missing); returns their paths.
-pub fn write_figures(lesson: &Lesson, dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
+/// Writes the figures of `lesson` into `dir` (created if missing). A figure that cannot be
+/// drawn is not written (a stale file of that name is removed) and is listed in
+/// [`Written::skipped`].
+pub fn write_figures(lesson: &Lesson, dir: &Path) -> anyhow::Result<Written> {
     std::fs::create_dir_all(dir)?;
     let images = figures(lesson);
     anyhow::ensure!(
@@ -933,34 +975,43 @@ pub fn write_figures(lesson: &Lesson, dir: &Path) -> anyhow::Result<Vec<PathBuf>
         images.len(),
         lesson.figures.len()
     );
-    let mut paths = Vec::new();
+    let mut written = Written::default();
     for (fig, img) in lesson.figures.iter().zip(images) {
         let path = dir.join(fig.file);
-        img.save_with_format(&path, image::ImageFormat::Png)?;
-        paths.push(path);
+        match img {
+            Ok(img) => {
+                img.save_with_format(&path, image::ImageFormat::Png)?;
+                written.paths.push(path);
+            }
+            Err(unavailable) => {
+                if path.exists() {
+                    std::fs::remove_file(&path)?;
+                }
+                written.skipped.push(unavailable);
+            }
+        }
     }
-    Ok(paths)
+    Ok(written)
 }
 
 /// Writes every figure the book shows into `dir`: each lesson's under `dir/lessonNN/`, and
 /// the troubleshooting gallery under `dir/appendix/`. Deterministic on the CPU (the GPU
-/// panels depend on the driver). Returns the paths.
-pub fn write_book_figures(dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
-    let mut paths = Vec::new();
+/// panels depend on the driver).
+pub fn write_book_figures(dir: &Path) -> anyhow::Result<Written> {
+    let mut all = Written::default();
     for lesson in LESSONS {
-        paths.extend(write_figures(
-            lesson,
-            &dir.join(format!("lesson{:02}", lesson.number)),
-        )?);
+        let w = write_figures(lesson, &dir.join(format!("lesson{:02}", lesson.number)))?;
+        all.paths.extend(w.paths);
+        all.skipped.extend(w.skipped);
     }
     let appendix = dir.join("appendix");
     std::fs::create_dir_all(&appendix)?;
     for (file, img) in crate::demos::troubleshooting_images(200) {
         let path = appendix.join(file);
         img.save_with_format(&path, image::ImageFormat::Png)?;
-        paths.push(path);
+        all.paths.push(path);
     }
-    Ok(paths)
+    Ok(all)
 }
 
 /// The output folder of a lesson program: its first argument, else `dvrlab-out/<program>`.

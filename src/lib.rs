@@ -4,9 +4,9 @@
 //! The pipeline, in the lecture's order: [`integral`] (the emission–absorption integral and
 //! its Riemann sum), [`classification`] (transfer functions), [`reconstruction`] (filters),
 //! [`gradient`] (normals), [`illumination`] (Phong), [`compositing`] and [`traversal`], and
-//! the CPU ray caster in [`render`] that composes them. [`volume`],
-//! [`io`], [`synthetic`] and [`camera`] supply the data and the view; [`lessons`] lists the
-//! lessons every program, figure and test reads.
+//! the CPU ray caster in [`render`] that composes them. [`volume`], [`io`], [`data`] (the
+//! real volumes), [`synthetic`] and [`camera`] supply the data and the view; [`lessons`]
+//! lists the lessons every program, figure and test reads.
 
 #![warn(missing_docs)]
 
@@ -15,6 +15,7 @@ pub mod camera;
 pub mod classification;
 pub mod clipping;
 pub mod compositing;
+pub mod data;
 pub mod demos;
 pub mod fast;
 #[cfg(feature = "gpu")]

@@ -1087,9 +1087,9 @@ fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Some(Command::Figures { out }) => {
-            let paths = dvrlab::lessons::write_book_figures(&out)?;
-            eprintln!("wrote {} figures to {}", paths.len(), out.display());
-            Ok(())
+            let written = dvrlab::lessons::write_book_figures(&out)?;
+            eprintln!("wrote {} figures to {}", written.paths.len(), out.display());
+            written.all().map(|_| ())
         }
         Some(Command::Demo { name, out, size }) => {
             if !(16..=2048).contains(&size) {
@@ -1104,7 +1104,12 @@ fn run(cli: Cli) -> Result<()> {
                 out.display(),
                 start.elapsed().as_secs_f64()
             );
-            Ok(())
+            dvrlab::lessons::Written {
+                paths: report.figures,
+                skipped: report.skipped,
+            }
+            .all()
+            .map(|_| ())
         }
         None => open_viewer("marschner-lobb:41"),
         Some(Command::View { volume }) => open_viewer(&volume),

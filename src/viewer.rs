@@ -418,25 +418,18 @@ impl ClassifierKey {
     }
 }
 
-/// The volume files of `../shared/data` (the course's data, beside the project), sorted;
-/// empty where there is no such folder.
-pub fn data_sets() -> Vec<PathBuf> {
-    let Ok(entries) = std::fs::read_dir("../shared/data") else {
-        return Vec::new();
-    };
-    let mut files: Vec<PathBuf> = entries
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| {
-            let name = p.file_name().map(|n| n.to_string_lossy().to_lowercase());
-            name.is_some_and(|n| {
-                [".nrrd", ".nhdr", ".nii", ".nii.gz"]
-                    .iter()
-                    .any(|ext| n.ends_with(ext))
-            })
-        })
-        .collect();
-    files.sort();
-    files
+/// The data menu's volumes as `--volume` specs, sorted: every volume file of the data folder
+/// ([`crate::data::dir`]) where one is found, and the compiled-in head always.
+pub fn data_sets() -> Vec<String> {
+    let mut names = crate::data::files();
+    if !names.iter().any(|n| n == crate::data::HEAD) {
+        names.push(crate::data::HEAD.to_string());
+        names.sort();
+    }
+    names
+        .into_iter()
+        .map(|n| format!("{}{n}", crate::data::PREFIX))
+        .collect()
 }
 
 /// The viewer's state and its render worker.
@@ -991,15 +984,17 @@ impl Viewer {
                     self.pick_file();
                     ui.close();
                 }
-                ui.menu_button("Data sets (../shared/data)", |ui| {
-                    let sets = data_sets();
-                    if sets.is_empty() {
-                        ui.label("no ../shared/data folder beside this one");
-                    }
-                    for path in sets {
-                        let name = path.file_name().unwrap_or_default().to_string_lossy();
-                        if ui.button(name).clicked() {
-                            self.open(&path.display().to_string());
+                ui.menu_button("Data sets", |ui| {
+                    match crate::data::dir() {
+                        Some(dir) => ui.label(format!("in {}", dir.display())),
+                        None => ui.label(format!(
+                            "no data folder (set {}); the CT head is compiled in",
+                            crate::data::ENV
+                        )),
+                    };
+                    for spec in data_sets() {
+                        if ui.button(&spec).clicked() {
+                            self.open(&spec);
                             ui.close();
                         }
                     }
@@ -2047,11 +2042,15 @@ impl eframe::App for Viewer {
 }
 
 /// Writes every lesson's figures under `dir/lesson<NN>/` and a default render of
-/// Marschner–Lobb as `dir/marschner-lobb.png`; returns `dir`.
+/// Marschner–Lobb as `dir/marschner-lobb.png`; returns `dir`. A figure whose input cannot be
+/// had is left out, and the reason printed.
 pub fn gallery(dir: &Path) -> anyhow::Result<PathBuf> {
     std::fs::create_dir_all(dir)?;
     for lesson in LESSONS {
-        write_figures(lesson, &dir.join(format!("lesson{:02}", lesson.number)))?;
+        let written = write_figures(lesson, &dir.join(format!("lesson{:02}", lesson.number)))?;
+        for unavailable in written.skipped {
+            eprintln!("gallery: lesson {}: {unavailable}", lesson.number);
+        }
     }
     let viewer = Viewer::new("marschner-lobb:41", false, None).map_err(anyhow::Error::msg)?;
     let mut viewer = viewer;

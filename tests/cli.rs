@@ -394,9 +394,10 @@ fn bad_transfer_functions_and_flags() {
     fails_with(&["render", "--elevation", "100"], 1, "--elevation");
 }
 
+/// A file of the repository's `data/`.
 fn data(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data")
+        .join("data")
         .join(name)
 }
 
@@ -423,6 +424,103 @@ fn info_reports_the_real_data() {
             && text.contains("sform_code"),
         "{text}"
     );
+}
+
+/// `data:NAME` looks in `$DVRLAB_DATA`, then in the source tree's data/, and a file in
+/// neither is a one-line error that names both places.
+#[test]
+fn data_specs_look_in_dvrlab_data_then_the_tree() {
+    let d = temp();
+    std::fs::copy(
+        data("mitgcm_global_ocean_theta.nrrd"),
+        d.path().join("ocean.nrrd"),
+    )
+    .unwrap();
+    let info = |dir: &Path, spec: &str| {
+        Command::new(env!("CARGO_BIN_EXE_dvrlab"))
+            .args(["info", spec])
+            .env("DVRLAB_DATA", dir)
+            .output()
+            .unwrap()
+    };
+    // In $DVRLAB_DATA only.
+    let out = info(d.path(), "data:ocean.nrrd");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("90 × 40 × 15"));
+    // In the tree only.
+    let out = info(d.path(), "data:engine.nrrd");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // In neither: both places named, in one line.
+    let out = info(d.path(), "data:nowhere.nrrd");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
+    for place in [d.path().join("nowhere.nrrd"), data("nowhere.nrrd")] {
+        assert!(stderr.contains(&place.display().to_string()), "{stderr}");
+    }
+    fails_with(&["info", "data:../engine.nrrd"], 1, "takes a file name");
+}
+
+/// The demos' CT head is compiled in: run from a folder outside the repository, the demo
+/// that needs it writes its head figure with every panel (the reference and four panels, each
+/// `size` wide, side by side).
+#[test]
+fn demos_run_from_any_folder() {
+    let d = temp();
+    let run = Command::new(env!("CARGO_BIN_EXE_dvrlab"))
+        .args(["demo", "sampling", "--size", "16", "--out", "demos"])
+        .current_dir(d.path())
+        .env("DVRLAB_DATA", d.path())
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let head = image::open(d.path().join("demos/sampling-head.png")).unwrap();
+    assert!(head.width() >= 5 * 16, "{} pixels wide", head.width());
+    let text = std::fs::read_to_string(d.path().join("demos/sampling.txt")).unwrap();
+    assert!(text.contains("--volume data:vtk_headsq.nrrd"), "{text}");
+}
+
+/// A figure whose input cannot be had is not written: with no GPU adapter the GPU figure of
+/// the classification demo is missing, the command says which and why, and exits 1; the
+/// demo's other figures are written.
+#[cfg(feature = "gpu")]
+#[test]
+fn a_figure_that_cannot_be_drawn_is_not_written() {
+    let d = temp();
+    let run = Command::new(env!("CARGO_BIN_EXE_dvrlab"))
+        .args(["demo", "classification", "--size", "16", "--out", "demos"])
+        .current_dir(d.path())
+        .env("WGPU_BACKEND", "vulkan")
+        .env("VK_ICD_FILENAMES", "/nonexistent.json")
+        .env("VK_DRIVER_FILES", "/nonexistent.json")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("classification-gpu.png: not written")
+            && stderr.contains("no GPU adapter found"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    let demos = d.path().join("demos");
+    assert!(!demos.join("classification-gpu.png").exists());
+    for file in ["classification-ml.png", "classification-head.png"] {
+        let img = image::open(demos.join(file)).unwrap();
+        assert!(img.width() >= 5 * 16, "{file}: {} pixels wide", img.width());
+    }
 }
 
 #[test]

@@ -2,20 +2,22 @@
 //! the artifact, below a stated bound with the remedy — and each panel's printed command
 //! reproduces it. Panels are 96² here (the PSNRs at 96² and at the demos' 256² agree within
 //! 0.5 dB, measured; the bounds leave at least 2 dB of margin on the values measured at 96²,
-//! which are quoted beside each bound). The real volume is ../shared/data/vtk_headsq.nrrd.
+//! which are quoted beside each bound). The real volume is VTK's CT head, compiled in
+//! (`data:vtk_headsq.nrrd`).
 
 use dvrlab::demos::{DEMOS, Figure, Rendered, Session, figures};
+use dvrlab::lessons::Unavailable;
 use std::path::Path;
 
 const SIZE: u32 = 96;
 
-fn render(name: &str) -> Vec<Rendered> {
+fn render(name: &str) -> Vec<Result<Rendered, Unavailable>> {
     let mut session = Session::new();
-    let out: Vec<Rendered> = figures(name)
+    let out: Vec<Result<Rendered, Unavailable>> = figures(name)
         .iter()
         .map(|f| session.render(f, SIZE, None))
         .collect();
-    for r in &out {
+    for r in out.iter().flatten() {
         for n in &r.notes {
             println!("{}: {n}", r.file);
         }
@@ -23,8 +25,26 @@ fn render(name: &str) -> Vec<Rendered> {
     out
 }
 
-fn figure<'a>(rendered: &'a [Rendered], file: &str) -> &'a Rendered {
-    rendered.iter().find(|r| r.file == file).expect(file)
+/// The figure `file`, drawn or not.
+fn drawn<'a>(
+    rendered: &'a [Result<Rendered, Unavailable>],
+    file: &str,
+) -> &'a Result<Rendered, Unavailable> {
+    rendered
+        .iter()
+        .find(|r| match r {
+            Ok(r) => r.file == file,
+            Err(u) => u.file == file,
+        })
+        .expect(file)
+}
+
+/// The figure `file`; panics with the reason if it could not be drawn.
+fn figure<'a>(rendered: &'a [Result<Rendered, Unavailable>], file: &str) -> &'a Rendered {
+    match drawn(rendered, file) {
+        Ok(r) => r,
+        Err(u) => panic!("{u}"),
+    }
 }
 
 /// The PSNR of the panel labelled `label`; panics (with the skip notes) if it was skipped.
@@ -113,19 +133,22 @@ fn classification_aliasing_and_preintegration() {
             "{file}: pre-integrated {pi} vs 284 {post284}"
         );
     }
-    let gpu = figure(&r, "classification-gpu.png");
-    if gpu.panels.len() < 5 {
-        // Without the `gpu` feature there is no GPU path to require.
-        if cfg!(feature = "gpu")
-            && std::env::var_os("DVRLAB_REQUIRE_GPU").is_some_and(|v| v == "1")
-        {
-            panic!(
-                "DVRLAB_REQUIRE_GPU=1 but the GPU panels were skipped: {:?}",
-                gpu.notes
-            );
+    let gpu = match drawn(&r, "classification-gpu.png") {
+        Ok(gpu) if gpu.panels.len() == 5 => gpu,
+        other => {
+            let why = match other {
+                Ok(gpu) => format!("{:?}", gpu.notes),
+                Err(u) => u.to_string(),
+            };
+            // Without the `gpu` feature there is no GPU path to require.
+            if cfg!(feature = "gpu")
+                && std::env::var_os("DVRLAB_REQUIRE_GPU").is_some_and(|v| v == "1")
+            {
+                panic!("DVRLAB_REQUIRE_GPU=1 but the GPU panels were skipped: {why}");
+            }
+            return eprintln!("skipped the GPU panels: {why}");
         }
-        return eprintln!("skipped the GPU panels: {:?}", gpu.notes);
-    }
+    };
     let cpu = figure(&r, "classification-ml.png");
     for p in &gpu.panels[1..] {
         assert!(p.renderer.starts_with("GPU"), "{}", p.renderer);
@@ -220,7 +243,7 @@ fn error_correlation(img: &dvrlab::render::Image, reference: &dvrlab::render::Im
 #[test]
 fn jitter_turns_banding_into_noise() {
     let mut session = Session::new();
-    let f = session.render(&figures("jitter")[0], 256, None);
+    let f = session.render(&figures("jitter")[0], 256, None).unwrap();
     let reference = &f.panels[0].image;
     let banded = error_correlation(&f.panel("step 2").unwrap().image, reference);
     let jittered = error_correlation(&f.panel("step 2, jittered").unwrap().image, reference);
@@ -241,7 +264,7 @@ fn printed_commands_reproduce_the_panels() {
             .into_iter()
             .find(|f| matches!(f, Figure::Panels { .. }))
             .unwrap();
-        let r = session.render(&figure, 48, Some(dir.path()));
+        let r = session.render(&figure, 48, Some(dir.path())).unwrap();
         let (a, b) = demo.ab;
         for shown in [&r.panels[a + 1], &r.panels[b + 1]] {
             let args = shell_words(&shown.command);
@@ -252,8 +275,10 @@ fn printed_commands_reproduce_the_panels() {
             let mut run_args: Vec<String> = args[1..].to_vec();
             run_args[out_at - 1] = again.display().to_string();
             run_args.push("--quiet".into());
+            // From a folder outside the repository: the commands name the compiled-in head.
             let run = std::process::Command::new(env!("CARGO_BIN_EXE_dvrlab"))
                 .args(&run_args)
+                .current_dir(dir.path())
                 .output()
                 .unwrap();
             assert!(

@@ -132,8 +132,7 @@ fn fast_matches_reference() {
 /// skipped) the fast path also draws the reference's image, composite and MIP.
 #[test]
 fn fast_matches_reference_on_the_engine() {
-    let path =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/engine.nrrd");
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/engine.nrrd");
     let spec = dvrlab::io::VolumeSpec::parse(path.to_str().unwrap()).unwrap();
     let (volume, _) = dvrlab::io::load(&spec, &dvrlab::io::LoadOptions::default()).unwrap();
     let field = volume.normalized(None).unwrap();
@@ -194,8 +193,7 @@ fn unsupported_settings_are_refused() {
 /// worst ≤ 2/255 at 512² with `dvrlab compare`.
 #[test]
 fn fast_phong_matches_reference_on_the_engine_and_anisotropic_grids() {
-    let path =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/engine.nrrd");
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/engine.nrrd");
     let spec = dvrlab::io::VolumeSpec::parse(path.to_str().unwrap()).unwrap();
     let (volume, _) = dvrlab::io::load(&spec, &dvrlab::io::LoadOptions::default()).unwrap();
     let engine = volume.normalized(None).unwrap();

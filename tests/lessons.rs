@@ -49,9 +49,29 @@ fn programs_and_modules_exist() {
 fn every_lesson_writes_its_figures() {
     let dir = tempfile::tempdir().unwrap();
     for l in LESSONS {
-        let paths = write_figures(l, dir.path()).unwrap();
-        assert_eq!(paths.len(), l.figures.len());
-        for (p, f) in paths.iter().zip(l.figures) {
+        let written = write_figures(l, dir.path()).unwrap();
+        // Only a GPU figure may be missing, and only where no adapter opens and none is
+        // required.
+        let gpu_required = cfg!(feature = "gpu")
+            && std::env::var_os("DVRLAB_REQUIRE_GPU").is_some_and(|v| v == "1");
+        for u in &written.skipped {
+            assert!(
+                !gpu_required && u.reason.contains("no GPU adapter"),
+                "lesson {}: {u}",
+                l.number
+            );
+            assert!(
+                !dir.path().join(&u.file).exists(),
+                "{u}, yet the file is there"
+            );
+            eprintln!("lesson {}: {u}", l.number);
+        }
+        let drawn = l
+            .figures
+            .iter()
+            .filter(|f| !written.skipped.iter().any(|u| u.file == f.file));
+        assert_eq!(written.paths.len(), drawn.clone().count());
+        for (p, f) in written.paths.iter().zip(drawn) {
             assert!(p.ends_with(f.file));
             let img = image::open(p).unwrap().to_rgb8();
             // Not one flat colour: at least 2 % of pixels differ from the first.

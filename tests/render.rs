@@ -318,16 +318,17 @@ fn golden_marschner_lobb_plus_z_catmull_rom_peak() {
 
 // ---- Real data -------------------------------------------------------------------------
 
+/// A file of the repository's `data/`.
 fn data(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data")
+        .join("data")
         .join(name)
 }
 
-/// Every file in ../shared/data loads with the dims, type and value range its README gives,
-/// and renders to an image that is neither blank nor saturated.
+/// Every file in data/ loads with the dims, type and value range its README gives, and
+/// renders to an image that is neither blank nor saturated.
 #[test]
-fn shared_data_loads_and_renders() {
+fn data_files_load_and_render() {
     let raw = RawLayout {
         dims: [100, 100, 50],
         voxel_type: VoxelType::F32,
@@ -422,6 +423,27 @@ fn shared_data_loads_and_renders() {
         assert!(
             lit > 64 * 64 / 20 && lit < 64 * 64,
             "{file}: {lit} lit pixels"
+        );
+    }
+}
+
+/// `data:NAME` loads the file of data/ — the head from its compiled-in copy — with the same
+/// values as the file itself.
+#[test]
+fn data_specs_load_the_files_of_data() {
+    for name in ["vtk_headsq.nrrd", "mitgcm_global_ocean_theta.nrrd"] {
+        let options = LoadOptions::default();
+        let (by_path, _) = io::load(&VolumeSpec::File(data(name)), &options).unwrap();
+        let spec = VolumeSpec::parse(&format!("data:{name}")).unwrap();
+        let (by_name, info) = io::load(&spec, &options).unwrap();
+        assert_eq!(by_name.grid().dims(), by_path.grid().dims(), "{name}");
+        assert!(by_name.values() == by_path.values(), "{name}");
+        let compiled_in = info.format.contains("compiled in");
+        assert_eq!(
+            compiled_in,
+            name == dvrlab::data::HEAD,
+            "{name}: {}",
+            info.format
         );
     }
 }

@@ -109,6 +109,9 @@ pub enum LoadError {
     /// A `--volume` spec that is not a known form.
     #[error("{0}")]
     Spec(String),
+    /// A `data:NAME` file that is in no data folder; it says where it looked.
+    #[error("{0}")]
+    Missing(crate::data::Missing),
     /// The loaded parts do not form a volume.
     #[error("{path}: {error}")]
     Volume {
@@ -184,6 +187,7 @@ impl LoadError {
                 error,
             },
             LoadError::Spec(message) => LoadError::Spec(message),
+            LoadError::Missing(missing) => LoadError::Missing(missing),
         }
     }
 }
@@ -200,10 +204,14 @@ pub enum VolumeSpec {
     Hdr(usize),
     /// A `.nrrd`/`.nhdr`, `.nii`/`.nii.gz`, or a headerless raw file (with [`RawLayout`]).
     File(PathBuf),
+    /// `data:NAME`: the file NAME of the data folder ([`crate::data`]), or the compiled-in
+    /// copy where NAME is [`crate::data::HEAD`].
+    Data(String),
 }
 
 impl VolumeSpec {
-    /// Parses `sphere:N`, `marschner-lobb[:N]`, `hdr:N` or a path.
+    /// Parses `sphere:N`, `marschner-lobb[:N]`, `hdr:N`, `data:NAME` (a plain file name) or
+    /// a path.
     pub fn parse(spec: &str) -> Result<VolumeSpec, LoadError> {
         let size = |text: &str| -> Result<usize, LoadError> {
             match text.parse::<usize>() {
@@ -224,6 +232,15 @@ impl VolumeSpec {
         }
         if let Some(n) = spec.strip_prefix("hdr:") {
             return Ok(VolumeSpec::Hdr(size(n)?));
+        }
+        if let Some(name) = spec.strip_prefix(crate::data::PREFIX) {
+            if name.is_empty() || name.contains(['/', '\\']) || name == "." || name == ".." {
+                return Err(LoadError::Spec(format!(
+                    "volume spec {spec:?}: data:NAME takes a file name of the data folder, \
+                     such as data:engine.nrrd"
+                )));
+            }
+            return Ok(VolumeSpec::Data(name.to_string()));
         }
         if spec.is_empty() {
             return Err(LoadError::Spec("empty volume spec".into()));
@@ -281,26 +298,41 @@ pub fn load(
                 },
             ))
         }
-        VolumeSpec::File(path) => {
-            if let Some(layout) = &options.raw {
-                return raw::load(path, layout, options.max_voxels);
+        VolumeSpec::File(path) => load_file(path, options),
+        VolumeSpec::Data(name) => match crate::data::embedded(name) {
+            Some(bytes) => {
+                let label = PathBuf::from(format!("{}{name}", crate::data::PREFIX));
+                let (volume, mut info) = nrrd::load_bytes(&label, bytes, options.max_voxels)?;
+                info.format += ", compiled in";
+                Ok((volume, info))
             }
-            let name = path
-                .file_name()
-                .map(|n| n.to_string_lossy().to_lowercase())
-                .unwrap_or_default();
-            if name.ends_with(".nrrd") || name.ends_with(".nhdr") {
-                nrrd::load(path, options.max_voxels)
-            } else if name.ends_with(".nii") || name.ends_with(".nii.gz") {
-                nifti_file::load(path, options.max_voxels)
-            } else {
-                Err(LoadError::Spec(format!(
-                    "{}: not a .nrrd, .nhdr, .nii or .nii.gz file; for a headerless raw file give \
-                     --dims X,Y,Z --type T (and --endian, --spacing)",
-                    path.display()
-                )))
+            None => {
+                let path = crate::data::find(name).map_err(LoadError::Missing)?;
+                load_file(&path, options)
             }
-        }
+        },
+    }
+}
+
+/// Loads the file at `path` by its name's extension, or as raw with `options.raw`.
+fn load_file(path: &Path, options: &LoadOptions) -> Result<(Volume, SourceInfo), LoadError> {
+    if let Some(layout) = &options.raw {
+        return raw::load(path, layout, options.max_voxels);
+    }
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().to_lowercase())
+        .unwrap_or_default();
+    if name.ends_with(".nrrd") || name.ends_with(".nhdr") {
+        nrrd::load(path, options.max_voxels)
+    } else if name.ends_with(".nii") || name.ends_with(".nii.gz") {
+        nifti_file::load(path, options.max_voxels)
+    } else {
+        Err(LoadError::Spec(format!(
+            "{}: not a .nrrd, .nhdr, .nii or .nii.gz file; for a headerless raw file give \
+             --dims X,Y,Z --type T (and --endian, --spacing)",
+            path.display()
+        )))
     }
 }
 

@@ -8,7 +8,7 @@ use super::{
 use crate::volume::{Volume, VoxelType};
 use glam::Vec3;
 use std::fs::File;
-use std::io::{BufRead, BufReader, Read, Seek, SeekFrom};
+use std::io::{BufRead, BufReader, Cursor, Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
 
 /// The longest header accepted (bytes), so a file with no blank line is not read whole.
@@ -265,26 +265,71 @@ pub(super) fn load(path: &Path, max_voxels: u64) -> Result<(Volume, SourceInfo),
         error: source,
     };
     let file = File::open(path).map_err(io)?;
-    let mut reader = BufReader::new(file);
+    let len = file.metadata().map_err(io)?.len();
+    load_from(path, BufReader::new(file), len, max_voxels)
+}
+
+/// Loads a NRRD volume held in memory (the compiled-in data); `label` names it in errors,
+/// and a detached data file is looked for beside it.
+pub(super) fn load_bytes(
+    label: &Path,
+    bytes: &[u8],
+    max_voxels: u64,
+) -> Result<(Volume, SourceInfo), LoadError> {
+    load_from(label, Cursor::new(bytes), bytes.len() as u64, max_voxels)
+}
+
+/// Loads a NRRD volume from `reader`, which holds `len` bytes and is named `path`.
+fn load_from(
+    path: &Path,
+    mut reader: impl BufRead + Seek,
+    len: u64,
+    max_voxels: u64,
+) -> Result<(Volume, SourceInfo), LoadError> {
     let header = parse_header(path, &mut reader)?;
     let voxels = check_dims(path, header.dims, max_voxels)?;
     let bytes_needed = voxels * header.voxel_type.size() as u64;
+    let endian = header.endian.unwrap_or(Endian::Little);
 
     // The data: attached after the blank line, or in the detached file.
-    let (data_path, start) = match &header.data_file {
-        Some(f) => (path.parent().unwrap_or(Path::new(".")).join(f), 0),
-        None => (path.to_path_buf(), header.data_offset),
-    };
-    let endian = header.endian.unwrap_or(Endian::Little);
-    let (encoding_name, values) =
-        read_data(&header, &data_path, start, voxels, bytes_needed, endian).map_err(|e| {
+    let (encoding_name, values) = match &header.data_file {
+        Some(f) => {
+            let data_path = path.parent().unwrap_or(Path::new(".")).join(f);
+            let open = || {
+                let data_len = file_len(&data_path)?;
+                let file = File::open(&data_path).map_err(|source| LoadError::Io {
+                    path: data_path.clone(),
+                    error: source,
+                })?;
+                Ok((data_len, BufReader::new(file)))
+            };
             // A detached file's errors name both files.
-            if header.data_file.is_some() {
-                e.in_data_file_of(path)
-            } else {
-                e
-            }
-        })?;
+            open()
+                .and_then(|(data_len, mut data)| {
+                    read_data(
+                        &header,
+                        &data_path,
+                        &mut data,
+                        data_len,
+                        0,
+                        voxels,
+                        bytes_needed,
+                        endian,
+                    )
+                })
+                .map_err(|e| e.in_data_file_of(path))?
+        }
+        None => read_data(
+            &header,
+            path,
+            &mut reader,
+            len,
+            header.data_offset,
+            voxels,
+            bytes_needed,
+            endian,
+        )?,
+    };
     let volume = Volume::new(header.dims, header.spacing, values, header.voxel_type).map_err(
         |source| LoadError::Volume {
             path: path.to_path_buf(),
@@ -305,23 +350,25 @@ pub(super) fn load(path: &Path, max_voxels: u64) -> Result<(Volume, SourceInfo),
     ))
 }
 
-/// Reads and decodes the data of `header` from `data_path`, starting at byte `start` (the
-/// end of an attached header, 0 for a detached file).
+/// Reads and decodes the data of `header` from `data` (the file `data_path`, `data_len`
+/// bytes long), starting at byte `start` (the end of an attached header, 0 for a detached
+/// file).
+#[allow(clippy::too_many_arguments)]
 fn read_data(
     header: &Header,
     data_path: &Path,
+    data: &mut (impl BufRead + Seek),
+    data_len: u64,
     start: u64,
     voxels: u64,
     bytes_needed: u64,
     endian: Endian,
 ) -> Result<(&'static str, Vec<f32>), LoadError> {
     let data_path = data_path.to_path_buf();
-    let data_len = file_len(&data_path)?;
     let dio = |source| LoadError::Io {
         path: data_path.clone(),
         error: source,
     };
-    let mut data = BufReader::new(File::open(&data_path).map_err(dio)?);
     Ok(match header.encoding {
         Encoding::Raw => {
             // Line skip first, then byte skip (NRRD's order); byte skip −1 means the data
@@ -336,7 +383,7 @@ fn read_data(
                     })?
             } else {
                 data.seek(SeekFrom::Start(start)).map_err(dio)?;
-                skip_lines(&data_path, &mut data, header.line_skip)?;
+                skip_lines(&data_path, data, header.line_skip)?;
                 data.stream_position()
                     .map_err(dio)?
                     .saturating_add(header.byte_skip as u64)
@@ -359,7 +406,7 @@ fn read_data(
                 });
             }
             data.seek(SeekFrom::Start(offset)).map_err(dio)?;
-            let bytes = read_exact_bytes(&data_path, &mut data, bytes_needed, false)?;
+            let bytes = read_exact_bytes(&data_path, data, bytes_needed, false)?;
             ("raw", decode_samples(&bytes, header.voxel_type, endian))
         }
         Encoding::Gzip => {
@@ -374,7 +421,7 @@ fn read_data(
                 });
             }
             data.seek(SeekFrom::Start(start)).map_err(dio)?;
-            skip_lines(&data_path, &mut data, header.line_skip)?;
+            skip_lines(&data_path, data, header.line_skip)?;
             let mut gz = flate2::bufread::MultiGzDecoder::new(data);
             // A byte skip inside a compressed stream skips decompressed bytes.
             if header.byte_skip > 0 {
@@ -406,9 +453,10 @@ fn read_data(
                 });
             }
             data.seek(SeekFrom::Start(start)).map_err(dio)?;
-            skip_lines(&data_path, &mut data, header.line_skip)?;
+            skip_lines(&data_path, data, header.line_skip)?;
             let mut text = String::new();
-            data.take(MAX_ASCII_BYTES)
+            data.by_ref()
+                .take(MAX_ASCII_BYTES)
                 .read_to_string(&mut text)
                 .map_err(dio)?;
             let mut values = Vec::with_capacity(voxels as usize);

@@ -11,15 +11,15 @@
 # bounds-checked conversion), so a memory error would be a panic, which libFuzzer catches.
 #
 # Seeds: the committed tests/fuzz/seeds/, the regressions, and the first 4 KiB of the real
-# data sets in ../shared/data (headers and the start of their data), copied into the
-# git-ignored corpus at run time, never committed.
+# data sets in data/ (headers and the start of their data), copied into the git-ignored
+# corpus at run time.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 seconds="${1:-60}"
 targets=(${TARGETS:-nrrd nifti raw tf render})
 export RUSTC_BOOTSTRAP=1
 fuzz=tests/fuzz
-data=../shared/data
+data=data
 cargo fuzz build --fuzz-dir "$fuzz" -s none --release 2>&1 | tail -1
 status=0
 printf "%-8s %12s %10s %8s %8s  %s\n" target executions "exec/s" cov ft result
@@ -29,12 +29,12 @@ for t in "${targets[@]}"; do
   [ -d "$fuzz/seeds/$t" ] && cp -n "$fuzz/seeds/$t"/* "$corpus/" 2>/dev/null || true
   [ -d "$fuzz/regressions/$t" ] && cp -n "$fuzz/regressions/$t"/* "$corpus/" 2>/dev/null || true
   case "$t" in
-    nrrd) for f in "$data"/*.nrrd; do head -c 4096 "$f" > "$corpus/shared-$(basename "$f")"; done ;;
+    nrrd) for f in "$data"/*.nrrd; do head -c 4096 "$f" > "$corpus/data-$(basename "$f")"; done ;;
     nifti)
-      head -c 4096 "$data/itk_t1_head.nii.gz" > "$corpus/shared-head.nii.gz"
-      gzip -dc "$data/itk_t1_head.nii.gz" 2>/dev/null | head -c 4096 > "$corpus/shared-head.nii" || true ;;
+      head -c 4096 "$data/itk_t1_head.nii.gz" > "$corpus/data-head.nii.gz"
+      gzip -dc "$data/itk_t1_head.nii.gz" 2>/dev/null | head -c 4096 > "$corpus/data-head.nii" || true ;;
     raw) head -c 4096 "$data/mitgcm_deep_convection_T_100x100x50_float32_be.bin" \
-           > "$corpus/shared-mitgcm.bin" ;;
+           > "$corpus/data-mitgcm.bin" ;;
   esac
   log="$fuzz/artifacts/$t/last.log"
   set +e

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # dvrlab's CPU renderer against VTK's vtkFixedPointVolumeRayCastMapper on the same work, in one
-# run: Marschner–Lobb 256³ (float) and ../shared/data/engine.nrrd, 512×512, a perspective view
+# run: Marschner–Lobb 256³ (float) and data/engine.nrrd, 512×512, a perspective view
 # from the (1,1,1) diagonal fitted as VTK's ResetCamera fits it (30°), a step of half a voxel,
 # the ramp TF; composite, Phong-shaded composite and MIP. VTK comes from PyPI into a virtual
 # environment (target/vtk-venv) and renders offscreen with EGL on Mesa. Prints both tools'
@@ -20,7 +20,7 @@ dvrlab=target/release/dvrlab
 out=target/peer
 mkdir -p "$out"
 printf "%-22s %-10s %10s %10s %7s %10s  %s\n" volume mode "dvrlab ms" "VTK ms" ratio "PSNR" "dvrlab samples"
-for vol in marschner-lobb:256 ../shared/data/engine.nrrd; do
+for vol in marschner-lobb:256 data/engine.nrrd; do
   name="$(basename "$vol" .nrrd | tr ':' '-')"
   read -r _ dims _ spacing < <("$dvrlab" volume --volume "$vol" --out "$out/$name.raw")
   for mode in composite phong mip; do
