@@ -21,9 +21,13 @@ pub const MAX_SIDE: usize = 4096;
 /// How a table entry integrates the TF over the segment.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Integration {
-    /// The full attenuation integral: the segment is cut into one sub-segment per TF entry
-    /// that s crosses, each with the TF's colour and extinction at its midpoint, composited
-    /// front to back with exact exponential attenuation inside each. Costs O(n³) for n².
+    /// The full attenuation integral: the segment is cut into one sub-segment per table step
+    /// (1/(n−1) in s) that s crosses, each with the TF's colour and extinction read (by its
+    /// `classify`, a filtered LUT lookup for a [`Lut`]) at its midpoint, composited front to
+    /// back with exact exponential attenuation inside each. That is one sub-segment per TF
+    /// entry only where the LUT has n entries: with the renderer's defaults (a 256² table
+    /// over the 1024-entry LUT) each sub-segment spans about four LUT entries and reads the
+    /// LUT once, a midpoint rule over s at the table's resolution. Costs O(n³) for n².
     Full,
     /// Engel et al.'s fast approximation: α from the integral of the extinction and C from
     /// the integral of the emission, both read from 1-D prefix integrals in O(n²), with no
@@ -66,8 +70,9 @@ fn tabulate(tf: &impl Classify, n: usize) -> Vec<Vec4> {
 impl PreIntegrated {
     /// Integrates `tf` into an n×n table for segments of length `d` (units of Δ₀). `None`
     /// unless 2 ≤ n ≤ [`MAX_SIDE`] and d is finite and positive (checked before anything is
-    /// allocated). The TF is read at its own resolution: n points, so pass the side of the
-    /// LUT the renderer uses.
+    /// allocated). The TF is read once per sub-segment of 1/(n−1) in s (see
+    /// [`Integration::Full`]): at the TF's own resolution where n is the LUT's length, at the
+    /// table's, coarser, where the LUT is longer, as with the defaults.
     // ANCHOR: preintegrate
     pub fn new(
         tf: &impl Classify,
@@ -86,7 +91,7 @@ impl PreIntegrated {
                 for j in 0..n {
                     for i in 0..n {
                         let (s_f, s_b) = (i as f32 * step, j as f32 * step);
-                        // One sub-segment per TF entry crossed (at least one).
+                        // One sub-segment per table step crossed (at least one).
                         let m = i.abs_diff(j).max(1);
                         let h = d / m as f32;
                         let (mut c, mut t) = (Vec3::ZERO, 1.0f32);

@@ -9,7 +9,7 @@ use dvrlab::integral::{
     LinearAbsorption, LinearEmission, Medium, PiecewiseConstant, Rule, integrate, quadrature,
     transparency,
 };
-use dvrlab::reconstruction::{Filter, trilinear};
+use dvrlab::reconstruction::Filter;
 use dvrlab::volume::ScalarField;
 use glam::Vec3;
 use proptest::prelude::*;
@@ -82,7 +82,8 @@ fn transfer_function() -> impl Strategy<Value = TransferFunction> {
         })
 }
 
-/// Checks that each rule's error ratio on doubling n matches its order p.
+/// Checks that each rule's error ratio on doubling n matches its order p, and counts in
+/// `checked` (by rule, in `Rule::ALL`'s order) the rules it did not skip.
 ///
 /// At n = 2048 the next term of the error expansion, B·Δ^(p+1), shifts the measured order by
 /// about (B/A)·Δ/ln 2 where A is the leading coefficient. Where A is cancelled (the local
@@ -90,10 +91,15 @@ fn transfer_function() -> impl Strategy<Value = TransferFunction> {
 /// leading term says nothing about the order, so rules with n^p·error below 2 % of the
 /// problem's scale are skipped; elsewhere the shift stays under 0.05, and ±0.1 is a band a
 /// wrong order (off by 1) cannot pass.
-fn check_orders(m: &dyn Medium, i0: f64, scale: f64) -> Result<(), TestCaseError> {
+fn check_orders(
+    m: &dyn Medium,
+    i0: f64,
+    scale: f64,
+    checked: &std::cell::Cell<[usize; 3]>,
+) -> Result<(), TestCaseError> {
     let n = 2048usize;
     let exact = m.exact(i0);
-    for rule in Rule::ALL {
+    for (r, rule) in Rule::ALL.into_iter().enumerate() {
         let p = rule.order() as i32;
         let e1 = (integrate(m, i0, n, rule) - exact).abs();
         let e2 = (integrate(m, i0, 2 * n, rule) - exact).abs();
@@ -106,26 +112,62 @@ fn check_orders(m: &dyn Medium, i0: f64, scale: f64) -> Result<(), TestCaseError
             "{}: measured {measured}",
             rule.name()
         );
+        let mut c = checked.get();
+        c[r] += 1;
+        checked.set(c);
     }
     Ok(())
 }
 
+/// Runs [`check_orders`] over the media that `media` draws (with I₀), `scale` giving each
+/// problem's scale, and asserts that every rule was checked — not skipped as cancelled — in
+/// at least 40 % of the cases: a property whose cases are all skipped checks nothing. The
+/// midpoint rule's leading term cancels most often; it is checked in about 55 % of the
+/// linear-emission cases and 80 % of the linear-absorption ones, so 40 % of 256 cases lies
+/// five binomial standard deviations below the rarer.
+fn orders_hold<M: Medium + std::fmt::Debug>(
+    media: impl Strategy<Value = (M, f64)>,
+    scale: impl Fn(&M, f64) -> f64,
+) {
+    let config = config();
+    let cases = config.cases as usize;
+    let checked = std::cell::Cell::new([0usize; 3]);
+    let mut runner = proptest::test_runner::TestRunner::new(config);
+    if let Err(e) = runner.run(&media, |(m, i0)| {
+        check_orders(&m, i0, scale(&m, i0), &checked)
+    }) {
+        panic!("{e}");
+    }
+    println!("cases checked per rule (of {cases}): {:?}", checked.get());
+    for (rule, n) in Rule::ALL.into_iter().zip(checked.get()) {
+        assert!(
+            5 * n >= 2 * cases,
+            "{}: only {n} of {cases} cases checked",
+            rule.name()
+        );
+    }
+}
+
 // ---- Lesson 1: the integral ---------------------------------------------------------------
+
+/// On smooth media each rule's error ratio on doubling n matches its order (see
+/// `check_orders` for the band and the skipped cancellations).
+#[test]
+fn error_ratio_matches_order_linear_absorption() {
+    orders_hold((linear_absorption(), 0.0f64..1.0), |m, i0| {
+        m.exact(i0) + m.q * m.length
+    });
+}
+
+#[test]
+fn error_ratio_matches_order_linear_emission() {
+    orders_hold((linear_emission(), 0.0f64..1.0), |m, i0| {
+        m.exact(i0) + m.q0.max(m.q1) * m.length
+    });
+}
 
 proptest! {
     #![proptest_config(config())]
-
-    /// On smooth media each rule's error ratio on doubling n matches its order (see
-    /// `check_orders` for the band and the skipped cancellations).
-    #[test]
-    fn error_ratio_matches_order_linear_absorption(m in linear_absorption(), i0 in 0.0f64..1.0) {
-        check_orders(&m, i0, m.exact(i0) + m.q * m.length)?;
-    }
-
-    #[test]
-    fn error_ratio_matches_order_linear_emission(m in linear_emission(), i0 in 0.0f64..1.0) {
-        check_orders(&m, i0, m.exact(i0) + m.q0.max(m.q1) * m.length)?;
-    }
 
     /// The closed forms agree with an independent Gauss–Legendre oracle (5 points, 64 panels:
     /// error ≈ h¹⁰ ≪ 1e-10 for these smooth integrands).
@@ -151,6 +193,36 @@ proptest! {
                 let err = (integrate(&m, i0, n, rule) - exact).abs();
                 prop_assert!(err <= c / n as f64, "{} n={n}: {err} > {}", rule.name(), c / n as f64);
             }
+        }
+    }
+
+    /// On a medium of two pieces every rule is first order: the mean error over 256 break
+    /// positions halves when n doubles. One medium's ratio says little, since the error of
+    /// the segment that holds the break depends on where in it the break falls (it vanishes
+    /// at a node); over positions spread by the golden ratio that dependence averages out.
+    /// log₂ of the ratio within ±0.2 of 1 (measured within 0.06 over 256 media; a
+    /// second-order rule gives 2).
+    #[test]
+    fn piecewise_error_ratio_is_first_order(
+        k in prop::array::uniform2(0.2f64..3.0),
+        q in prop::array::uniform2(0.0f64..1.0),
+        i0 in 0.0f64..1.0,
+    ) {
+        prop_assume!((k[0] - k[1]).abs() > 0.3);
+        let golden = 0.5 * (5f64.sqrt() - 1.0);
+        let mean_error = |n: usize, rule: Rule| {
+            (1..=256)
+                .map(|j| {
+                    let b = 0.2 + 0.6 * (j as f64 * golden).fract();
+                    let m = PiecewiseConstant::new(vec![0.0, b, 1.0], k.to_vec(), q.to_vec()).unwrap();
+                    (integrate(&m, i0, n, rule) - m.exact(i0)).abs()
+                })
+                .sum::<f64>()
+                / 256.0
+        };
+        for rule in Rule::ALL {
+            let measured = (mean_error(128, rule) / mean_error(256, rule)).log2();
+            prop_assert!((measured - 1.0).abs() < 0.2, "{}: measured order {measured}", rule.name());
         }
     }
 
@@ -259,18 +331,29 @@ proptest! {
         }
     }
 
-    /// Trilinear reconstruction reproduces any trilinear function exactly (1e-5: f32 lerps).
-    /// The function is the trilinear blend of eight corner values over the whole box, which
-    /// keeps it in [0,1] so the field stores it unclamped.
+    /// Trilinear reconstruction reproduces any trilinear function exactly (1e-5: f32 lerps),
+    /// on any spacing (the filter works in node coordinates, so spacing must not enter). The
+    /// function is written out as the sum over the box's eight corners of the corner value
+    /// times its three hat weights, independent of the crate's `trilinear`, which keeps it
+    /// in [0,1] so the field stores it unclamped.
     #[test]
     fn trilinear_reproduces_trilinear_functions(
         dims in prop::array::uniform3(2usize..7),
+        spacing in prop::array::uniform3(0.25f32..4.0),
         corners in prop::array::uniform8(0.0f32..=1.0),
         at in prop::array::uniform3(0.0f32..=1.0),
     ) {
         let n = Vec3::new(dims[0] as f32 - 1.0, dims[1] as f32 - 1.0, dims[2] as f32 - 1.0);
-        let f = |p: Vec3| trilinear(&corners, p / n);
-        let field = ScalarField::from_fn(dims, Vec3::ONE, |i, j, k| f(Vec3::new(i as f32, j as f32, k as f32))).unwrap();
+        let f = |p: Vec3| {
+            let u = (p / n).to_array();
+            (0..8usize)
+                .map(|c| {
+                    let hat = |axis: usize| if c >> axis & 1 == 1 { u[axis] } else { 1.0 - u[axis] };
+                    corners[c] * hat(0) * hat(1) * hat(2)
+                })
+                .sum::<f32>()
+        };
+        let field = ScalarField::from_fn(dims, Vec3::from_array(spacing), |i, j, k| f(Vec3::new(i as f32, j as f32, k as f32))).unwrap();
         let p = Vec3::from_array(at) * n;
         prop_assert!((Filter::Trilinear.sample(&field, p) - f(p)).abs() < 1e-5);
     }
