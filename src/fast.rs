@@ -906,8 +906,8 @@ impl Located4 {
 struct Lighting {
     phong: Prepared,
     light: Light,
-    /// The grid's Δ₀, which scales the zero-gradient threshold.
-    delta0: f32,
+    /// The field's zero-gradient guard ([`crate::gradient::zero_gradient`]).
+    zero_gradient: f32,
     /// Whether a zero gradient's sample keeps its unlit colour (else the ray is flagged).
     guard: bool,
 }
@@ -953,11 +953,11 @@ fn lit_colour(
     let lit = match lighting.light {
         // Under a headlight N·V alone shades: (∇s·V)/‖∇s‖, N itself never formed, and the
         // colour shaded premultiplied.
-        Light::Headlight => normal_length(g, lighting.delta0).map(|len| {
+        Light::Headlight => normal_length(g, lighting.zero_gradient).map(|len| {
             let cos = g.dot(ray.to_eye) / len;
             lighting.phong.shade_headlight_premultiplied(c, v.w, cos)
         }),
-        Light::Directional(_) => normal(g, lighting.delta0).map(|n| {
+        Light::Directional(_) => normal(g, lighting.zero_gradient).map(|n| {
             lighting
                 .phong
                 .shade_unit(c / v.w, n, ray.to_light, ray.to_eye)
@@ -995,9 +995,8 @@ fn headlight_colours4(
     // `normal_length`: ‖g‖ finite and above the zero-gradient threshold; then N·V as
     // (g·V)/‖g‖.
     let len = (gx * gx + gy * gy + gz * gz).sqrt();
-    let has_normal = (len.cmplt(Vec4::INFINITY)
-        & (len * lighting.delta0).cmpgt(Vec4::splat(ZERO_GRADIENT)))
-    .bitmask();
+    let has_normal =
+        (len.cmplt(Vec4::INFINITY) & len.cmpgt(Vec4::splat(lighting.zero_gradient))).bitmask();
     let e = to_eye;
     let cos = (gx * e.x + gy * e.y + gz * e.z) / len;
     let vm = lanes(v);
@@ -1444,7 +1443,7 @@ pub fn render_counted(
     let lighting = settings.shading.as_ref().map(|sh| Lighting {
         phong: sh.phong.prepare(),
         light: sh.light,
-        delta0,
+        zero_gradient: crate::gradient::zero_gradient(field),
         guard: settings.gradient_guard,
     });
     // Where the four lanes of a group are lit at once: a headlight and a whole shininess.
@@ -2208,7 +2207,7 @@ mod tests {
         let lighting = Lighting {
             phong: Phong::default().prepare(),
             light: Light::Headlight,
-            delta0: 0.5,
+            zero_gradient: ZERO_GRADIENT / 0.5,
             guard: true,
         };
         let mut rng = 0x2545_f491_u32;

@@ -3,22 +3,53 @@
 //! "Normals").
 //!
 //! The lecture asks what happens when the gradient's magnitude is zero: N = ∇f/‖∇f‖ is 0/0.
-//! Here [`normal`] returns `None` below [`ZERO_GRADIENT`], and shading then leaves the
-//! sample's colour as classified.
+//! Here [`normal`] returns `None` at or below the field's guard ([`zero_gradient`]), and
+//! shading then leaves the sample's colour as classified.
 
 use crate::reconstruction::Filter;
 use crate::volume::ScalarField;
 use glam::Vec3;
 
-/// Below this gradient magnitude, in s per reference length Δ₀ (so independent of the
-/// spacing's units), a sample has no normal. An 8-bit plateau has exactly zero gradient; the
-/// smallest non-zero 8-bit step, 1/255 over one voxel (a central difference of 2·10⁻³), is
-/// far above it. It is set well above the gradient's own rounding noise: s ∈ [0, 1] is
-/// reconstructed to a few f32 ulps (~10⁻⁷), so a gradient near 10⁻⁶ per Δ₀ points wherever
-/// rounding sends it — one ulp of sample position turned such a normal by 2° and moved a
-/// shaded pixel by 5/255 (found by the render fuzzer). At 10⁻⁴ that noise turns a normal by
-/// under 0.1°.
+// ANCHOR: zero_gradient
+/// The zero-gradient guard of a float or synthetic field, in s per reference length Δ₀ (so
+/// independent of the spacing's units): at or below it a sample has no normal. It sits well
+/// above the gradient's own rounding noise: s ∈ [0, 1] is reconstructed to a few f32 ulps
+/// (~10⁻⁷), so a gradient near 10⁻⁶ per Δ₀ points wherever rounding sends it — one ulp of
+/// sample position turned such a normal by 2° and moved a shaded pixel by 5/255 (found by
+/// the render fuzzer). At this guard that noise turns a normal by under 0.1°.
 pub const ZERO_GRADIENT: f32 = 1e-4;
+
+/// The lowest guard, in s per Δ₀, whatever the data: twenty times the rounding noise of a
+/// reconstructed gradient (~2·10⁻⁷ per Δ₀), so noise never has a normal.
+pub const ZERO_GRADIENT_FLOOR: f32 = 4e-6;
+
+/// The zero-gradient guard of `field`, in s per world unit: [`normal`] gives no normal to a
+/// gradient at or below it.
+///
+/// Integer data store values one step q = [`ScalarField::step`] apart, and one step across a
+/// central difference along the widest spacing h_max is the faintest real gradient, q/(2h_max).
+/// The guard is half of that, so such a step always has a normal, but never more than
+/// [`ZERO_GRADIENT`] per Δ₀ (which 8-bit data on a unit grid meet: their step's half is ten
+/// times larger) nor less than [`ZERO_GRADIENT_FLOOR`] per Δ₀ (which only steps finer than
+/// f32 resolves reach). Float and synthetic fields, whose step is f32's own, take
+/// [`ZERO_GRADIENT`] per Δ₀.
+pub fn zero_gradient(field: &ScalarField) -> f32 {
+    let grid = field.grid();
+    let delta0 = grid.delta0();
+    let per_delta0 = match field.step() {
+        Some(q) => {
+            let widest = (0..3)
+                .filter(|&a| grid.dims()[a] > 1)
+                .map(|a| grid.spacing()[a])
+                .reduce(f32::max)
+                .unwrap_or(delta0);
+            (0.5 * q / (2.0 * widest) * delta0).clamp(ZERO_GRADIENT_FLOOR, ZERO_GRADIENT)
+        }
+        None => ZERO_GRADIENT,
+    };
+    per_delta0 / delta0
+}
+// ANCHOR_END: zero_gradient
 
 /// How the gradient is estimated.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -167,8 +198,9 @@ pub fn gradient(field: &ScalarField, p: Vec3, settings: &GradientSettings) -> Ve
 // ANCHOR: central_normal
 /// The lesson's estimator in its plain form (lab 4's solution): central differences of
 /// `sample` (a reconstructed field in voxel coordinates, unit spacing) at `p` with step `h`,
-/// normalised, with the zero-gradient guard — `None` where ‖∇s‖·Δ₀ ≤ [`ZERO_GRADIENT`] or
-/// the gradient is not finite. [`gradient`] generalises it (spacing, faces, estimators).
+/// normalised, with the zero-gradient guard of a float field — `None` where
+/// ‖∇s‖·Δ₀ ≤ [`ZERO_GRADIENT`] or the gradient is not finite. [`gradient`] generalises it
+/// (spacing, faces, estimators) and [`zero_gradient`] the guard (integer data).
 pub fn central_normal(
     sample: &dyn Fn(Vec3) -> f32,
     p: Vec3,
@@ -189,19 +221,19 @@ pub fn central_normal(
 // ANCHOR_END: central_normal
 
 // ANCHOR: normal
-/// The unit normal N = ∇s/‖∇s‖, or `None` where ‖∇s‖·Δ₀ is below [`ZERO_GRADIENT`] (or not
-/// finite): a zero gradient has no direction.
+/// The unit normal N = ∇s/‖∇s‖, or `None` where ‖∇s‖ is at or below `guard` (the field's
+/// [`zero_gradient`], s per world unit) or not finite: a zero gradient has no direction.
 #[inline]
-pub fn normal(g: Vec3, delta0: f32) -> Option<Vec3> {
-    normal_length(g, delta0).map(|len| g / len)
+pub fn normal(g: Vec3, guard: f32) -> Option<Vec3> {
+    normal_length(g, guard).map(|len| g / len)
 }
 
 /// ‖∇s‖ where [`normal`] gives a normal (the guard's test), `None` where it does not: what
 /// N·V = (∇s·V)/‖∇s‖ needs without forming N.
 #[inline]
-pub fn normal_length(g: Vec3, delta0: f32) -> Option<f32> {
+pub fn normal_length(g: Vec3, guard: f32) -> Option<f32> {
     let len = g.length();
-    (len.is_finite() && len * delta0 > ZERO_GRADIENT).then_some(len)
+    (len.is_finite() && len > guard).then_some(len)
 }
 // ANCHOR_END: normal
 
@@ -219,10 +251,91 @@ mod tests {
             };
             let g = gradient(&f, Vec3::new(0.0, 1.5, 3.0), &s);
             assert_eq!(g, Vec3::ZERO);
-            assert_eq!(normal(g, 1.0), None);
+            assert_eq!(normal(g, zero_gradient(&f)), None);
         }
-        assert_eq!(normal(Vec3::new(f32::NAN, 0.0, 0.0), 1.0), None);
-        assert_eq!(normal(Vec3::new(0.0, 2.0, 0.0), 1.0), Some(Vec3::Y));
+        assert_eq!(normal(Vec3::new(f32::NAN, 0.0, 0.0), ZERO_GRADIENT), None);
+        assert_eq!(
+            normal(Vec3::new(0.0, 2.0, 0.0), ZERO_GRADIENT),
+            Some(Vec3::Y)
+        );
+    }
+
+    /// On integer data one stored step across a central difference has a normal, along the
+    /// widest spacing too, and rounding noise has none. The volume is VTK's CT head's kind:
+    /// uint16 over 0–3926, spacing 3.2 × 3.2 × 1.5, where one step across x is 6·10⁻⁵ per Δ₀
+    /// (below a fixed guard of 10⁻⁴ per Δ₀, which took such gradients for zero).
+    #[test]
+    fn integer_data_keep_a_one_step_gradient() {
+        use crate::volume::{Volume, VoxelType};
+        let (dims, spacing) = ([6, 6, 6], Vec3::new(3.2, 3.2, 1.5));
+        let values = (0..216)
+            .map(|n| 1000.0 + (n % 6 >= 3) as u8 as f32)
+            .collect();
+        let volume = Volume::new(dims, spacing, values, VoxelType::U16).unwrap();
+        let field = volume.normalized(Some((0.0, 3926.0))).unwrap();
+        let guard = zero_gradient(&field);
+        // The step between x = 2 and 3: the central difference at x = 2 spans it.
+        let g = gradient(
+            &field,
+            Vec3::new(2.0, 2.0, 2.0),
+            &GradientSettings::default(),
+        );
+        let one_step = 1.0 / 3926.0 / (2.0 * 3.2);
+        assert!(
+            (g.x - one_step).abs() < 1e-3 * one_step && g.y == 0.0,
+            "{g}"
+        );
+        assert_eq!(normal(g, guard), Some(Vec3::X));
+        assert!(
+            g.length() * field.grid().delta0() < ZERO_GRADIENT,
+            "the old guard's case"
+        );
+        // Inside the plateau, and f32 noise: 8 ulps of s near 1 across the narrowest spacing.
+        let g = gradient(
+            &field,
+            Vec3::new(0.5, 2.0, 2.0),
+            &GradientSettings::default(),
+        );
+        assert_eq!(normal(g, guard), None, "{g}");
+        let noise = 8.0 * f32::EPSILON / (2.0 * 1.5);
+        assert_eq!(normal(Vec3::new(0.0, 0.0, noise), guard), None);
+        assert!(guard > 10.0 * noise && guard < 0.6 * one_step, "{guard}");
+        // 8-bit data on a unit grid keep the float guard; quantizing sets a step.
+        let byte = Volume::new(dims, Vec3::ONE, vec![7.0; 216], VoxelType::U8).unwrap();
+        let byte = byte.normalized(Some((0.0, 255.0))).unwrap();
+        assert_eq!(zero_gradient(&byte), ZERO_GRADIENT);
+        assert_eq!(field.quantized(4).unwrap().step(), Some(1.0 / 15.0));
+    }
+
+    /// On float data the guard is [`ZERO_GRADIENT`] per Δ₀, on both sides: a ramp whose
+    /// gradient is twice it has a normal, one at half has none, and neither has a field whose
+    /// nodes differ by two f32 ulps (rounding noise).
+    #[test]
+    fn float_data_guard_on_both_sides() {
+        let spacing = Vec3::new(2.0, 0.5, 1.0); // Δ₀ = 0.5
+        let ramp = |per_delta0: f32| {
+            ScalarField::from_fn([5, 5, 5], spacing, move |i, _, _| {
+                0.5 + per_delta0 / 0.5 * 2.0 * i as f32
+            })
+            .unwrap()
+        };
+        let at = Vec3::new(2.0, 2.0, 2.0);
+        for (per_delta0, has) in [(2.0 * ZERO_GRADIENT, true), (0.5 * ZERO_GRADIENT, false)] {
+            let f = ramp(per_delta0);
+            let g = gradient(&f, at, &GradientSettings::default());
+            assert_eq!(
+                normal(g, zero_gradient(&f)).is_some(),
+                has,
+                "{per_delta0}: {g}"
+            );
+        }
+        let ulp = ScalarField::from_fn([5, 5, 5], spacing, |i, _, _| {
+            if i < 2 { 0.75 } else { 0.75 + f32::EPSILON }
+        })
+        .unwrap();
+        let g = gradient(&ulp, at, &GradientSettings::default());
+        assert!(g.x > 0.0);
+        assert_eq!(normal(g, zero_gradient(&ulp)), None, "{g}");
     }
 
     #[test]

@@ -374,6 +374,8 @@ struct Sampler<'a, C: Classify> {
     settings: &'a RenderSettings,
     to_eye: Vec3,
     delta0: f32,
+    /// The field's zero-gradient guard ([`crate::gradient::zero_gradient`]).
+    zero_gradient: f32,
     /// Set when the zero-gradient guard kept a sample's unshaded colour.
     guarded: std::cell::Cell<bool>,
 }
@@ -440,7 +442,7 @@ impl<C: Classify> Sampler<'_, C> {
             g.voxel_from_world(p_world),
             &self.settings.gradient,
         );
-        match normal(grad, self.delta0) {
+        match normal(grad, self.zero_gradient) {
             Some(n) => Ok(shading.phong.shade(
                 rgb,
                 n,
@@ -617,6 +619,7 @@ pub fn cast_ray(
         settings,
         to_eye: -ray.dir,
         delta0,
+        zero_gradient: crate::gradient::zero_gradient(field),
         guarded: Default::default(),
     };
     // The cap: a ray entering through the clipping plane meets the cut face first, painted
@@ -877,6 +880,7 @@ pub fn probe_ray(
         settings: &settings,
         to_eye: -ray.dir,
         delta0,
+        zero_gradient: crate::gradient::zero_gradient(field),
         guarded: Default::default(),
     };
     let table = tf

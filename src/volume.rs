@@ -38,6 +38,11 @@ impl VoxelType {
         VoxelType::F64,
     ];
 
+    /// Whether the type holds whole numbers: its stored values are one unit apart.
+    pub fn is_integer(self) -> bool {
+        !matches!(self, VoxelType::F32 | VoxelType::F64)
+    }
+
     /// Bytes one element occupies in a file.
     pub fn size(self) -> usize {
         match self {
@@ -319,6 +324,7 @@ impl Volume {
             s,
             range: (lo, hi),
             non_finite: stats.non_finite,
+            step: (self.voxel_type.is_integer() && width > 0.0).then(|| (1.0 / width) as f32),
         })
     }
 }
@@ -331,11 +337,13 @@ pub struct ScalarField {
     s: Vec<f32>,
     range: (f64, f64),
     non_finite: usize,
+    step: Option<f32>,
 }
 
 impl ScalarField {
     /// A field from s values already in [0, 1] (values outside clamp; NaN stays empty). `None`
-    /// if the grid is invalid or the count is wrong. The range is recorded as (0, 1).
+    /// if the grid is invalid or the count is wrong. The range is recorded as (0, 1); the
+    /// values have no stored step (as float data).
     pub fn from_s(dims: [usize; 3], spacing: Vec3, s: Vec<f32>) -> Option<ScalarField> {
         let grid = Grid::new(dims, spacing)?;
         if s.len() != grid.len() {
@@ -354,6 +362,7 @@ impl ScalarField {
             s: s.collect(),
             range: (0.0, 1.0),
             non_finite,
+            step: None,
         })
     }
 
@@ -394,7 +403,8 @@ impl ScalarField {
 
     /// The field as a texture of `bits` bits stores it (lesson 8): every s rounded to the
     /// nearest of 2^bits equally spaced levels, round(s·(2^bits − 1))/(2^bits − 1); NaN stays
-    /// empty. `None` unless 1 ≤ bits ≤ 24 (f32 holds 24 bits exactly).
+    /// empty. Its [`step`](ScalarField::step) is the coarser of the levels' and the field's.
+    /// `None` unless 1 ≤ bits ≤ 24 (f32 holds 24 bits exactly).
     pub fn quantized(&self, bits: u32) -> Option<ScalarField> {
         if !(1..=24).contains(&bits) {
             return None;
@@ -405,7 +415,19 @@ impl ScalarField {
             .iter()
             .map(|&v| (v * levels).round() / levels)
             .collect();
-        Some(ScalarField { s, ..self.clone() })
+        let step = (1.0 / levels).max(self.step.unwrap_or(0.0));
+        Some(ScalarField {
+            s,
+            step: Some(step),
+            ..self.clone()
+        })
+    }
+
+    /// The step between stored values in s: 1/(hi − lo) for integer data normalised over
+    /// (lo, hi) (one data unit), 1/(2^bits − 1) once quantized; `None` for float and
+    /// synthetic fields, whose values are as fine as f32 itself.
+    pub fn step(&self) -> Option<f32> {
+        self.step
     }
 
     /// The data-unit range that maps to s ∈ [0, 1].

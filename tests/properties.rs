@@ -377,7 +377,7 @@ fn marschner_lobb_errors_are_ordered() {
 
 use dvrlab::camera::{AxisView, Camera, Projection, View};
 use dvrlab::classification::preset;
-use dvrlab::gradient::{Estimator, GradientSettings, gradient, normal};
+use dvrlab::gradient::{Estimator, GradientSettings, gradient, normal, zero_gradient};
 use dvrlab::illumination::{Light, Phong};
 use dvrlab::render::{GUARD_WARNING, Image, RenderSettings, ScalarColour, Shading, render};
 use dvrlab::traversal::{Mode, Order};
@@ -467,7 +467,7 @@ proptest! {
             prop_assert!(img.pixels.iter().all(|p| *p != GUARD_WARNING));
         }
         for p in [Vec3::ZERO, g.box_max(), 0.5 * g.box_max()] {
-            let n = normal(gradient(&field, g.voxel_from_world(p), &GradientSettings::default()), g.delta0());
+            let n = normal(gradient(&field, g.voxel_from_world(p), &GradientSettings::default()), zero_gradient(&field));
             prop_assert!(n.is_none_or(|n| n.is_finite() && (n.length() - 1.0).abs() < 1e-5));
         }
     }
