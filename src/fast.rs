@@ -33,7 +33,7 @@
 use crate::camera::Camera;
 use crate::classification::{Classify, Lut};
 use crate::compositing::{Accumulator, opacity_correction};
-use crate::gradient::{ZERO_GRADIENT, gradient, normal, normal_length};
+use crate::gradient::{gradient, normal, normal_length};
 use crate::illumination::{Light, Prepared};
 use crate::integral::Rule;
 use crate::reconstruction::Filter;
@@ -2207,7 +2207,7 @@ mod tests {
         let lighting = Lighting {
             phong: Phong::default().prepare(),
             light: Light::Headlight,
-            zero_gradient: ZERO_GRADIENT / 0.5,
+            zero_gradient: crate::gradient::ZERO_GRADIENT / 0.5,
             guard: true,
         };
         let mut rng = 0x2545_f491_u32;

@@ -293,6 +293,10 @@ pub const LESSONS: &[Lesson] = &[
                 caption: "Marschner–Lobb 41³ under each traversal mode",
             },
             Figure {
+                file: "optical-models.png",
+                caption: "Max's optical models on the CT head seen from the front, through one faint white ramp (α from 0 to 0.05 per Δ₀): absorption only (a radiograph, I₀ white), emission–absorption, and the additive line integral of s",
+            },
+            Figure {
                 file: "jitter.png",
                 caption: "a narrow opacity peak at a coarse step (2 Δ₀): wood-grain banding, the noise jitter trades it for, and a fine-step reference",
             },
@@ -456,6 +460,14 @@ fn field_render(
     render(field, &tf.lut(1024), &cam, settings, &|_| {})
         .0
         .to_rgb8()
+}
+
+/// VTK's CT head from its compiled-in copy (a unit test holds its bytes to data/'s file).
+fn head_field() -> ScalarField {
+    let spec = crate::io::VolumeSpec::Data(crate::data::HEAD.into());
+    let (volume, _) = crate::io::load(&spec, &crate::io::LoadOptions::default())
+        .expect("the compiled-in head loads");
+    volume.normalized(None).expect("the head has a value range")
 }
 
 /// Renders Marschner–Lobb 41³ at `size`² from the default view.
@@ -757,6 +769,44 @@ pub fn figures(lesson: &Lesson) -> Vec<Result<image::RgbImage, Unavailable>> {
                     (mode.name().to_string(), ml_render_with(&tf, &settings, 160))
                 })
                 .collect::<Vec<_>>();
+            // Max's models side by side on the head, the same TF and step for all three.
+            let head = head_field();
+            let front = Camera::fit(
+                View::Axis(crate::camera::AxisView::NegY),
+                Projection::Orthographic,
+                head.grid().box_max(),
+                head.grid().spacing(),
+                200,
+                200,
+            );
+            // A faint ramp (α from 0 to 0.05 per Δ₀, white) lets light through the whole head.
+            let faint = TransferFunction::new(vec![
+                classification::ControlPoint {
+                    s: 0.0,
+                    rgba: [1.0, 1.0, 1.0, 0.0],
+                },
+                classification::ControlPoint {
+                    s: 1.0,
+                    rgba: [1.0, 1.0, 1.0, 0.05],
+                },
+            ])
+            .expect("valid points")
+            .lut(1024);
+            let model = |mode: Mode| {
+                let settings = RenderSettings {
+                    mode,
+                    background: mode.default_background(),
+                    ..RenderSettings::default()
+                };
+                render(&head, &faint, &front, &settings, &|_| {})
+                    .0
+                    .to_rgb8()
+            };
+            let models = vec![
+                ("absorption only".to_string(), model(Mode::Absorption)),
+                ("emission-absorption".to_string(), model(Mode::Composite)),
+                ("additive".to_string(), model(Mode::Additive)),
+            ];
             // A narrow opacity peak at a coarse step: each ray meets the thin layer at a few
             // samples whose positions line up across pixels into contours (wood grain).
             let peak = preset("peak").expect("exists");
@@ -852,6 +902,7 @@ pub fn figures(lesson: &Lesson) -> Vec<Result<image::RgbImage, Unavailable>> {
             ];
             vec![
                 plot::panels(&panels),
+                plot::panels(&models),
                 plot::panels(&jitter),
                 plot::panels(&clipping),
             ]

@@ -244,9 +244,9 @@ struct RenderArgs {
     /// (seeded), turning wood-grain banding into noise.
     #[arg(long)]
     jitter: Option<u64>,
-    /// Background radiance I₀ as R,G,B in [0, 1].
-    #[arg(long, default_value = "0,0,0", value_parser = parse_colour)]
-    background: Vec3,
+    /// Background radiance I₀ as R,G,B in [0, 1] [default: 0,0,0; 1,1,1 in absorption mode].
+    #[arg(long, value_parser = parse_colour)]
+    background: Option<Vec3>,
     /// Shading: none (the classified colour) or phong.
     #[arg(long, default_value = "none", value_parser = ["none", "phong"])]
     shading: String,
@@ -671,8 +671,11 @@ fn run_render(args: &RenderArgs) -> Result<()> {
         );
     }
     if let (Some(sl), Some(n)) = (slicing, slices) {
-        if settings.mode != Mode::Composite {
-            bail!("--sampling {} needs --mode composite", args.sampling);
+        if !matches!(settings.mode, Mode::Composite | Mode::Absorption) {
+            bail!(
+                "--sampling {} needs --mode composite or absorption",
+                args.sampling
+            );
         }
         if args.jitter.is_some() || args.rule != "left" || args.early_termination.is_some() {
             bail!(
@@ -789,6 +792,11 @@ fn traversal_settings(args: &RenderArgs, filter: Filter, rule: Rule) -> Result<R
         Some("back-to-front") => Order::BackToFront,
         _ => Order::FrontToBack,
     };
+    if mode == Mode::Absorption && args.order.is_some() {
+        bail!(
+            "--order does not apply to --mode absorption (its transmittances multiply in any order)"
+        );
+    }
     if args.order.is_some() && threshold {
         bail!("--order applies to the sampled modes; the threshold modes walk front to back");
     }
@@ -805,7 +813,9 @@ fn traversal_settings(args: &RenderArgs, filter: Filter, rule: Rule) -> Result<R
             );
         }
         if matches!(mode, Mode::Threshold { .. }) || mode.is_scalar() {
-            bail!("--early-termination applies to composite and threshold-accumulate modes");
+            bail!(
+                "--early-termination applies to the composite, absorption and threshold-accumulate modes"
+            );
         }
     }
     if args.jitter.is_some() && threshold {
@@ -854,11 +864,11 @@ fn traversal_settings(args: &RenderArgs, filter: Filter, rule: Rule) -> Result<R
     {
         bail!("--gradient-opacity must be a finite number > 0, got {g}");
     }
-    if mode.is_scalar()
+    if (mode.is_scalar() || mode == Mode::Absorption)
         && (shading.is_some() || args.gradient != "central" || args.gradient_opacity.is_some())
     {
         bail!(
-            "--mode {}: --shading, --gradient and --gradient-opacity apply to composite and threshold modes",
+            "--mode {}: --shading, --gradient and --gradient-opacity apply to the composite and threshold modes",
             mode.name()
         );
     }
@@ -883,7 +893,7 @@ fn traversal_settings(args: &RenderArgs, filter: Filter, rule: Rule) -> Result<R
         step: args.step,
         filter,
         rule,
-        background: args.background,
+        background: args.background.unwrap_or(mode.default_background()),
         mode,
         order,
         early_termination: a_max,
@@ -904,8 +914,10 @@ fn traversal_settings(args: &RenderArgs, filter: Filter, rule: Rule) -> Result<R
             {
                 bail!("--classification pre needs --filter nearest or trilinear");
             }
-            Some(Classification::PreIntegrated) if mode != Mode::Composite => {
-                bail!("--classification preintegrated needs --mode composite");
+            Some(Classification::PreIntegrated)
+                if !matches!(mode, Mode::Composite | Mode::Absorption) =>
+            {
+                bail!("--classification preintegrated needs --mode composite or absorption");
             }
             Some(c) => c,
             None => unreachable!("clap checked the name"),

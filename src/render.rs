@@ -654,8 +654,23 @@ pub fn cast_ray(
     let table = tf
         .preintegrated()
         .filter(|_| settings.classification == Classification::PreIntegrated);
+    // Absorption multiplies transmittances, which commute: it always runs front to back, with
+    // composite's accumulator, and keeps only the accumulated opacity.
+    let absorption = settings.mode == Mode::Absorption;
+    let order = if absorption {
+        Order::FrontToBack
+    } else {
+        settings.order
+    };
+    let finish = |acc: &Accumulator| {
+        if absorption {
+            background * (1.0 - acc.a)
+        } else {
+            acc.finish(background)
+        }
+    };
     let colour = match settings.mode {
-        Mode::Composite if settings.planes.is_some() => {
+        Mode::Composite | Mode::Absorption if settings.planes.is_some() => {
             let planes = settings.planes.expect("checked");
             let denom = ray.dir.dot(planes.normal);
             // The ray's crossings with the planes inside the box, front to back.
@@ -669,7 +684,7 @@ pub fn cast_ray(
                     }
                 }
             }
-            if settings.order == Order::BackToFront {
+            if order == Order::BackToFront {
                 hits.reverse();
             }
             taken = hits.len() as u32;
@@ -678,7 +693,7 @@ pub fn cast_ray(
             for (p, seg_len) in hits {
                 // Pre-integrated: the slab from this plane to the next along the ray.
                 match sampler.composite_segment(table, p, ray.dir, 0.0, seg_len) {
-                    Ok(Some((c, alpha))) => match settings.order {
+                    Ok(Some((c, alpha))) => match order {
                         Order::FrontToBack => sampler.blend(&mut acc, c, alpha),
                         Order::BackToFront => c_dst = sampler.blend_over(c_dst, c, alpha),
                     },
@@ -686,12 +701,12 @@ pub fn cast_ray(
                     Err(()) => guard_hit = true,
                 }
             }
-            match settings.order {
-                Order::FrontToBack => acc.finish(background),
+            match order {
+                Order::FrontToBack => finish(&acc),
                 Order::BackToFront => c_dst,
             }
         }
-        Mode::Composite => match settings.order {
+        Mode::Composite | Mode::Absorption => match order {
             Order::FrontToBack => {
                 let mut acc = Accumulator::default();
                 for i in 0..n {
@@ -706,7 +721,7 @@ pub fn cast_ray(
                         break;
                     }
                 }
-                acc.finish(background)
+                finish(&acc)
             }
             Order::BackToFront => {
                 let mut c_dst = background;

@@ -1,5 +1,6 @@
-//! Ray traversal: how samples along a ray become a pixel — accumulation (composite), maximum
-//! and minimum intensity projection, average, additive, and thresholds — plus the segment
+//! Ray traversal: how samples along a ray become a pixel — accumulation (composite),
+//! absorption only, maximum and minimum intensity projection, average, additive, and
+//! thresholds — plus the segment
 //! layout with jitter (lesson 6; book chapter "Traversal and compositing"; viewer panel
 //! "Compositing").
 
@@ -8,6 +9,11 @@
 pub enum Mode {
     /// The emission–absorption integral: classify, correct opacity, composite.
     Composite,
+    /// Max's absorption-only model, a radiograph: I = I₀·e^(−∫k) in grey, the extinction
+    /// k = −ln(1 − α)/Δ₀ from the TF's α and I₀ the background (white by default in this
+    /// mode). The same segments and opacities as [`Mode::Composite`], so the image is
+    /// I₀·(1 − A) for composite's accumulated opacity A; the colours take no part.
+    Absorption,
     /// Maximum intensity projection: the largest s along the ray, over the rule's samples
     /// and every segment boundary (the exit included).
     Mip,
@@ -34,8 +40,9 @@ pub enum Mode {
 
 impl Mode {
     /// The `--mode` names.
-    pub const NAMES: [&'static str; 7] = [
+    pub const NAMES: [&'static str; 8] = [
         "composite",
+        "absorption",
         "mip",
         "minip",
         "average",
@@ -48,6 +55,7 @@ impl Mode {
     pub fn from_name(name: &str, iso: Option<f32>) -> Option<Mode> {
         Some(match (name, iso) {
             ("composite", _) => Mode::Composite,
+            ("absorption", _) => Mode::Absorption,
             ("mip", _) => Mode::Mip,
             ("minip", _) => Mode::Minip,
             ("average", _) => Mode::Average,
@@ -62,12 +70,22 @@ impl Mode {
     pub fn name(self) -> &'static str {
         match self {
             Mode::Composite => "composite",
+            Mode::Absorption => "absorption",
             Mode::Mip => "mip",
             Mode::Minip => "minip",
             Mode::Average => "average",
             Mode::Additive => "additive",
             Mode::Threshold { .. } => "threshold",
             Mode::ThresholdAccumulate { .. } => "threshold-accumulate",
+        }
+    }
+
+    /// The background radiance I₀ when none is given: white for [`Mode::Absorption`] (a
+    /// radiograph shows the light that gets through), black otherwise.
+    pub fn default_background(self) -> glam::Vec3 {
+        match self {
+            Mode::Absorption => glam::Vec3::ONE,
+            _ => glam::Vec3::ZERO,
         }
     }
 

@@ -217,7 +217,7 @@ impl ViewState {
         if let Some(seed) = s.jitter.filter(|_| !s.mode.is_threshold() && !planes) {
             push("--jitter", format!("{seed}"));
         }
-        if s.background != glam::Vec3::ZERO {
+        if s.background != s.mode.default_background() {
             let b = s.background;
             push("--background", format!("{},{},{}", b.x, b.y, b.z));
         }

@@ -1542,7 +1542,12 @@ impl Viewer {
                     Mode::Threshold { iso } | Mode::ThresholdAccumulate { iso } => iso,
                     _ => 0.5,
                 };
-                s.mode = Mode::from_name(name, Some(iso)).expect("listed names parse");
+                let mode = Mode::from_name(name, Some(iso)).expect("listed names parse");
+                // A background left at the old mode's default follows the new mode's.
+                if s.background == s.mode.default_background() {
+                    s.background = mode.default_background();
+                }
+                s.mode = mode;
                 if let Mode::Threshold { iso } | Mode::ThresholdAccumulate { iso } = &mut s.mode
                 {
                     ui.add(egui::Slider::new(iso, 0.0..=1.0).text("isovalue S"));

@@ -750,6 +750,46 @@ fn every_mode_renders_from_the_command_line() {
     }
 }
 
+/// Absorption only is a radiograph on white by default: a corner ray that misses the volume
+/// shows I₀ = 1, and the volume darkens what it crosses; `--background` sets I₀, and the
+/// flags that only colour or order samples are refused.
+#[test]
+fn absorption_mode_from_the_command_line() {
+    let d = temp();
+    let out = d.path().join("out.png");
+    let render = |extra: &[&str]| {
+        let mut args = vec!["render", "--mode", "absorption", "--size", "24x24", "--out"];
+        args.push(out.to_str().unwrap());
+        args.extend_from_slice(extra);
+        let run = dvrlab(&args);
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        image::open(&out).unwrap().to_rgb8()
+    };
+    let white = render(&[]);
+    assert_eq!(white.get_pixel(0, 0).0, [255; 3]);
+    let centre = white.get_pixel(12, 12).0;
+    assert!(
+        centre[0] < 250 && centre[0] == centre[1] && centre[1] == centre[2],
+        "{centre:?}"
+    );
+    let tinted = render(&["--background", "0,0.5,1"]);
+    assert_eq!(tinted.get_pixel(0, 0).0, [0, 128, 255]);
+    fails_with(
+        &["render", "--mode", "absorption", "--order", "back-to-front"],
+        1,
+        "--order",
+    );
+    fails_with(
+        &["render", "--mode", "absorption", "--shading", "phong"],
+        1,
+        "--shading",
+    );
+}
+
 /// With no adapter (Vulkan pointed at no driver) a GPU backend says so in one line and fails;
 /// it never falls back to the CPU silently.
 #[cfg(feature = "gpu")]

@@ -636,6 +636,42 @@ proptest! {
         }
     }
 
+    /// Absorption only is I₀·(1 − A), A being composite's accumulated opacity for the same TF
+    /// and step: composite's C + (1 − A)·I₀ with I₀ = 1 and with I₀ = 0 differ by 1 − A.
+    /// Early termination on in both (it stops both at the same sample). 1e-6: f32 sums.
+    #[test]
+    fn absorption_is_what_composite_lets_through(field in small_field(), step in 0.2f32..2.0, i0 in prop::array::uniform3(0.0f32..=1.0), a_max in 0.5f32..=1.0) {
+        let i0 = Vec3::from_array(i0);
+        let settings = |m, background| RenderSettings { step, background, early_termination: a_max, ..mode(m) };
+        let white = orbit_render(&field, &settings(Mode::Composite, Vec3::ONE));
+        let black = orbit_render(&field, &settings(Mode::Composite, Vec3::ZERO));
+        let absorbed = orbit_render(&field, &settings(Mode::Absorption, i0));
+        for i in 0..absorbed.pixels.len() {
+            let through = white.pixels[i].x - black.pixels[i].x;
+            prop_assert!((absorbed.pixels[i] - i0 * through).abs().max_element() < 1e-6, "{} vs {}", absorbed.pixels[i], i0 * through);
+        }
+    }
+
+    /// A homogeneous slab L long, seen along z, lets through e^(−kL) of I₀, with the
+    /// extinction k = −ln(1 − α)/Δ₀ of the TF's α, for any step (opacity correction makes the
+    /// product exact); 1e-4 for up to ~900 f32 powers and products.
+    #[test]
+    fn absorption_of_a_slab_is_exponential(alpha in 0.01f32..0.6, nz in 2usize..30, sz in 0.2f32..3.0, step in 0.1f32..2.0) {
+        let field = ScalarField::from_fn([3, 3, nz], Vec3::new(1.0, 1.0, sz), |_, _, _| 0.5).unwrap();
+        let g = field.grid();
+        let tf = TransferFunction::new(vec![
+            ControlPoint { s: 0.0, rgba: [0.3, 0.6, 0.9, alpha] },
+            ControlPoint { s: 1.0, rgba: [0.3, 0.6, 0.9, alpha] },
+        ]).unwrap();
+        let cam = Camera::voxel_columns(AxisView::PosZ, g.dims(), g.spacing());
+        let img = render(&field, &tf.lut(1024), &cam, &RenderSettings { step, background: Vec3::ONE, ..mode(Mode::Absorption) }, &|_| {}).0;
+        let (length, delta0) = ((nz - 1) as f32 * sz, g.delta0());
+        let k = -(1.0 - alpha as f64).ln() / delta0 as f64;
+        let expected = (-k * length as f64).exp();
+        let px = img.get(1, 1);
+        prop_assert!((px - Vec3::splat(expected as f32)).abs().max_element() < 1e-4, "{px} vs {expected}");
+    }
+
     /// Early ray termination at A_max changes the image by at most 1 − A_max per channel for
     /// colours and background in [0,1] (what is left behind is attenuated by 1 − A ≤ 1 − A_max),
     /// plus 1e-6 for f32, and by at most that plus one step in 8 bits.
