@@ -336,7 +336,8 @@ pub fn clearance(visible: &[bool], counts: [usize; 3]) -> Vec<u8> {
 }
 
 /// Whether the fast path draws these settings exactly as the reference would (up to the
-/// documented table tolerance).
+/// documented table tolerance). Its lanes are built around trilinear's eight taps from one
+/// brick, so the cubic and sinc filters (64 and up to 4096 taps) stay on the reference.
 pub fn supports(settings: &RenderSettings) -> bool {
     let s = settings;
     matches!(s.mode, Mode::Composite | Mode::Mip)

@@ -1045,9 +1045,18 @@ pub fn write_figures(lesson: &Lesson, dir: &Path) -> anyhow::Result<Written> {
     Ok(written)
 }
 
-/// Writes every figure the book shows into `dir`: each lesson's under `dir/lessonNN/`, and
-/// the troubleshooting gallery under `dir/appendix/`. Deterministic on the CPU (the GPU
-/// panels depend on the driver).
+/// The tables the book includes, each a path under the figures folder and its Markdown:
+/// measured by the crate, like the figures, so no number is typed into a chapter.
+pub fn book_tables() -> Vec<(&'static str, String)> {
+    vec![(
+        "lesson03/reconstruction-rms.md",
+        synthetic::reconstruction_table(synthetic::ML_DEFAULT_N, 24),
+    )]
+}
+
+/// Writes every figure the book shows into `dir`: each lesson's under `dir/lessonNN/`, the
+/// troubleshooting gallery under `dir/appendix/`, and the [`book_tables`]. Deterministic on
+/// the CPU (the GPU panels depend on the driver).
 pub fn write_book_figures(dir: &Path) -> anyhow::Result<Written> {
     let mut all = Written::default();
     for lesson in LESSONS {
@@ -1060,6 +1069,11 @@ pub fn write_book_figures(dir: &Path) -> anyhow::Result<Written> {
     for (file, img) in crate::demos::troubleshooting_images(200) {
         let path = appendix.join(file);
         img.save_with_format(&path, image::ImageFormat::Png)?;
+        all.paths.push(path);
+    }
+    for (file, text) in book_tables() {
+        let path = dir.join(file);
+        std::fs::write(&path, text)?;
         all.paths.push(path);
     }
     Ok(all)

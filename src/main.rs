@@ -14,7 +14,7 @@ use dvrlab::illumination::{Light, Phong};
 use dvrlab::integral::Rule;
 use dvrlab::io::{self, DEFAULT_MAX_VOXELS, Endian, LoadOptions, RawLayout, VolumeSpec};
 use dvrlab::preintegration::{self, Classifier};
-use dvrlab::reconstruction::Filter;
+use dvrlab::reconstruction::{Filter, SINC_RADII};
 use dvrlab::render::{Buffer, Classification, RaySampling, render_sampled};
 use dvrlab::render::{RenderSettings, ScalarColour, Shading};
 use dvrlab::slicing::{SlicePlanes, Slicing};
@@ -206,10 +206,13 @@ struct RenderArgs {
     /// Segment length Δ in units of Δ₀ = the smallest voxel spacing.
     #[arg(long, default_value_t = 0.5)]
     step: f32,
-    /// Reconstruction filter: nearest, trilinear, catmull-rom (interpolating cubic) or
-    /// b-spline (smoothing cubic).
-    #[arg(long, default_value = "trilinear", value_parser = ["nearest", "trilinear", "catmull-rom", "b-spline"])]
+    /// Reconstruction filter: nearest, trilinear, catmull-rom (interpolating cubic),
+    /// b-spline (smoothing cubic) or sinc (Lanczos-windowed, interpolating).
+    #[arg(long, default_value = "trilinear", value_parser = Filter::NAMES)]
     filter: String,
+    /// Taps on each side of the sinc filter, 2 to 8 [default: 3].
+    #[arg(long)]
+    sinc_radius: Option<u32>,
     /// Where each segment is sampled: left (its start, the lecture's Riemann sum), midpoint or right.
     #[arg(long, default_value = "left", value_parser = ["left", "midpoint", "right"])]
     rule: String,
@@ -543,7 +546,23 @@ fn run_render(args: &RenderArgs) -> Result<()> {
         }
         _ => TransferFunction::preset_or_file(args.tf.as_deref().unwrap_or(DEFAULT_PRESET))?,
     };
-    let filter = Filter::from_name(&args.filter).expect("clap checked the name");
+    let filter = match (Filter::from_name(&args.filter), args.sinc_radius) {
+        (Some(Filter::Sinc { .. }), Some(radius))
+            if u8::try_from(radius).is_ok_and(|r| SINC_RADII.contains(&r)) =>
+        {
+            Filter::Sinc {
+                radius: radius as u8,
+            }
+        }
+        (Some(Filter::Sinc { .. }), Some(radius)) => bail!(
+            "--sinc-radius must be {} to {}, got {radius}",
+            SINC_RADII.start(),
+            SINC_RADII.end()
+        ),
+        (_, Some(_)) => bail!("--sinc-radius needs --filter sinc"),
+        (Some(filter), None) => filter,
+        (None, _) => unreachable!("clap checked the name"),
+    };
     let rule = Rule::from_name(&args.rule).expect("clap checked the name");
     let projection = match (args.projection.as_deref(), view) {
         (Some("ortho"), _) | (None, View::Axis(_)) => Projection::Orthographic,
@@ -868,7 +887,7 @@ fn traversal_settings(args: &RenderArgs, filter: Filter, rule: Rule) -> Result<R
         && (shading.is_some() || args.gradient != "central" || args.gradient_opacity.is_some())
     {
         bail!(
-            "--mode {}: --shading, --gradient and --gradient-opacity apply to the composite and threshold modes",
+            "--mode {}: --shading, --gradient and --gradient-opacity apply to composite and threshold modes",
             mode.name()
         );
     }

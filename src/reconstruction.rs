@@ -1,6 +1,6 @@
 //! Reconstruction of the field between grid nodes with convolution filters: box, tent
-//! (trilinear) and cubic kernels (lesson 3; book chapter "Reconstruction"; viewer panel
-//! "Reconstruction").
+//! (trilinear), cubic and windowed-sinc kernels (lesson 3; book chapter "Reconstruction";
+//! viewer panel "Reconstruction").
 
 use crate::volume::ScalarField;
 use glam::Vec3;
@@ -17,16 +17,36 @@ pub enum Filter {
     CatmullRom,
     /// Tricubic uniform B-spline: smoothing, C², does not pass through the data.
     BSpline,
+    /// The lecture's ideal filter, sinc, windowed by Lanczos: `radius` taps on each side per
+    /// axis ((2·radius)³ in all), each axis's weights normalised to sum to 1; interpolating.
+    /// A radius outside [`SINC_RADII`] is taken as the nearest one inside.
+    Sinc {
+        /// Taps on each side, in [`SINC_RADII`].
+        radius: u8,
+    },
 }
 
+/// The sinc filter's radii accepted (`--sinc-radius`).
+pub const SINC_RADII: std::ops::RangeInclusive<u8> = 2..=8;
+
+/// The sinc filter's radius when none is given: Lanczos-3, the usual choice.
+pub const DEFAULT_SINC_RADIUS: u8 = 3;
+
 impl Filter {
-    /// Every filter, from cheapest to smoothest.
-    pub const ALL: [Filter; 4] = [
+    /// Every filter, from cheapest to widest (the sinc at its default radius).
+    pub const ALL: [Filter; 5] = [
         Filter::Nearest,
         Filter::Trilinear,
         Filter::CatmullRom,
         Filter::BSpline,
+        Filter::Sinc {
+            radius: DEFAULT_SINC_RADIUS,
+        },
     ];
+
+    /// The `--filter` names.
+    pub const NAMES: [&'static str; 5] =
+        ["nearest", "trilinear", "catmull-rom", "b-spline", "sinc"];
 
     /// The name used by `--filter` and in tables.
     pub fn name(self) -> &'static str {
@@ -35,10 +55,11 @@ impl Filter {
             Filter::Trilinear => "trilinear",
             Filter::CatmullRom => "catmull-rom",
             Filter::BSpline => "b-spline",
+            Filter::Sinc { .. } => "sinc",
         }
     }
 
-    /// Parses a `--filter` name.
+    /// Parses a `--filter` name (`sinc` at its default radius).
     pub fn from_name(name: &str) -> Option<Filter> {
         Filter::ALL.into_iter().find(|f| f.name() == name)
     }
@@ -57,6 +78,7 @@ impl Filter {
             Filter::Trilinear => trilinear_at(field, p),
             Filter::CatmullRom => cubic_at(field, p, catmull_rom_weights),
             Filter::BSpline => cubic_at(field, p, bspline_weights),
+            Filter::Sinc { radius } => sinc_at(field, p, radius),
         }
     }
 }
@@ -112,6 +134,35 @@ pub fn bspline_weights(t: f32) -> [f32; 4] {
     ]
 }
 
+// ANCHOR: lanczos
+/// Lanczos-windowed sinc weights of the 2r taps at offsets −r+1 … r for a position
+/// t ∈ [0, 1): w(x) = sinc(x)·sinc(x/r) at x = offset − t, sinc(x) = sin(πx)/(πx), divided
+/// by their sum so that a constant is reproduced. At t = 0 every tap but the centre's sits
+/// on a zero of sinc, so the filter interpolates. `None` unless r ∈ [`SINC_RADII`].
+pub fn lanczos_weights(t: f32, r: u8) -> Option<[f32; 16]> {
+    if !SINC_RADII.contains(&r) {
+        return None;
+    }
+    let sinc = |x: f64| {
+        if x == 0.0 {
+            1.0
+        } else if x.fract() == 0.0 {
+            0.0 // sin(πx) at a whole x, exactly
+        } else {
+            (std::f64::consts::PI * x).sin() / (std::f64::consts::PI * x)
+        }
+    };
+    let r64 = r as f64;
+    let mut w = [0.0f64; 16];
+    for (k, w) in w.iter_mut().take(2 * r as usize).enumerate() {
+        let x = (k as f64 - r64 + 1.0) - t as f64;
+        *w = sinc(x) * sinc(x / r64);
+    }
+    let sum: f64 = w.iter().sum();
+    Some(w.map(|w| (w / sum) as f32))
+}
+// ANCHOR_END: lanczos
+
 /// Index of the node nearest to coordinate `x` on an axis of `n` nodes (clamped).
 #[inline]
 fn clamp_index(x: f32, n: usize) -> usize {
@@ -166,21 +217,51 @@ fn trilinear_at(field: &ScalarField, p: Vec3) -> f32 {
 
 /// Separable 4×4×4 cubic reconstruction with clamp-to-edge taps.
 fn cubic_at(field: &ScalarField, p: Vec3, weights: fn(f32) -> [f32; 4]) -> f32 {
+    let t = p - p.floor();
+    separable_at(field, p, -1, &weights(t.x), &weights(t.y), &weights(t.z))
+}
+
+/// Separable windowed-sinc reconstruction, (2r)³ clamp-to-edge taps (r clamped into
+/// [`SINC_RADII`]).
+fn sinc_at(field: &ScalarField, p: Vec3, r: u8) -> f32 {
+    let r = r.clamp(*SINC_RADII.start(), *SINC_RADII.end());
+    let t = p - p.floor();
+    let taps = 2 * r as usize;
+    let w = |t: f32| lanczos_weights(t, r).expect("Filter::Sinc holds a valid radius");
+    let (wx, wy, wz) = (w(t.x), w(t.y), w(t.z));
+    separable_at(
+        field,
+        p,
+        1 - r as i64,
+        &wx[..taps],
+        &wy[..taps],
+        &wz[..taps],
+    )
+}
+
+/// Σ wx·wy·wz·s over the taps at offsets `first`, `first` + 1, … from the node at or below
+/// `p` on each axis, indices clamped to the grid.
+fn separable_at(
+    field: &ScalarField,
+    p: Vec3,
+    first: i64,
+    wx: &[f32],
+    wy: &[f32],
+    wz: &[f32],
+) -> f32 {
     let dims = field.grid().dims();
     let base = p.floor();
-    let t = p - base;
-    let (wx, wy, wz) = (weights(t.x), weights(t.y), weights(t.z));
     let tap =
         |b: f32, o: i64, n: usize| -> usize { (b as i64 + o).clamp(0, n as i64 - 1) as usize };
     let mut sum = 0.0;
     for (dz, wz) in wz.iter().enumerate() {
-        let k = tap(base.z, dz as i64 - 1, dims[2]);
+        let k = tap(base.z, first + dz as i64, dims[2]);
         let mut plane = 0.0;
         for (dy, wy) in wy.iter().enumerate() {
-            let j = tap(base.y, dy as i64 - 1, dims[1]);
+            let j = tap(base.y, first + dy as i64, dims[1]);
             let mut row = 0.0;
             for (dx, wx) in wx.iter().enumerate() {
-                row += wx * field.at(tap(base.x, dx as i64 - 1, dims[0]), j, k);
+                row += wx * field.at(tap(base.x, first + dx as i64, dims[0]), j, k);
             }
             plane += wy * row;
         }
@@ -202,6 +283,18 @@ mod tests {
         }
         // Catmull–Rom interpolates: at t = 0 all weight is on the centre tap.
         assert_eq!(catmull_rom_weights(0.0), [0.0, 1.0, 0.0, 0.0]);
+        for r in SINC_RADII {
+            for t in [0.0, 0.25, 0.5, 0.9] {
+                let w = lanczos_weights(t, r).unwrap();
+                assert!((w.iter().sum::<f32>() - 1.0).abs() < 1e-6, "r {r}, t {t}");
+                assert!(w[2 * r as usize..].iter().all(|&w| w == 0.0));
+            }
+            let at_node = lanczos_weights(0.0, r).unwrap();
+            assert_eq!(at_node[r as usize - 1], 1.0, "r {r}: the centre tap");
+            assert_eq!(at_node.iter().filter(|&&w| w != 0.0).count(), 1);
+        }
+        assert_eq!(lanczos_weights(0.5, 1), None);
+        assert_eq!(lanczos_weights(0.5, 9), None);
     }
 
     #[test]

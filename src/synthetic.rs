@@ -144,17 +144,26 @@ pub fn marschner_lobb_rms(n: usize, filter: Filter, count: usize) -> f64 {
     (sum / (count * count * count) as f64).sqrt()
 }
 
-/// A text table of [`marschner_lobb_rms`] for every filter.
+/// A Markdown table of [`marschner_lobb_rms`] for every filter (the sinc at each radius):
+/// what lesson 3's program prints and the book's reconstruction chapter includes.
 pub fn reconstruction_table(n: usize, count: usize) -> String {
     let mut out = format!(
-        "Marschner–Lobb {n}³, RMS error at {} interior points\n",
+        "Marschner–Lobb {n}³, RMS error against the analytic function at {} interior points:\n\n",
         count * count * count
     );
-    out += &format!("{:>12}  {:>10}  {}\n", "filter", "RMS", "interpolating");
-    for f in Filter::ALL {
+    out += "| filter | RMS | interpolating |\n|---|---|---|\n";
+    let sincs = crate::reconstruction::SINC_RADII.map(|radius| Filter::Sinc { radius });
+    for f in Filter::ALL
+        .into_iter()
+        .filter(|f| !matches!(f, Filter::Sinc { .. }))
+        .chain(sincs)
+    {
+        let name = match f {
+            Filter::Sinc { radius } => format!("sinc, radius {radius}"),
+            f => f.name().to_string(),
+        };
         out += &format!(
-            "{:>12}  {:>10.5}  {}\n",
-            f.name(),
+            "| {name} | {:.5} | {} |\n",
             marschner_lobb_rms(n, f, count),
             if f.is_interpolating() { "yes" } else { "no" }
         );

@@ -195,6 +195,11 @@ impl ViewState {
         }
         push("--step", format!("{}", s.step));
         push("--filter", s.filter.name().into());
+        if let crate::reconstruction::Filter::Sinc { radius } = s.filter
+            && radius != crate::reconstruction::DEFAULT_SINC_RADIUS
+        {
+            push("--sinc-radius", radius.to_string());
+        }
         // Plane sampling has no segments: no rule, jitter or early termination.
         let planes = matches!(self.sampling, Sampling::Planes(_)) && s.mode == Mode::Composite;
         if !planes {

@@ -1470,9 +1470,19 @@ impl Viewer {
                     .selected_text(s.filter.name())
                     .show_ui(ui, |ui| {
                         for f in Filter::ALL {
-                            ui.selectable_value(&mut s.filter, f, f.name());
+                            // The sinc keeps its radius when picked again.
+                            let same = f.name() == s.filter.name();
+                            if ui.selectable_label(same, f.name()).clicked() && !same {
+                                s.filter = f;
+                            }
                         }
                     });
+                if let Filter::Sinc { radius } = &mut s.filter {
+                    ui.add(
+                        egui::Slider::new(radius, crate::reconstruction::SINC_RADII)
+                            .text("sinc radius (taps each side)"),
+                    );
+                }
             }
             Stage::Normals => {
                 egui::ComboBox::from_label("gradient")

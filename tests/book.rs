@@ -58,6 +58,16 @@ fn every_include_names_an_existing_non_empty_anchor() {
     for (page, text) in pages() {
         for (path, anchor) in includes(&text) {
             count += 1;
+            // A table the crate measures: written by `dvrlab figures` with the figures.
+            if let Some(table) = path.strip_prefix("figures/") {
+                let tables = dvrlab::lessons::book_tables();
+                assert!(
+                    tables.iter().any(|(file, _)| *file == table),
+                    "{}: {path} is not a table `dvrlab figures` writes",
+                    page.display()
+                );
+                continue;
+            }
             let file = page.parent().unwrap().join(&path);
             let source = std::fs::read_to_string(&file)
                 .unwrap_or_else(|e| panic!("{}: {path}: {e}", page.display()));

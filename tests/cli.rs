@@ -388,7 +388,15 @@ fn bad_transfer_functions_and_flags() {
     fails_with(&["render", "--size", "0x10"], 1, "--size");
     fails_with(&["render", "--size", "voxels"], 1, "axis view");
     fails_with(&["render", "--range", "5,1"], 2, "LO < HI");
-    fails_with(&["render", "--filter", "sinc"], 2, "invalid value");
+    fails_with(&["render", "--filter", "gaussian"], 2, "invalid value");
+    for radius in ["1", "9", "300"] {
+        fails_with(
+            &["render", "--filter", "sinc", "--sinc-radius", radius],
+            1,
+            "--sinc-radius must be 2 to 8",
+        );
+    }
+    fails_with(&["render", "--sinc-radius", "4"], 1, "needs --filter sinc");
     fails_with(&["render", "--volume", "sphere:1"], 1, "N must be");
     fails_with(&["render", "--volume", "sphere:100000"], 1, "voxel budget");
     fails_with(&["render", "--elevation", "100"], 1, "--elevation");

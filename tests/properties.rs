@@ -9,7 +9,7 @@ use dvrlab::integral::{
     LinearAbsorption, LinearEmission, Medium, PiecewiseConstant, Rule, integrate, quadrature,
     transparency,
 };
-use dvrlab::reconstruction::Filter;
+use dvrlab::reconstruction::{Filter, SINC_RADII};
 use dvrlab::volume::ScalarField;
 use glam::Vec3;
 use proptest::prelude::*;
@@ -331,6 +331,23 @@ proptest! {
         }
     }
 
+    /// The windowed sinc, at every radius, returns the data at the nodes (every tap but the
+    /// centre's has weight 0 there: 1e-6) and reproduces a constant anywhere, faces included
+    /// (its weights are normalised per axis: 1e-5 for up to 16³ f32 products and sums).
+    #[test]
+    fn sinc_interpolates_and_keeps_constants(f in small_field(), pick in prop::array::uniform3(0.0f32..1.0), at in prop::array::uniform3(-1.0f32..7.0), c in 0.0f32..=1.0) {
+        let [nx, ny, nz] = f.grid().dims();
+        let (i, j, k) = ((pick[0] * nx as f32) as usize, (pick[1] * ny as f32) as usize, (pick[2] * nz as f32) as usize);
+        let node = Vec3::new(i as f32, j as f32, k as f32);
+        let constant = ScalarField::from_fn(f.grid().dims(), f.grid().spacing(), |_, _, _| c).unwrap();
+        for radius in SINC_RADII {
+            let sinc = Filter::Sinc { radius };
+            prop_assert!((sinc.sample(&f, node) - f.at(i, j, k)).abs() < 1e-6, "radius {radius}");
+            let v = sinc.sample(&constant, Vec3::from_array(at));
+            prop_assert!((v - c).abs() < 1e-5, "radius {radius}: {v} vs {c}");
+        }
+    }
+
     /// Trilinear reconstruction reproduces any trilinear function exactly (1e-5: f32 lerps),
     /// on any spacing (the filter works in node coordinates, so spacing must not enter). The
     /// function is written out as the sum over the box's eight corners of the corner value
@@ -359,8 +376,9 @@ proptest! {
     }
 }
 
-/// On Marschner–Lobb 41³ the RMS errors are ordered box > tent > Catmull–Rom (the measured
-/// gaps are 30 % and more, far beyond the 1e-7 jitter of the lattice sums).
+/// On Marschner–Lobb 41³ the RMS errors are ordered box > tent > Catmull–Rom, and the
+/// windowed sinc beats the tent at every radius (the measured gaps are 10 % and more, far
+/// beyond the 1e-7 jitter of the lattice sums).
 #[test]
 fn marschner_lobb_errors_are_ordered() {
     use dvrlab::synthetic::marschner_lobb_rms;
@@ -371,6 +389,14 @@ fn marschner_lobb_errors_are_ordered() {
         e(Filter::CatmullRom),
     );
     assert!(nearest > tent && tent > cubic, "{nearest} {tent} {cubic}");
+    for radius in SINC_RADII {
+        let sinc = e(Filter::Sinc { radius });
+        println!("sinc radius {radius}: RMS {sinc:.5} (trilinear {tent:.5})");
+        assert!(
+            sinc < 0.9 * tent,
+            "radius {radius}: {sinc} vs trilinear {tent}"
+        );
+    }
 }
 
 // ---- Lesson 4: normals ------------------------------------------------------------------
