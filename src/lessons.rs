@@ -249,6 +249,14 @@ pub const LESSONS: &[Lesson] = &[
                 file: "phong-colour-shift.png",
                 caption: "the same TF unshaded and lit: highlights whiten and shadows darken its hues",
             },
+            Figure {
+                file: "two-sided.png",
+                caption: "two-sided lighting on the CT head, Phong with the CT preset: a light straight behind leaves the visible faces the ambient term alone; a headlight lights them two-sided, and one-sided it leaves them dark, since a bright object's gradient points into it, away from the eye",
+            },
+            Figure {
+                file: "gradient-opacity.png",
+                caption: "gradient-magnitude opacity on the CT head (CT preset, unshaded): off, then α scaled by min(1, ‖∇s‖·Δ₀/G) for G = 0.1 and 0.03: homogeneous tissue fades and its boundaries stay",
+            },
         ],
         toggles: &[
             Toggle {
@@ -734,7 +742,56 @@ pub fn figures(lesson: &Lesson) -> Vec<Result<image::RgbImage, Unavailable>> {
                     ml_render_with(&spectrum, &lit, 240),
                 ),
             ];
-            vec![plot::panels(&terms), plot::panels(&shift)]
+            // The head's bone under a light from behind, a headlight, and a one-sided headlight.
+            let head = head_field();
+            let ct = preset("ct").expect("exists").lut(1024);
+            let view = Camera::default_view(head.grid(), 200, 200);
+            let lit_by = |light: Light, two_sided: bool| {
+                let settings = RenderSettings {
+                    shading: Some(Shading {
+                        phong: Phong {
+                            two_sided,
+                            ..Phong::default()
+                        },
+                        light,
+                    }),
+                    ..RenderSettings::default()
+                };
+                render(&head, &ct, &view, &settings, &|_| {}).0.to_rgb8()
+            };
+            // A light straight behind the head, as the eye sees it: along the view direction.
+            let sides = vec![
+                (
+                    "two-sided, light behind".to_string(),
+                    lit_by(Light::Directional(view.forward), true),
+                ),
+                (
+                    "two-sided, headlight".to_string(),
+                    lit_by(Light::Headlight, true),
+                ),
+                (
+                    "one-sided, headlight".to_string(),
+                    lit_by(Light::Headlight, false),
+                ),
+            ];
+            let faded = |g: Option<f32>| {
+                let settings = RenderSettings {
+                    gradient_opacity: g,
+                    ..RenderSettings::default()
+                };
+                field_render(&head, &preset("ct").expect("exists"), &settings, 200)
+            };
+            let opacity = vec![
+                ("no gradient opacity".to_string(), faded(None)),
+                ("G = 0.1".to_string(), faded(Some(0.1))),
+                ("G = 0.03".to_string(), faded(Some(0.03))),
+            ];
+            vec![
+                plot::panels(&terms),
+                plot::panels(&shift),
+                plot::panels(&sides),
+                plot::panels(&opacity),
+            ]
         }
         Stage::Hardware => hardware_figures(),
         Stage::Errors => return crate::demos::figure_images(crate::demos::SIZE),

@@ -465,6 +465,8 @@ impl<C: Classify> Sampler<'_, C> {
         if alpha <= 0.0 {
             return Ok(None);
         }
+        // ANCHOR: gradient_opacity
+        // Levoy's boundary emphasis: α scaled by the gradient's magnitude per Δ₀ over G.
         if let Some(g_ref) = self.settings.gradient_opacity {
             let g = self.field.grid();
             let grad = gradient(
@@ -474,6 +476,7 @@ impl<C: Classify> Sampler<'_, C> {
             );
             alpha *= (grad.length() * self.delta0 / g_ref).min(1.0);
         }
+        // ANCHOR_END: gradient_opacity
         let rgb = self.shade(rgba.truncate(), p_world)?;
         let alpha = if self.settings.opacity_correction {
             opacity_correction(alpha, seg_len, self.delta0)
