@@ -50,13 +50,13 @@ fn every_lesson_writes_its_figures() {
     let dir = tempfile::tempdir().unwrap();
     for l in LESSONS {
         let written = write_figures(l, dir.path()).unwrap();
-        // Only a GPU figure may be missing, and only where no adapter opens and none is
-        // required.
+        // Only a GPU figure may be missing, and only where no adapter opens (or the build has
+        // no GPU support) and none is required.
         let gpu_required = cfg!(feature = "gpu")
             && std::env::var_os("DVRLAB_REQUIRE_GPU").is_some_and(|v| v == "1");
         for u in &written.skipped {
             assert!(
-                !gpu_required && u.reason.contains("no GPU adapter"),
+                !gpu_required && u.reason.contains("no GPU"),
                 "lesson {}: {u}",
                 l.number
             );
