@@ -220,16 +220,17 @@ pub fn quadrature(m: &dyn Medium, i0: f64, panels: usize) -> f64 {
     i0 * transparency(m, 0.0, l) + sum
 }
 
-/// Where a rule samples the medium inside each segment, and how it forms cᵢ.
+/// Where a rule samples each segment, along the ray parameter t measured from the eye, the
+/// renderer's convention. The lecture's s runs the other way, from the back s₀ to the eye D,
+/// so a segment [sᵢ₋₁, sᵢ] meets the eye at sᵢ: the lecture's Riemann sum, sampled at sᵢ,
+/// is [`Rule::Left`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Rule {
-    /// The lecture's Riemann sum at each segment's start: Tᵢ ≈ e^(−k(sᵢ₋₁)Δ), cᵢ ≈ q(sᵢ₋₁)Δ.
-    /// First order.
+    /// The segment's end nearest the eye: the lecture's sᵢ.
     Left,
-    /// The Riemann sum at each segment's end: Tᵢ ≈ e^(−k(sᵢ)Δ), cᵢ ≈ q(sᵢ)Δ. First order.
+    /// The segment's end farthest from the eye: the lecture's sᵢ₋₁.
     Right,
-    /// The segment form at the midpoint m: Tᵢ = e^(−k(m)Δ), cᵢ = q(m)(1 − Tᵢ)/k(m), which keeps
-    /// the attenuation inside the segment. Second order.
+    /// The segment's midpoint.
     Midpoint,
 }
 
@@ -251,15 +252,20 @@ impl Rule {
         Rule::ALL.into_iter().find(|r| r.name() == name)
     }
 
-    /// The expected order p of the global error, O(Δᵖ) on smooth media.
-    pub fn order(self) -> u32 {
-        match self {
-            Rule::Left | Rule::Right => 1,
-            Rule::Midpoint => 2,
+    /// The expected order p of the global error, O(Δᵖ) on smooth media, with the emission
+    /// term `emission`: 2 for the midpoint with the segment form, 1 otherwise. An end point
+    /// errs by O(Δ) in position; the midpoint's position error cancels to O(Δ²), but the
+    /// lecture's qΔ drops the segment's self-attenuation, −k·q·Δ²/2 per segment, which adds
+    /// up to O(Δ) over the ray.
+    pub fn order(self, emission: Emission) -> u32 {
+        match (self, emission) {
+            (Rule::Midpoint, Emission::Segment) => 2,
+            _ => 1,
         }
     }
 
-    /// Where in a segment of unit length the rule samples: 0, 1 or ½.
+    /// Where in a segment of unit length the rule samples, from its end nearest the eye (t):
+    /// 0, 1 or ½.
     pub fn offset(self) -> f32 {
         match self {
             Rule::Left => 0.0,
@@ -268,22 +274,54 @@ impl Rule {
         }
     }
 
-    /// The transparency Tᵢ and colour contribution cᵢ of a segment of length `dx` whose
-    /// sample has absorption `k` and emission `q`.
-    pub fn segment_terms(self, k: f64, q: f64, dx: f64) -> (f64, f64) {
-        let t = (-k * dx).exp();
+    /// The same place as a fraction of the segment [sᵢ₋₁, sᵢ] along lesson 1's s, which runs
+    /// from the back toward the eye: 1 − [`Rule::offset`].
+    pub fn s_fraction(self) -> f64 {
+        1.0 - self.offset() as f64
+    }
+}
+
+/// How a segment's emission term cᵢ is formed from the sample's k and q.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Emission {
+    /// The lecture's cᵢ ≈ q·Δ: the emission of the segment, unattenuated inside it.
+    Riemann,
+    /// The segment form cᵢ = q·(1 − Tᵢ)/k: the exact emission of a homogeneous segment, each
+    /// part attenuated by what lies between it and the segment's eye-side end. The renderer's
+    /// opacity-corrected, premultiplied colour is this form.
+    Segment,
+}
+
+impl Emission {
+    /// Both terms.
+    pub const ALL: [Emission; 2] = [Emission::Riemann, Emission::Segment];
+
+    /// The name used in tables and plots: "q dx" or "segment".
+    pub fn name(self) -> &'static str {
         match self {
-            Rule::Left | Rule::Right => (t, q * dx),
-            // (1 − e^(−kΔ))/k, written with expm1 so that k → 0 gives Δ without cancellation.
-            Rule::Midpoint if k * dx > 1e-12 => (t, q * -(-k * dx).exp_m1() / k),
-            Rule::Midpoint => (t, q * dx),
+            Emission::Riemann => "q dx",
+            Emission::Segment => "segment",
         }
     }
+
+    // ANCHOR: emission_terms
+    /// The transparency Tᵢ = e^(−kΔ) and colour contribution cᵢ of a segment of length `dx`
+    /// whose sample has absorption `k` and emission `q`.
+    pub fn terms(self, k: f64, q: f64, dx: f64) -> (f64, f64) {
+        let t = (-k * dx).exp();
+        match self {
+            Emission::Riemann => (t, q * dx),
+            // (1 − e^(−kΔ))/k, written with expm1 so that k → 0 gives Δ without cancellation.
+            Emission::Segment if k * dx > 1e-12 => (t, q * -(-k * dx).exp_m1() / k),
+            Emission::Segment => (t, q * dx),
+        }
+    }
+    // ANCHOR_END: emission_terms
 }
 
 /// The exact segment update for constant k and q: I·e^(−kℓ) + q(1 − e^(−kℓ))/k.
 fn segment(i: f64, k: f64, q: f64, len: f64) -> f64 {
-    let (t, c) = Rule::Midpoint.segment_terms(k, q, len);
+    let (t, c) = Emission::Segment.terms(k, q, len);
     riemann_step(i, t, c)
 }
 
@@ -295,27 +333,28 @@ pub fn riemann_step(i_prev: f64, t_i: f64, c_i: f64) -> f64 {
 }
 // ANCHOR_END: riemann_step
 
-/// The segment terms (Tᵢ, cᵢ) for i = 1..n of n equal segments of the medium under `rule`.
-pub fn segments(m: &dyn Medium, n: usize, rule: Rule) -> Vec<(f64, f64)> {
+/// The segment terms (Tᵢ, cᵢ) for i = 1..n of n equal segments of the medium, sampled where
+/// `rule` says and with the emission term `emission`.
+pub fn segments(m: &dyn Medium, n: usize, rule: Rule, emission: Emission) -> Vec<(f64, f64)> {
     let dx = m.length() / n as f64;
     (0..n)
         .map(|i| {
-            let s = (i as f64 + rule.offset() as f64) * dx;
-            rule.segment_terms(m.k(s), m.q(s), dx)
+            let s = (i as f64 + rule.s_fraction()) * dx;
+            emission.terms(m.k(s), m.q(s), dx)
         })
         .collect()
 }
 
-/// I(D) by the recursion I(sᵢ) = I(sᵢ₋₁)Tᵢ + cᵢ over n equal segments, from I(s₀) = `i0`.
-/// Lab 1's solution.
-pub fn integrate(m: &dyn Medium, i0: f64, n: usize, rule: Rule) -> f64 {
+/// I(D) by the recursion I(sᵢ) = I(sᵢ₋₁)Tᵢ + cᵢ over n equal segments, from I(s₀) = `i0`,
+/// each sampled where `rule` says with the emission term `emission`. Lab 1's solution.
+pub fn integrate(m: &dyn Medium, i0: f64, n: usize, rule: Rule, emission: Emission) -> f64 {
     // ANCHOR: lab_integrate
     let dx = m.length() / n as f64;
     let mut i = i0;
     for seg in 0..n {
         // Sample segment `seg` where the rule says; its transparency Tᵢ and colour cᵢ.
-        let s = (seg as f64 + rule.offset() as f64) * dx;
-        let (t_i, c_i) = rule.segment_terms(m.k(s), m.q(s), dx);
+        let s = (seg as f64 + rule.s_fraction()) * dx;
+        let (t_i, c_i) = emission.terms(m.k(s), m.q(s), dx);
         i = riemann_step(i, t_i, c_i);
     }
     i
@@ -332,20 +371,21 @@ pub fn closed_sum(i0: f64, terms: &[(f64, f64)]) -> f64 {
         .sum()
 }
 
-/// One row of a convergence study: n segments and each rule's absolute error.
+/// One row of a convergence study: n segments and each scheme's absolute error.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ConvergenceRow {
     /// Number of segments.
     pub n: usize,
-    /// |I_n − I_exact| for each rule of the study, in its order.
+    /// |I_n − I_exact| for each scheme of the study, in its order.
     pub errors: Vec<f64>,
 }
 
-/// The error of each rule against the exact answer as n doubles, with the measured orders.
+/// The error of each scheme — a rule with an emission term — against the exact answer as n
+/// doubles, with the measured orders.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ConvergenceStudy {
-    /// The rules compared.
-    pub rules: Vec<Rule>,
+    /// The schemes compared: every rule with each emission term.
+    pub schemes: Vec<(Rule, Emission)>,
     /// One row per n, n doubling.
     pub rows: Vec<ConvergenceRow>,
     /// Whether the medium was smooth (each rule's own order expected) or had jumps (first
@@ -354,32 +394,40 @@ pub struct ConvergenceStudy {
 }
 
 impl ConvergenceStudy {
-    /// Runs each rule at n = `n0`·2^j for j < `levels` against `m.exact(i0)`.
+    /// Runs each scheme at n = `n0`·2^j for j < `levels` against `m.exact(i0)`.
     pub fn run(m: &dyn Medium, i0: f64, n0: usize, levels: usize) -> ConvergenceStudy {
         let exact = m.exact(i0);
-        let rules = Rule::ALL.to_vec();
+        let schemes: Vec<(Rule, Emission)> = Emission::ALL
+            .into_iter()
+            .flat_map(|e| Rule::ALL.map(|r| (r, e)))
+            .collect();
         let rows = (0..levels)
             .map(|j| {
                 let n = n0 << j;
-                let errors = rules
+                let errors = schemes
                     .iter()
-                    .map(|&r| (integrate(m, i0, n, r) - exact).abs())
+                    .map(|&(r, e)| (integrate(m, i0, n, r, e) - exact).abs())
                     .collect();
                 ConvergenceRow { n, errors }
             })
             .collect();
         ConvergenceStudy {
-            rules,
+            schemes,
             rows,
             smooth: m.is_smooth(),
         }
     }
 
-    /// The measured order of each rule: the least-squares slope of −log₂(error) against
+    /// A scheme's label: "midpoint, segment".
+    pub fn label(scheme: (Rule, Emission)) -> String {
+        format!("{}, {}", scheme.0.name(), scheme.1.name())
+    }
+
+    /// The measured order of each scheme: the least-squares slope of −log₂(error) against
     /// log₂(n) over the last three rows (the asymptotic regime).
     pub fn measured_orders(&self) -> Vec<f64> {
         let rows = &self.rows[self.rows.len().saturating_sub(3)..];
-        (0..self.rules.len())
+        (0..self.schemes.len())
             .map(|r| {
                 let pts: Vec<(f64, f64)> = rows
                     .iter()
@@ -394,30 +442,31 @@ impl ConvergenceStudy {
             .collect()
     }
 
-    /// The order the study should measure for `rule`: its own on smooth media, 1 with jumps.
-    pub fn expected_order(&self, rule: Rule) -> u32 {
-        if self.smooth { rule.order() } else { 1 }
+    /// The order the study should measure for a scheme: its own on smooth media, 1 with
+    /// jumps.
+    pub fn expected_order(&self, (rule, emission): (Rule, Emission)) -> u32 {
+        if self.smooth { rule.order(emission) } else { 1 }
     }
 
-    /// The study as a text table: n, each rule's error, and the measured orders.
+    /// The study as a text table: n, each scheme's error, and the measured orders.
     pub fn table(&self) -> String {
         let mut out = format!("{:>8}", "n");
-        for r in &self.rules {
-            out += &format!("  {:>12}", r.name());
+        for &scheme in &self.schemes {
+            out += &format!("  {:>18}", ConvergenceStudy::label(scheme));
         }
         out.push('\n');
         for row in &self.rows {
             out += &format!("{:>8}", row.n);
             for e in &row.errors {
-                out += &format!("  {e:>12.3e}");
+                out += &format!("  {e:>18.3e}");
             }
             out.push('\n');
         }
         out += &format!("{:>8}", "order");
-        for (r, p) in self.rules.iter().zip(self.measured_orders()) {
+        for (&scheme, p) in self.schemes.iter().zip(self.measured_orders()) {
             out += &format!(
-                "  {:>12}",
-                format!("{p:.2} (exp {})", self.expected_order(*r))
+                "  {:>18}",
+                format!("{p:.2} (exp {})", self.expected_order(scheme))
             );
         }
         out.push('\n');
@@ -461,14 +510,29 @@ mod tests {
         assert!((pc.exact(0.4) - quadrature(&pc, 0.4, 2000)).abs() < 1e-3);
     }
 
+    /// Every scheme measures its order on the lesson's medium: only the midpoint with the
+    /// segment form is second order (±0.1: the next term's shift at n ≈ 500).
     #[test]
     fn lesson_medium_orders() {
         let study = ConvergenceStudy::run(&lesson_medium(), 0.5, 16, 6);
-        let p = study.measured_orders();
-        assert!(
-            (p[0] - 1.0).abs() < 0.1 && (p[1] - 1.0).abs() < 0.1,
-            "{p:?}"
-        );
-        assert!((p[2] - 2.0).abs() < 0.1, "{p:?}");
+        for (&scheme, p) in study.schemes.iter().zip(study.measured_orders()) {
+            let want = study.expected_order(scheme) as f64;
+            assert!(
+                (p - want).abs() < 0.1,
+                "{}: {p}",
+                ConvergenceStudy::label(scheme)
+            );
+        }
+        assert_eq!(study.schemes.len(), 6);
+    }
+
+    /// Left is the end nearest the eye, the lecture's sᵢ: on a medium whose emission is all
+    /// in the segment nearest the eye, one segment's left sample sees it.
+    #[test]
+    fn left_samples_the_end_nearest_the_eye() {
+        let m = PiecewiseConstant::new(vec![0.0, 0.5, 1.0], vec![0.0, 0.0], vec![0.0, 1.0])
+            .unwrap();
+        assert_eq!(integrate(&m, 0.0, 1, Rule::Left, Emission::Riemann), 1.0);
+        assert_eq!(integrate(&m, 0.0, 1, Rule::Right, Emission::Riemann), 0.0);
     }
 }

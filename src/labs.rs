@@ -14,7 +14,7 @@ use crate::compositing::{self, Accumulator, back_to_front, opacity_correction};
 use crate::gradient;
 use crate::illumination::{Phong, PhongTerms, phong_terms};
 use crate::integral::{
-    self, Medium, PiecewiseConstant, Rule, closed_sum, lesson_medium, segments,
+    self, Emission, Medium, PiecewiseConstant, Rule, closed_sum, lesson_medium, segments,
 };
 use crate::reconstruction::{self, cell_corners};
 use crate::render::Image;
@@ -31,9 +31,16 @@ use std::sync::Arc;
 /// Lab 1: the Riemann sum of the emission–absorption integral.
 pub trait RiemannSum {
     /// I(D) over `n` equal segments of medium `m`, each sampled where `rule` says, by the
-    /// recursion I(sᵢ) = I(sᵢ₋₁)·Tᵢ + cᵢ from I(s₀) = `i0` (`Rule::segment_terms` gives Tᵢ
-    /// and cᵢ of a sample).
-    fn integrate(&self, m: &dyn Medium, i0: f64, n: usize, rule: Rule) -> f64;
+    /// recursion I(sᵢ) = I(sᵢ₋₁)·Tᵢ + cᵢ from I(s₀) = `i0` (`emission.terms` gives Tᵢ and
+    /// cᵢ of a sample).
+    fn integrate(
+        &self,
+        m: &dyn Medium,
+        i0: f64,
+        n: usize,
+        rule: Rule,
+        emission: Emission,
+    ) -> f64;
 }
 
 /// Lab 2: reading a transfer function's lookup table.
@@ -96,8 +103,15 @@ pub trait CropRay {
 pub struct Reference;
 
 impl RiemannSum for Reference {
-    fn integrate(&self, m: &dyn Medium, i0: f64, n: usize, rule: Rule) -> f64 {
-        integral::integrate(m, i0, n, rule)
+    fn integrate(
+        &self,
+        m: &dyn Medium,
+        i0: f64,
+        n: usize,
+        rule: Rule,
+        emission: Emission,
+    ) -> f64 {
+        integral::integrate(m, i0, n, rule, emission)
     }
 }
 
@@ -299,9 +313,15 @@ fn cases<S: Strategy>(
 // ---- Lab 1 ------------------------------------------------------------------------------------
 
 /// The order measured between n and 2n segments: log₂(e(n)/e(2n)).
-fn measured_order(imp: &dyn RiemannSum, m: &dyn Medium, rule: Rule, n: usize) -> f64 {
+fn measured_order(
+    imp: &dyn RiemannSum,
+    m: &dyn Medium,
+    rule: Rule,
+    emission: Emission,
+    n: usize,
+) -> f64 {
     let exact = m.exact(0.5);
-    let e = |n| (imp.integrate(m, 0.5, n, rule) - exact).abs();
+    let e = |n| (imp.integrate(m, 0.5, n, rule, emission) - exact).abs();
     (e(n) / e(2 * n)).log2()
 }
 
@@ -310,18 +330,21 @@ pub fn integral_properties() -> Vec<Property<dyn RiemannSum>> {
     vec![
         Property {
             name: "converges_at_the_rules_order",
-            law: "on a smooth medium the error halves with n for the left and right sums (order 1) and quarters for the midpoint (order 2)",
-            hint: "sample segment i at (i + rule.offset())·Δx and apply I ← I·Tᵢ + cᵢ once per segment, in order from s₀",
+            law: "on a smooth medium the error halves with n (order 1) for every rule and emission term but the midpoint with the segment form, whose error quarters (order 2)",
+            hint: "sample segment i at s = (i + rule.s_fraction())·Δx (s runs from s₀ at the back toward the eye) and apply I ← I·Tᵢ + cᵢ once per segment, in order from s₀",
             run: |imp| {
                 let m = lesson_medium();
-                for rule in Rule::ALL {
-                    let order = measured_order(imp, &m, rule, 512);
-                    if (order - rule.order() as f64).abs() > 0.15 {
-                        return Err(format!(
-                            "{} rule: measured order {order:.3}, expected {}",
-                            rule.name(),
-                            rule.order()
-                        ));
+                for emission in Emission::ALL {
+                    for rule in Rule::ALL {
+                        let order = measured_order(imp, &m, rule, emission, 512);
+                        let want = rule.order(emission);
+                        if (order - want as f64).abs() > 0.15 {
+                            return Err(format!(
+                                "{} rule, {} emission: measured order {order:.3}, expected {want}",
+                                rule.name(),
+                                emission.name(),
+                            ));
+                        }
                     }
                 }
                 Ok(())
@@ -350,13 +373,16 @@ pub fn integral_properties() -> Vec<Property<dyn RiemannSum>> {
                     )
                     .unwrap();
                     for rule in Rule::ALL {
-                        let want = closed_sum(i0, &segments(&m, n, rule));
-                        let got = imp.integrate(&m, i0, n, rule);
-                        prop_assert!(
-                            (got - want).abs() <= 1e-9 * (1.0 + want.abs()),
-                            "{} rule, n = {n}: {got} vs {want}",
-                            rule.name()
-                        );
+                        for emission in Emission::ALL {
+                            let want = closed_sum(i0, &segments(&m, n, rule, emission));
+                            let got = imp.integrate(&m, i0, n, rule, emission);
+                            prop_assert!(
+                                (got - want).abs() <= 1e-9 * (1.0 + want.abs()),
+                                "{} rule, {} emission, n = {n}: {got} vs {want}",
+                                rule.name(),
+                                emission.name()
+                            );
+                        }
                     }
                     Ok(())
                 })
@@ -374,12 +400,15 @@ pub fn integral_properties() -> Vec<Property<dyn RiemannSum>> {
                             PiecewiseConstant::new(vec![0.0, len], vec![k], vec![0.0]).unwrap();
                         let want = i0 * (-k * len).exp();
                         for rule in Rule::ALL {
-                            let got = imp.integrate(&m, i0, n, rule);
-                            prop_assert!(
-                                (got - want).abs() <= 1e-12 + 1e-9 * want,
-                                "{} rule, n = {n}: {got} vs {want}",
-                                rule.name()
-                            );
+                            for emission in Emission::ALL {
+                                let got = imp.integrate(&m, i0, n, rule, emission);
+                                prop_assert!(
+                                    (got - want).abs() <= 1e-12 + 1e-9 * want,
+                                    "{} rule, {} emission, n = {n}: {got} vs {want}",
+                                    rule.name(),
+                                    emission.name()
+                                );
+                            }
                         }
                         Ok(())
                     },
@@ -1044,10 +1073,10 @@ pub const LABS: [Lab; 7] = [
         bonus: false,
         crate_name: "lab01_riemann_sum",
         title: "The Riemann sum",
-        task: "the Riemann sum of the emission-absorption integral: n equal segments, each sampled where the rule says, composed by I(s_i) = I(s_{i-1})·T_i + c_i from I(s_0) = I_0 (rule.segment_terms(k, q, dx) gives T_i and c_i; riemann_step(i, t, c) is one step)",
+        task: "the Riemann sum of the emission-absorption integral: n equal segments, each sampled where the rule says, composed by I(s_i) = I(s_{i-1})·T_i + c_i from I(s_0) = I_0 (emission.terms(k, q, dx) gives T_i and c_i; riemann_step(i, t, c) is one step)",
         trait_path: "dvrlab::labs::RiemannSum",
-        signature: "fn integrate(&self, m: &dyn Medium, i0: f64, n: usize, rule: Rule) -> f64",
-        imports: "use dvrlab::integral::{Medium, Rule, riemann_step};",
+        signature: "fn integrate(\n        &self,\n        m: &dyn Medium,\n        i0: f64,\n        n: usize,\n        rule: Rule,\n        emission: Emission,\n    ) -> f64",
+        imports: "use dvrlab::integral::{Emission, Medium, Rule, riemann_step};",
         source: ("src/integral.rs", "lab_integrate"),
         stage: "integral",
         checks: "integral_properties",
@@ -1412,6 +1441,7 @@ pub fn render_with(
                         view.background[ch] as f64,
                         m.k.len(),
                         Rule::Midpoint,
+                        Emission::Segment,
                     ) as f32
                 };
                 return Vec3::new(channel(0), channel(1), channel(2));

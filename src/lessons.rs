@@ -545,17 +545,17 @@ fn surface(phong: Phong, gradient: GradientSettings) -> RenderSettings {
 
 fn study_plot(title: &str, study: &ConvergenceStudy) -> image::RgbImage {
     let series: Vec<Series> = study
-        .rules
+        .schemes
         .iter()
         .enumerate()
-        .map(|(r, rule)| {
+        .map(|(r, &scheme)| {
             let (cr, cg, cb) = PALETTE[r];
             Series {
                 name: format!(
                     "{}: measured {:.2}, expected {}",
-                    rule.name(),
+                    ConvergenceStudy::label(scheme),
                     study.measured_orders()[r],
-                    study.expected_order(*rule)
+                    study.expected_order(scheme)
                 ),
                 color: plot::rgb(cr, cg, cb),
                 points: study

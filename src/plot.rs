@@ -148,11 +148,13 @@ pub struct Series {
 }
 
 /// The colours series take, in order.
-pub const PALETTE: [(u8, u8, u8); 4] = [
+pub const PALETTE: [(u8, u8, u8); 6] = [
     (31, 119, 180),
     (214, 39, 40),
     (44, 160, 44),
     (148, 103, 189),
+    (255, 127, 14),
+    (140, 86, 75),
 ];
 
 /// A log–log plot with decade grid lines, labelled axes, a title and a legend.

@@ -7,7 +7,7 @@
 use dvrlab::camera::Ray;
 use dvrlab::compositing::Accumulator;
 use dvrlab::illumination::{Phong, PhongTerms};
-use dvrlab::integral::{Medium, Rule};
+use dvrlab::integral::{Emission, Medium, Rule};
 use dvrlab::labs::*;
 use glam::{Vec3, Vec4};
 use std::sync::Arc;
@@ -46,12 +46,26 @@ fn fails<T: ?Sized>(properties: &[Property<T>], imp: &T, name: &str) {
 /// Lab 1 mistake: c and T applied in the wrong order (I ← (I + c)·T).
 struct AddThenAttenuate;
 impl RiemannSum for AddThenAttenuate {
-    fn integrate(&self, m: &dyn Medium, i0: f64, n: usize, rule: Rule) -> f64 {
+    fn integrate(&self, m: &dyn Medium, i0: f64, n: usize, rule: Rule, e: Emission) -> f64 {
+        let dx = m.length() / n as f64;
+        (0..n).fold(i0, |i, seg| {
+            let s = (seg as f64 + rule.s_fraction()) * dx;
+            let (t, c) = e.terms(m.k(s), m.q(s), dx);
+            (i + c) * t
+        })
+    }
+}
+
+/// Lab 1 mistake: the rule's offset read along s instead of t, so "left" samples the end
+/// farthest from the eye (the midpoint is the same either way).
+struct OffsetAlongS;
+impl RiemannSum for OffsetAlongS {
+    fn integrate(&self, m: &dyn Medium, i0: f64, n: usize, rule: Rule, e: Emission) -> f64 {
         let dx = m.length() / n as f64;
         (0..n).fold(i0, |i, seg| {
             let s = (seg as f64 + rule.offset() as f64) * dx;
-            let (t, c) = rule.segment_terms(m.k(s), m.q(s), dx);
-            (i + c) * t
+            let (t, c) = e.terms(m.k(s), m.q(s), dx);
+            i * t + c
         })
     }
 }
@@ -168,6 +182,11 @@ fn the_checks_catch_the_usual_mistakes() {
     fails(
         &integral_properties(),
         &AddThenAttenuate,
+        "equals_the_closed_sum",
+    );
+    fails(
+        &integral_properties(),
+        &OffsetAlongS,
         "equals_the_closed_sum",
     );
     fails(

@@ -6,8 +6,8 @@
 use dvrlab::classification::{Classify, ControlPoint, TransferFunction, lut_l1_error};
 use dvrlab::compositing::{Accumulator, opacity_correction};
 use dvrlab::integral::{
-    LinearAbsorption, LinearEmission, Medium, PiecewiseConstant, Rule, integrate, quadrature,
-    transparency,
+    Emission, LinearAbsorption, LinearEmission, Medium, PiecewiseConstant, Rule, integrate,
+    quadrature, transparency,
 };
 use dvrlab::reconstruction::{Filter, SINC_RADII};
 use dvrlab::volume::ScalarField;
@@ -82,8 +82,8 @@ fn transfer_function() -> impl Strategy<Value = TransferFunction> {
         })
 }
 
-/// Checks that each rule's error ratio on doubling n matches its order p, and counts in
-/// `checked` (by rule, in `Rule::ALL`'s order) the rules it did not skip.
+/// Checks that each scheme's error ratio on doubling n matches its order p, and counts in
+/// `checked` (by scheme, in [`schemes`]' order) the schemes it did not skip.
 ///
 /// At n = 2048 the next term of the error expansion, B·Δ^(p+1), shifts the measured order by
 /// about (B/A)·Δ/ln 2 where A is the leading coefficient. Where A is cancelled (the local
@@ -95,22 +95,23 @@ fn check_orders(
     m: &dyn Medium,
     i0: f64,
     scale: f64,
-    checked: &std::cell::Cell<[usize; 3]>,
+    checked: &std::cell::Cell<[usize; 6]>,
 ) -> Result<(), TestCaseError> {
     let n = 2048usize;
     let exact = m.exact(i0);
-    for (r, rule) in Rule::ALL.into_iter().enumerate() {
-        let p = rule.order() as i32;
-        let e1 = (integrate(m, i0, n, rule) - exact).abs();
-        let e2 = (integrate(m, i0, 2 * n, rule) - exact).abs();
+    for (r, (rule, emission)) in schemes().into_iter().enumerate() {
+        let p = rule.order(emission) as i32;
+        let e1 = (integrate(m, i0, n, rule, emission) - exact).abs();
+        let e2 = (integrate(m, i0, 2 * n, rule, emission) - exact).abs();
         if e1 * (n as f64).powi(p) < 0.02 * scale {
             continue;
         }
         let measured = (e1 / e2).log2();
         prop_assert!(
             (measured - p as f64).abs() < 0.1,
-            "{}: measured {measured}",
-            rule.name()
+            "{}, {}: measured {measured}",
+            rule.name(),
+            emission.name()
         );
         let mut c = checked.get();
         c[r] += 1;
@@ -122,30 +123,40 @@ fn check_orders(
 /// Runs [`check_orders`] over the media that `media` draws (with I₀), `scale` giving each
 /// problem's scale, and asserts that every rule was checked — not skipped as cancelled — in
 /// at least 40 % of the cases: a property whose cases are all skipped checks nothing. The
-/// midpoint rule's leading term cancels most often; it is checked in about 55 % of the
-/// linear-emission cases and 80 % of the linear-absorption ones, so 40 % of 256 cases lies
-/// five binomial standard deviations below the rarer.
+/// second-order scheme's leading term (the midpoint with the segment form) cancels most
+/// often; it is checked in about 55 % of the linear-emission cases and 77 % of the
+/// linear-absorption ones, so 40 % of 256 cases lies five binomial standard deviations below
+/// the rarer.
 fn orders_hold<M: Medium + std::fmt::Debug>(
     media: impl Strategy<Value = (M, f64)>,
     scale: impl Fn(&M, f64) -> f64,
 ) {
     let config = config();
     let cases = config.cases as usize;
-    let checked = std::cell::Cell::new([0usize; 3]);
+    let checked = std::cell::Cell::new([0usize; 6]);
     let mut runner = proptest::test_runner::TestRunner::new(config);
     if let Err(e) = runner.run(&media, |(m, i0)| {
         check_orders(&m, i0, scale(&m, i0), &checked)
     }) {
         panic!("{e}");
     }
-    println!("cases checked per rule (of {cases}): {:?}", checked.get());
-    for (rule, n) in Rule::ALL.into_iter().zip(checked.get()) {
+    println!("cases checked per scheme (of {cases}): {:?}", checked.get());
+    for ((rule, emission), n) in schemes().into_iter().zip(checked.get()) {
         assert!(
             5 * n >= 2 * cases,
-            "{}: only {n} of {cases} cases checked",
-            rule.name()
+            "{}, {}: only {n} of {cases} cases checked",
+            rule.name(),
+            emission.name()
         );
     }
+}
+
+/// Every rule with each emission term.
+fn schemes() -> Vec<(Rule, Emission)> {
+    Emission::ALL
+        .into_iter()
+        .flat_map(|e| Rule::ALL.map(|r| (r, e)))
+        .collect()
 }
 
 // ---- Lesson 1: the integral ---------------------------------------------------------------
@@ -189,9 +200,9 @@ proptest! {
         let c = l * (l * q * k / 2.0 + breaks as f64 * (i_max * k + q)) + 1e-12;
         let exact = m.exact(i0);
         for n in [3usize, 8, 33, 128, 1000] {
-            for rule in Rule::ALL {
-                let err = (integrate(&m, i0, n, rule) - exact).abs();
-                prop_assert!(err <= c / n as f64, "{} n={n}: {err} > {}", rule.name(), c / n as f64);
+            for (rule, emission) in schemes() {
+                let err = (integrate(&m, i0, n, rule, emission) - exact).abs();
+                prop_assert!(err <= c / n as f64, "{}, {} n={n}: {err} > {}", rule.name(), emission.name(), c / n as f64);
             }
         }
     }
@@ -210,19 +221,20 @@ proptest! {
     ) {
         prop_assume!((k[0] - k[1]).abs() > 0.3);
         let golden = 0.5 * (5f64.sqrt() - 1.0);
-        let mean_error = |n: usize, rule: Rule| {
+        let mean_error = |n: usize, rule: Rule, emission: Emission| {
             (1..=256)
                 .map(|j| {
                     let b = 0.2 + 0.6 * (j as f64 * golden).fract();
                     let m = PiecewiseConstant::new(vec![0.0, b, 1.0], k.to_vec(), q.to_vec()).unwrap();
-                    (integrate(&m, i0, n, rule) - m.exact(i0)).abs()
+                    (integrate(&m, i0, n, rule, emission) - m.exact(i0)).abs()
                 })
                 .sum::<f64>()
                 / 256.0
         };
-        for rule in Rule::ALL {
-            let measured = (mean_error(128, rule) / mean_error(256, rule)).log2();
-            prop_assert!((measured - 1.0).abs() < 0.2, "{}: measured order {measured}", rule.name());
+        for (rule, emission) in schemes() {
+            let ratio = mean_error(128, rule, emission) / mean_error(256, rule, emission);
+            let measured = ratio.log2();
+            prop_assert!((measured - 1.0).abs() < 0.2, "{}, {}: measured order {measured}", rule.name(), emission.name());
         }
     }
 
