@@ -7,7 +7,7 @@ use crate::camera::{Camera, Projection};
 use crate::classification::{self, DEFAULT_PRESET, PRESETS, TransferFunction, preset};
 use crate::gradient::{Estimator, GradientSettings};
 use crate::illumination::{Light, Phong};
-use crate::integral::{self, ConvergenceStudy, PiecewiseConstant};
+use crate::integral::{self, ConvergenceStudy, PiecewiseConstant, Rule};
 use crate::plot::{self, PALETTE, Series};
 use crate::reconstruction::Filter;
 use crate::render::{Classification, ScalarColour, Shading};
@@ -129,11 +129,15 @@ pub const LESSONS: &[Lesson] = &[
         figures: &[
             Figure {
                 file: "integral-convergence.png",
-                caption: "error against n for the left, right and midpoint rules on a smooth medium",
+                caption: "error against n for every rule with each emission term on a smooth medium: only the midpoint with the segment form is second order",
             },
             Figure {
                 file: "integral-piecewise.png",
                 caption: "error against n on a piecewise-constant medium: first order for every rule",
+            },
+            Figure {
+                file: "renderer-convergence.png",
+                caption: "the renderer's own order: the largest pixel error of a ray-cast slab whose opacity grows along the view, against the step, for each rule",
             },
         ],
         toggles: &[
@@ -543,6 +547,37 @@ fn surface(phong: Phong, gradient: GradientSettings) -> RenderSettings {
     }
 }
 
+/// The renderer's convergence ([`renderer_convergence`]) as a log–log plot of error against
+/// step, with each rule's measured slope.
+fn renderer_plot() -> image::RgbImage {
+    let study = renderer_convergence((0.05, 0.6), renderer_convergence_steps);
+    let series: Vec<Series> = study
+        .iter()
+        .enumerate()
+        .map(|(r, (rule, rows))| {
+            let (first, last) = (rows[0], rows[rows.len() - 1]);
+            let slope =
+                (first.error / last.error).ln() / (first.step as f64 / last.step as f64).ln();
+            let (cr, cg, cb) = PALETTE[r];
+            Series {
+                name: format!(
+                    "{}: measured {slope:.2}, expected {}",
+                    rule.name(),
+                    rule.order(integral::Emission::Segment)
+                ),
+                color: plot::rgb(cr, cg, cb),
+                points: rows.iter().map(|r| (r.step as f64, r.error)).collect(),
+            }
+        })
+        .collect();
+    plot::loglog(
+        "Ray caster, slab with alpha rising along the view",
+        "step (voxels)",
+        "max pixel error",
+        &series,
+    )
+}
+
 fn study_plot(title: &str, study: &ConvergenceStudy) -> image::RgbImage {
     let series: Vec<Series> = study
         .schemes
@@ -569,6 +604,90 @@ fn study_plot(title: &str, study: &ConvergenceStudy) -> image::RgbImage {
     plot::loglog(title, "segments n", "|I_n - I(D)|", &series)
 }
 
+/// Lesson 1 through the renderer: the largest pixel error of [`render`] (f32 image, early
+/// termination off) against the closed form, on an 8-voxel slab seen along z whose s rises
+/// linearly with z through a white TF whose α rises linearly with s from `alpha.0` to
+/// `alpha.1`, over a black background. Along a ray k(z) = −ln(1 − α(z)) per Δ₀ and q = k,
+/// so I = 1 − e^(−τ) with τ = ∫k dz in closed form; the renderer's composite is
+/// 1 − e^(−Σkᵢ·Δ), a Riemann sum of τ at the rule's samples. Returns, for each rule, its
+/// [`StepError`] at the four `steps(rule)`, each half the last.
+pub fn renderer_convergence(
+    alpha: (f64, f64),
+    steps: impl Fn(Rule) -> [f32; 4],
+) -> Vec<(Rule, Vec<StepError>)> {
+    let length = 8usize;
+    let field = ScalarField::from_fn([3, 3, length + 1], Vec3::ONE, |_, _, k| {
+        k as f32 / length as f32
+    })
+    .expect("a valid grid");
+    let (a0, a1) = alpha;
+    let tf = TransferFunction::new(vec![
+        classification::ControlPoint {
+            s: 0.0,
+            rgba: [1.0, 1.0, 1.0, a0 as f32],
+        },
+        classification::ControlPoint {
+            s: 1.0,
+            rgba: [1.0, 1.0, 1.0, a1 as f32],
+        },
+    ])
+    .expect("valid points")
+    .lut(1024);
+    // τ = L/(a1 − a0)·[F(α)] from a0 to a1, F(α) = (1 − α)·ln(1 − α) − (1 − α), F' = −ln(1 − α).
+    let f = |a: f64| (1.0 - a) * (1.0 - a).ln() - (1.0 - a);
+    let tau = length as f64 / (a1 - a0) * (f(a1) - f(a0));
+    let exact = 1.0 - (-tau).exp();
+    let cam =
+        Camera::voxel_columns(crate::camera::AxisView::PosZ, [3, 3, length + 1], Vec3::ONE);
+    Rule::ALL
+        .into_iter()
+        .map(|rule| {
+            let rows = steps(rule)
+                .into_iter()
+                .map(|step| {
+                    let settings = RenderSettings {
+                        step,
+                        rule,
+                        early_termination: 1.0,
+                        ..RenderSettings::default()
+                    };
+                    let img = render(&field, &tf, &cam, &settings, &|_| {}).0;
+                    let error = img
+                        .pixels
+                        .iter()
+                        .map(|p| (p.x as f64 - exact).abs())
+                        .fold(0.0, f64::max);
+                    StepError {
+                        step,
+                        error,
+                        samples: (length as f32 / step).ceil() as u32,
+                    }
+                })
+                .collect();
+            (rule, rows)
+        })
+        .collect()
+}
+
+/// One render of [`renderer_convergence`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepError {
+    /// The step, in Δ₀.
+    pub step: f32,
+    /// The largest pixel error against the closed form.
+    pub error: f64,
+    /// Samples along each ray.
+    pub samples: u32,
+}
+
+/// The steps [`renderer_convergence`] takes per rule: the end-point rules' first-order error
+/// is large, so they start finer (½ Δ₀) than the midpoint (4 Δ₀); each error stays at least
+/// ten times the f32 rounding of the samples' sum and clear of the pre-asymptotic regime.
+pub fn renderer_convergence_steps(rule: Rule) -> [f32; 4] {
+    let first = if rule == Rule::Midpoint { 4.0 } else { 0.5 };
+    [first, first / 2.0, first / 4.0, first / 8.0]
+}
+
 /// The piecewise-constant medium lesson 1 uses: three pieces with breaks off the grid.
 pub fn lesson_piecewise_medium() -> PiecewiseConstant {
     PiecewiseConstant::new(
@@ -593,6 +712,7 @@ pub fn figures(lesson: &Lesson) -> Vec<Result<image::RgbImage, Unavailable>> {
                 "Piecewise-constant medium (3 pieces), I0 = 0.5",
                 &ConvergenceStudy::run(&lesson_piecewise_medium(), 0.5, 4, 11),
             ),
+            renderer_plot(),
         ],
         Stage::Classification => {
             let default =

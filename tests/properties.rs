@@ -9,6 +9,7 @@ use dvrlab::integral::{
     Emission, LinearAbsorption, LinearEmission, Medium, PiecewiseConstant, Rule, integrate,
     quadrature, transparency,
 };
+use dvrlab::lessons::{renderer_convergence, renderer_convergence_steps};
 use dvrlab::reconstruction::{Filter, SINC_RADII};
 use dvrlab::volume::ScalarField;
 use glam::Vec3;
@@ -708,6 +709,26 @@ proptest! {
         let expected = (-k * length as f64).exp();
         let px = img.get(1, 1);
         prop_assert!((px - Vec3::splat(expected as f32)).abs().max_element() < 1e-4, "{px} vs {expected}");
+    }
+
+    /// The renderer itself converges at its rules' orders: on a slab whose opacity grows
+    /// along the view ([`renderer_convergence`], a closed form along every ray), the largest
+    /// pixel error halves per halved step for the end-point rules and quarters for the
+    /// midpoint (the renderer's emission is the segment form). Each measured order, from
+    /// successive errors, within ±0.15 of theory; every error is at least ten times the f32
+    /// rounding floor of the ray's sum (its samples × ε), or the ratio would measure rounding.
+    #[test]
+    fn renderer_converges_at_the_rules_order(a0 in 0.02f64..0.1, a1 in 0.5f64..0.65) {
+        for (rule, rows) in renderer_convergence((a0, a1), renderer_convergence_steps) {
+            let want = rule.order(Emission::Segment) as f64;
+            for pair in rows.windows(2) {
+                let (e0, e1, step) = (pair[0].error, pair[1].error, pair[1].step);
+                let floor = pair[1].samples as f64 * f32::EPSILON as f64;
+                prop_assert!(e1 >= 10.0 * floor, "{} at step {step}: error {e1} vs floor {floor}", rule.name());
+                let measured = (e0 / e1).log2();
+                prop_assert!((measured - want).abs() <= 0.15, "{} at step {step}: measured order {measured}", rule.name());
+            }
+        }
     }
 
     /// Early ray termination at A_max changes the image by at most 1 − A_max per channel for
