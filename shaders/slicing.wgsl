@@ -45,14 +45,17 @@ struct Params {
 struct VertexOut {
     @builtin(position) clip: vec4<f32>,
     @location(0) world: vec3<f32>,
+    // The plane's share of the spacing: ½ for a 2-D stack's end planes, else 1.
+    @location(1) @interpolate(flat) weight: f32,
 };
 
 // ANCHOR: vertex
 @vertex
-fn vs_main(@location(0) world: vec3<f32>) -> VertexOut {
+fn vs_main(@location(0) world: vec3<f32>, @location(1) weight: f32) -> VertexOut {
     var out: VertexOut;
     out.clip = params.clip_from_world * vec4<f32>(world, 1.0);
     out.world = world;
+    out.weight = weight;
     return out;
 }
 // ANCHOR_END: vertex
@@ -174,12 +177,13 @@ fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
         discard;
     }
     let p = in.world / params.spacing.xyz;
-    // The segment this slice stands for: the plane spacing along this fragment's ray.
+    // The segment this slice stands for: its share of the plane spacing along this
+    // fragment's ray.
     var dir = params.forward.xyz;
     if params.eye.w > 0.5 {
         dir = normalize(in.world - params.eye.xyz);
     }
-    let seg_len = params.forward.w / abs(dot(dir, params.normal.xyz));
+    let seg_len = in.weight * params.forward.w / abs(dot(dir, params.normal.xyz));
     if params.options.y == 2u {
         // Pre-integrated: s here and where the ray meets the next slice, the table's (C, α)
         // for that pair, corrected from the table's length d to this segment's.

@@ -597,13 +597,9 @@ impl<'g> SliceRenderer<'g> {
                         entry_point: Some("vs_main"),
                         compilation_options: Default::default(),
                         buffers: &[Some(wgpu::VertexBufferLayout {
-                            array_stride: 12,
+                            array_stride: 16,
                             step_mode: wgpu::VertexStepMode::Vertex,
-                            attributes: &[wgpu::VertexAttribute {
-                                format: wgpu::VertexFormat::Float32x3,
-                                offset: 0,
-                                shader_location: 0,
-                            }],
+                            attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32],
                         })],
                     },
                     primitive: wgpu::PrimitiveState {
@@ -788,16 +784,17 @@ impl<'g> SliceRenderer<'g> {
             // Grown by FACE_MARGIN so that pixel centres exactly on a face are covered.
             let eps = glam::Vec3::splat(crate::slicing::FACE_MARGIN * grid.delta0());
             let poly = planes.polygon_in(k, -eps, box_max + eps);
+            // Each vertex: the world point, and the plane's weight (its share of the spacing).
             for i in 1..poly.len().saturating_sub(1) {
                 for p in [poly[0], poly[i], poly[i + 1]] {
-                    vertices.extend(p.to_array());
+                    vertices.extend(p.extend(planes.weight(k)).to_array());
                 }
             }
         }
-        let vertex_count = (vertices.len() / 3) as u32;
+        let vertex_count = (vertices.len() / 4) as u32;
         let vertex_buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("slices"),
-            size: (vertices.len().max(3) * 4) as u64,
+            size: (vertices.len().max(4) * 4) as u64,
             usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });

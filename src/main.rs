@@ -316,8 +316,9 @@ struct RenderArgs {
     /// slice (composite mode, no shading, no jitter, nearest or trilinear).
     #[arg(long, default_value = "cpu", value_parser = ["cpu", "gpu-2d", "gpu-3d"])]
     backend: String,
-    /// Slices across the volume's extent along the view direction (gpu-2d and axis-planes:
-    /// across the chosen stack) [default: spaced --step apart].
+    /// Slices across the volume's extent along the view direction, each the centre of an
+    /// equal slab (gpu-2d and axis-planes: across the chosen stack from its first data slice
+    /// to its last, the two end slices counting half a slab) [default: spaced --step apart].
     #[arg(long)]
     slices: Option<u32>,
     /// CPU sampling: segments along each ray, or the planes a slicer draws (view-planes as

@@ -683,7 +683,7 @@ pub fn cast_ray(
                 for k in 0..planes.count {
                     let t = (planes.offset(k) - ray.origin.dot(planes.normal)) / denom;
                     if t >= t_entry - 1e-5 && t <= t_exit + 1e-5 {
-                        hits.push((ray.origin + ray.dir * t, seg_len));
+                        hits.push((ray.origin + ray.dir * t, seg_len * planes.weight(k)));
                     }
                 }
             }

@@ -63,8 +63,9 @@ impl SlicePlanes {
     /// View-aligned: `count` planes perpendicular to the view direction across the box's
     /// extent along it, at the centres of `count` equal slabs. Axis-aligned: the stack of the
     /// axis most parallel to the view, `count` planes spread evenly from the first data slice
-    /// to the last (with `count` = the axis's node count, exactly the data slices). `count`
-    /// is raised to at least 1 (2 for axis-aligned).
+    /// to the last (with `count` = the axis's node count, exactly the data slices), the two
+    /// end planes at half weight ([`SlicePlanes::weight`]). `count` is raised to at least 1
+    /// (2 for axis-aligned).
     pub fn new(
         slicing: Slicing,
         camera: &Camera,
@@ -134,6 +135,22 @@ impl SlicePlanes {
             Slicing::AxisAligned => ((extent / step_len).round() as u32 + 1).max(2),
         }
     }
+
+    // ANCHOR: plane_weight
+    /// The share of the plane spacing that plane k stands for. View-aligned planes sit at the
+    /// centres of equal slabs, so each stands for a whole one. An axis-aligned stack puts its
+    /// end planes on the box's faces: with whole weights a ray along the axis would cross
+    /// (count − 1) + 1 spacings, one more than the box is deep, so the end planes take half
+    /// (the trapezoid rule) and the stack's depth is the box's.
+    pub fn weight(&self, k: u32) -> f32 {
+        let end = k == 0 || k + 1 == self.count;
+        if self.snap_axis.is_some() && self.count > 1 && end {
+            0.5
+        } else {
+            1.0
+        }
+    }
+    // ANCHOR_END: plane_weight
 
     /// Offset dₖ of plane k (for an axis-aligned stack, moved onto the nearest data slice).
     #[inline]

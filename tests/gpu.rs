@@ -464,3 +464,37 @@ fn a_lost_device_is_an_error() {
         "a new device draws the same image: mean {mean}, p99 {p99} (1/255)"
     );
 }
+
+/// The GPU slicers count the slab they cross, as the CPU's planes do: a homogeneous slab of
+/// 41 nodes seen along z, white at α = 0.05 per Δ₀ over black, shows 1 − e^(−kL) within
+/// 10⁻³ on the 2-D stack (its end planes at half weight; whole ones give +2.5 % of optical
+/// depth, 1.6·10⁻² here) and on 3-D slices. 10⁻³: the GPU's pow and the blender in float.
+#[test]
+fn gpu_slicers_cross_a_slab_as_deep_as_it_is() {
+    let Some(gpu) = gpu() else { return };
+    let nz = 41;
+    let field = ScalarField::from_fn([3, 3, nz], Vec3::ONE, |_, _, _| 0.5).unwrap();
+    let alpha = 0.05f32;
+    let white = |s| dvrlab::classification::ControlPoint {
+        s,
+        rgba: [1.0, 1.0, 1.0, alpha],
+    };
+    let lut = dvrlab::classification::TransferFunction::new(vec![white(0.0), white(1.0)])
+        .unwrap()
+        .lut(1024);
+    let g = field.grid();
+    let cam = Camera::voxel_columns(dvrlab::camera::AxisView::PosZ, g.dims(), g.spacing());
+    let exact = 1.0 - (1.0 - alpha as f64).powi(nz as i32 - 1);
+    for (slicing, slices) in [
+        (Slicing::AxisAligned, nz as u32),
+        (Slicing::ViewAligned, 40),
+    ] {
+        let s = SliceSettings {
+            background: Vec3::ZERO,
+            ..settings(slicing, slices)
+        };
+        let img = render_slices(&gpu, &field, &lut, &cam, &s).unwrap().0;
+        let v = img.get(1, 1).x as f64;
+        assert!((v - exact).abs() < 1e-3, "{slicing:?}: {v} vs {exact}");
+    }
+}

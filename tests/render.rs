@@ -448,6 +448,120 @@ fn data_specs_load_the_files_of_data() {
     }
 }
 
+/// A homogeneous slab whose every node is `s` = 0.5, under a white TF of constant α.
+fn slab(dims: [usize; 3], alpha: f32) -> (ScalarField, dvrlab::classification::Lut) {
+    let field = ScalarField::from_fn(dims, Vec3::ONE, |_, _, _| 0.5).unwrap();
+    let point = |s| ControlPoint {
+        s,
+        rgba: [1.0, 1.0, 1.0, alpha],
+    };
+    let tf = TransferFunction::new(vec![point(0.0), point(1.0)]).unwrap();
+    (field, tf.lut(1024))
+}
+
+/// The transmittance image of `field` (absorption only on white, early termination off).
+fn transmittance(
+    field: &ScalarField,
+    lut: &dvrlab::classification::Lut,
+    cam: &Camera,
+    planes: Option<dvrlab::slicing::SlicePlanes>,
+) -> Image {
+    let settings = RenderSettings {
+        mode: dvrlab::traversal::Mode::Absorption,
+        background: Vec3::ONE,
+        early_termination: 1.0,
+        planes,
+        ..RenderSettings::default()
+    };
+    render(field, lut, cam, &settings, &|_| {}).0
+}
+
+/// Slicing counts the slab it crosses, no more: a homogeneous slab L deep seen along z lets
+/// through e^(−kL), k = −ln(1 − α)/Δ₀, within 10⁻³ (f32 powers over up to 82 planes), on
+/// the axis-aligned stack (its end planes at half weight: a stack of whole planes crosses one
+/// spacing more, +2.5 % of optical depth at 41 nodes) with as many planes as slices and with
+/// twice as many, on view-aligned planes, and on the ray caster's segments.
+#[test]
+fn slicing_crosses_a_slab_as_deep_as_it_is() {
+    use dvrlab::slicing::{SlicePlanes, Slicing};
+    for (nz, alpha) in [(5usize, 0.3f32), (41, 0.05), (12, 0.6)] {
+        let (field, lut) = slab([3, 3, nz], alpha);
+        let g = field.grid();
+        let cam = axis_camera(&field, AxisView::PosZ);
+        let exact = (1.0 - alpha as f64).powi(nz as i32 - 1);
+        let planes = |slicing, count| {
+            Some(SlicePlanes::new(
+                slicing,
+                &cam,
+                g.box_max(),
+                g.dims(),
+                count,
+            ))
+        };
+        let cases = [
+            ("segments", None),
+            ("axis planes", planes(Slicing::AxisAligned, nz as u32)),
+            (
+                "axis planes, twice as many",
+                planes(Slicing::AxisAligned, 2 * nz as u32),
+            ),
+            ("view planes", planes(Slicing::ViewAligned, nz as u32 - 1)),
+        ];
+        for (name, planes) in cases {
+            let t = transmittance(&field, &lut, &cam, planes).get(1, 1).x as f64;
+            assert!(
+                (t - exact).abs() < 1e-3,
+                "{name}, {nz} nodes, α {alpha}: {t} vs {exact}"
+            );
+        }
+    }
+}
+
+/// View-aligned planes cross a whole number of slabs: an oblique or perspective ray through
+/// a homogeneous box meets m planes and counts m·Δ/|cos θ| of path where its path is ℓ, so
+/// its optical depth errs by less than one plane's segment, k·Δ/|cos θ|. The planes are cut
+/// from the box grown by the face margin (0.01 Δ₀ a side), which lengthens a crossing most
+/// where the ray grazes a face: 5 % more allowed. Measured on the default orbit view of a
+/// 21³ box at 41 planes: the largest error is 0.91 of one plane orthographic and 1.03 in
+/// perspective, and the mean over the pixels 0.3, as m rounds ℓ both ways.
+#[test]
+fn view_planes_err_by_less_than_one_plane() {
+    use dvrlab::slicing::{SlicePlanes, Slicing};
+    let alpha = 0.05f32;
+    let k = -(1.0 - alpha as f64).ln();
+    let (field, lut) = slab([21, 21, 21], alpha);
+    let g = field.grid();
+    for projection in [Projection::Orthographic, Projection::Perspective] {
+        let cam = Camera::fit(DEFAULT_VIEW, projection, g.box_max(), g.spacing(), 48, 48);
+        let planes = SlicePlanes::new(Slicing::ViewAligned, &cam, g.box_max(), g.dims(), 41);
+        let img = transmittance(&field, &lut, &cam, Some(planes));
+        let (mut worst, mut sum, mut count) = (0.0f64, 0.0f64, 0usize);
+        for py in 0..cam.height {
+            for px in 0..cam.width {
+                let ray = cam.ray(px, py);
+                let Some((t0, t1)) = ray.box_interval(Vec3::ZERO, g.box_max()) else {
+                    continue;
+                };
+                let path = (t1 - t0) as f64;
+                if path < 1.0 {
+                    continue; // corners: a ray that barely clips the box
+                }
+                let segment = planes.spacing as f64 / ray.dir.dot(planes.normal).abs() as f64;
+                let tau = -(img.get(px, py).x as f64).ln();
+                let error = (tau - k * path).abs() / (k * segment);
+                worst = worst.max(error);
+                (sum, count) = (sum + error, count + 1);
+            }
+        }
+        let mean = sum / count as f64;
+        println!("{projection:?}: worst {worst:.3}, mean {mean:.3} of one plane's depth");
+        assert!(
+            worst <= 1.05 && mean < 0.5,
+            "{projection:?}: worst {worst}, mean {mean}"
+        );
+    }
+}
+
 // ---- Lessons 4–6 through the renderer ----------------------------------------------------
 
 use dvrlab::illumination::{Light, Phong};
