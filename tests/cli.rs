@@ -14,6 +14,14 @@ fn dvrlab(args: &[&str]) -> Output {
         .expect("the binary runs")
 }
 
+/// The environment that leaves wgpu no adapter: Vulkan only, pointed at no driver.
+#[cfg(feature = "gpu")]
+const NO_ADAPTER: [(&str, &str); 3] = [
+    ("WGPU_BACKEND", "vulkan"),
+    ("VK_ICD_FILENAMES", "/nonexistent.json"),
+    ("VK_DRIVER_FILES", "/nonexistent.json"),
+];
+
 /// Runs `args`, expects exit code `code` and a stderr line containing `needle`, and no panic.
 fn fails_with(args: &[&str], code: i32, needle: &str) {
     let out = dvrlab(args);
@@ -510,9 +518,7 @@ fn a_figure_that_cannot_be_drawn_is_not_written() {
     let run = Command::new(env!("CARGO_BIN_EXE_dvrlab"))
         .args(["demo", "classification", "--size", "16", "--out", "demos"])
         .current_dir(d.path())
-        .env("WGPU_BACKEND", "vulkan")
-        .env("VK_ICD_FILENAMES", "/nonexistent.json")
-        .env("VK_DRIVER_FILES", "/nonexistent.json")
+        .envs(NO_ADAPTER)
         .output()
         .unwrap();
     let stderr = String::from_utf8_lossy(&run.stderr);
@@ -815,9 +821,7 @@ fn gpu_backend_without_an_adapter_is_an_error() {
             "--out",
             out.to_str().unwrap(),
         ])
-        .env("WGPU_BACKEND", "vulkan")
-        .env("VK_ICD_FILENAMES", "/nonexistent.json")
-        .env("VK_DRIVER_FILES", "/nonexistent.json")
+        .envs(NO_ADAPTER)
         .output()
         .unwrap();
     let stderr = String::from_utf8_lossy(&run.stderr);
