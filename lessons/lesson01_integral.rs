@@ -4,7 +4,7 @@
 //! and writes the lesson's figures. `cargo run --release --example lesson01_integral [DIR]`
 
 use dvrlab::integral::{ConvergenceStudy, LinearEmission, Medium, lesson_medium};
-use dvrlab::lessons::{lesson, lesson_piecewise_medium, output_dir, write_figures};
+use dvrlab::lessons::{lesson, output_dir, piecewise_study, write_figures};
 
 fn main() -> anyhow::Result<()> {
     let this = lesson(1).expect("lesson 1 is registered");
@@ -34,12 +34,10 @@ fn main() -> anyhow::Result<()> {
     );
     print!("{}", ConvergenceStudy::run(&emission, i0, 4, 11).table());
 
-    let piecewise = lesson_piecewise_medium();
     println!(
-        "\nPiecewise-constant medium (breaks off the grid): I(D) = {:.12}",
-        piecewise.exact(i0)
+        "\nPiecewise-constant media (3 pieces, 512 break positions): the mean error over them"
     );
-    print!("{}", ConvergenceStudy::run(&piecewise, i0, 4, 11).table());
+    print!("{}", piecewise_study(i0).table());
 
     let dir = output_dir(this);
     for path in write_figures(this, &dir)?.all()? {

@@ -396,7 +396,19 @@ pub struct ConvergenceStudy {
 impl ConvergenceStudy {
     /// Runs each scheme at n = `n0`·2^j for j < `levels` against `m.exact(i0)`.
     pub fn run(m: &dyn Medium, i0: f64, n0: usize, levels: usize) -> ConvergenceStudy {
-        let exact = m.exact(i0);
+        ConvergenceStudy::run_over(&[m], i0, n0, levels)
+    }
+
+    /// As [`ConvergenceStudy::run`], each error the mean over `media`. On media with jumps
+    /// one medium's error depends on where in its segment each jump falls (nothing where it
+    /// falls on a boundary), so its slope wanders; over jumps spread across the segment it
+    /// settles to the order.
+    pub fn run_over(
+        media: &[&dyn Medium],
+        i0: f64,
+        n0: usize,
+        levels: usize,
+    ) -> ConvergenceStudy {
         let schemes: Vec<(Rule, Emission)> = Emission::ALL
             .into_iter()
             .flat_map(|e| Rule::ALL.map(|r| (r, e)))
@@ -406,7 +418,11 @@ impl ConvergenceStudy {
                 let n = n0 << j;
                 let errors = schemes
                     .iter()
-                    .map(|&(r, e)| (integrate(m, i0, n, r, e) - exact).abs())
+                    .map(|&(r, e)| {
+                        let error =
+                            |m: &&dyn Medium| (integrate(*m, i0, n, r, e) - m.exact(i0)).abs();
+                        media.iter().map(error).sum::<f64>() / media.len() as f64
+                    })
                     .collect();
                 ConvergenceRow { n, errors }
             })
@@ -414,7 +430,7 @@ impl ConvergenceStudy {
         ConvergenceStudy {
             schemes,
             rows,
-            smooth: m.is_smooth(),
+            smooth: media.iter().all(|m| m.is_smooth()),
         }
     }
 

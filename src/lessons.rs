@@ -133,7 +133,7 @@ pub const LESSONS: &[Lesson] = &[
             },
             Figure {
                 file: "integral-piecewise.png",
-                caption: "error against n on a piecewise-constant medium: first order for every rule",
+                caption: "mean error against n over piecewise-constant media whose breaks fall everywhere in a segment: first order for every scheme",
             },
             Figure {
                 file: "renderer-convergence.png",
@@ -688,14 +688,34 @@ pub fn renderer_convergence_steps(rule: Rule) -> [f32; 4] {
     [first, first / 2.0, first / 4.0, first / 8.0]
 }
 
-/// The piecewise-constant medium lesson 1 uses: three pieces with breaks off the grid.
-pub fn lesson_piecewise_medium() -> PiecewiseConstant {
-    PiecewiseConstant::new(
-        vec![0.0, 0.7 / 3.0, 1.3, 2.0],
-        vec![0.5, 3.0, 1.0],
-        vec![0.2, 1.0, 0.4],
-    )
-    .expect("valid pieces")
+/// The piecewise-constant media lesson 1 averages over: three pieces (k 0.5, 3, 1; q 0.2,
+/// 1, 0.4) over a ray of length 2, their two inner breaks near 0.23 and 1.3 each moved by
+/// up to ±0.1, 512 times, by two independent low-discrepancy sequences (the golden ratio's
+/// and √2's), so that each break falls everywhere within a segment independently of the
+/// other: moved together, the two breaks' errors would cancel in a pattern that changes
+/// with n.
+pub fn lesson_piecewise_media() -> Vec<PiecewiseConstant> {
+    let golden = 0.5 * (5f64.sqrt() - 1.0);
+    let root2 = 2f64.sqrt();
+    (0..512)
+        .map(|j| {
+            let shift = |step: f64| 0.2 * ((j as f64 * step).fract() - 0.5);
+            PiecewiseConstant::new(
+                vec![0.0, 0.7 / 3.0 + shift(golden), 1.3 + shift(root2), 2.0],
+                vec![0.5, 3.0, 1.0],
+                vec![0.2, 1.0, 0.4],
+            )
+            .expect("valid pieces")
+        })
+        .collect()
+}
+
+/// Lesson 1's convergence study on [`lesson_piecewise_media`], errors averaged over them.
+pub fn piecewise_study(i0: f64) -> ConvergenceStudy {
+    let media = lesson_piecewise_media();
+    let refs: Vec<&dyn integral::Medium> =
+        media.iter().map(|m| m as &dyn integral::Medium).collect();
+    ConvergenceStudy::run_over(&refs, i0, 4, 11)
 }
 
 /// The figures of `lesson`, in the order of its registry entry; a figure whose input cannot
@@ -709,8 +729,8 @@ pub fn figures(lesson: &Lesson) -> Vec<Result<image::RgbImage, Unavailable>> {
                 &ConvergenceStudy::run(&integral::lesson_medium(), 0.5, 4, 11),
             ),
             study_plot(
-                "Piecewise-constant medium (3 pieces), I0 = 0.5",
-                &ConvergenceStudy::run(&lesson_piecewise_medium(), 0.5, 4, 11),
+                "Piecewise-constant media, mean over 512, I0 = 0.5",
+                &piecewise_study(0.5),
             ),
             renderer_plot(),
         ],
