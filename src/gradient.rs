@@ -35,14 +35,19 @@ pub const ZERO_GRADIENT_FLOOR: f32 = 4e-6;
 /// [`ZERO_GRADIENT`] per Δ₀.
 pub fn zero_gradient(field: &ScalarField) -> f32 {
     let grid = field.grid();
-    let delta0 = grid.delta0();
-    let per_delta0 = match field.step() {
+    let widest = (0..3)
+        .filter(|&a| grid.dims()[a] > 1)
+        .map(|a| grid.spacing()[a])
+        .reduce(f32::max)
+        .unwrap_or(grid.delta0());
+    guard(widest, grid.delta0(), field.step())
+}
+
+/// The guard of [`zero_gradient`] in s per world unit, for data whose widest spacing is
+/// `widest`, reference length `delta0` and stored-value step `step` (`None` for floats).
+fn guard(widest: f32, delta0: f32, step: Option<f32>) -> f32 {
+    let per_delta0 = match step {
         Some(q) => {
-            let widest = (0..3)
-                .filter(|&a| grid.dims()[a] > 1)
-                .map(|a| grid.spacing()[a])
-                .reduce(f32::max)
-                .unwrap_or(delta0);
             (0.5 * q / (2.0 * widest) * delta0).clamp(ZERO_GRADIENT_FLOOR, ZERO_GRADIENT)
         }
         None => ZERO_GRADIENT,
@@ -195,24 +200,70 @@ pub fn gradient(field: &ScalarField, p: Vec3, settings: &GradientSettings) -> Ve
 }
 // ANCHOR_END: gradient
 
+/// What lab 4's stage knows of the grid it differentiates: the spacing (world units per
+/// voxel along x, y, z), the reference length Δ₀ and the step between stored values.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GridSpacing {
+    /// World units per voxel along each axis.
+    pub spacing: Vec3,
+    /// The reference length Δ₀ (world units) that the guard is measured per.
+    pub delta0: f32,
+    /// The step q between neighbouring stored values, in s, for integer data; `None` for
+    /// float and synthetic data.
+    pub step: Option<f32>,
+}
+
+impl GridSpacing {
+    /// The grid of `field`.
+    pub fn of(field: &ScalarField) -> GridSpacing {
+        let grid = field.grid();
+        GridSpacing {
+            spacing: grid.spacing(),
+            delta0: grid.delta0(),
+            step: field.step(),
+        }
+    }
+
+    /// The zero-gradient guard of this grid, in s per world unit: the rule of
+    /// [`zero_gradient`] with the widest of the three spacings. Not public: lab 4 asks the
+    /// student to derive it.
+    pub(crate) fn guard(&self) -> f32 {
+        guard(self.spacing.max_element(), self.delta0, self.step)
+    }
+}
+
 // ANCHOR: central_normal
 /// The lesson's estimator in its plain form (lab 4's solution): central differences of
-/// `sample` (a reconstructed field in voxel coordinates, unit spacing) at `p` with step `h`,
-/// normalised, with the zero-gradient guard of a float field — `None` where
-/// ‖∇s‖·Δ₀ ≤ [`ZERO_GRADIENT`] or the gradient is not finite. [`gradient`] generalises it
-/// (spacing, faces, estimators) and [`zero_gradient`] the guard (integer data).
+/// `sample` (the reconstructed field, in voxel coordinates) at voxel position `p` with a step
+/// of `h` voxels, divided by each axis's world length so that ∇s is in s per world unit,
+/// normalised, with the grid's zero-gradient guard (the rule of [`zero_gradient`]): `None` where
+/// ‖∇s‖ is at or below it or not finite. [`gradient`] generalises it (faces, estimators,
+/// filters).
 pub fn central_normal(
     sample: &dyn Fn(Vec3) -> f32,
     p: Vec3,
     h: f32,
-    delta0: f32,
+    grid: &GridSpacing,
 ) -> Option<Vec3> {
     // ANCHOR: lab_normal
-    let d = |axis: Vec3| (sample(p + axis * h) - sample(p - axis * h)) / (2.0 * h);
-    let g = Vec3::new(d(Vec3::X), d(Vec3::Y), d(Vec3::Z));
+    // ∂s/∂xₐ ≈ (s(p + h·eₐ) − s(p − h·eₐ)) / 2h, over the axis's world length.
+    let d = |a: usize| {
+        let mut e = Vec3::ZERO;
+        e[a] = h;
+        (sample(p + e) - sample(p - e)) / (2.0 * h * grid.spacing[a])
+    };
+    let g = Vec3::new(d(0), d(1), d(2));
     let len = g.length();
-    // The zero-gradient guard: no gradient, no normal.
-    if !(len.is_finite() && len * delta0 > ZERO_GRADIENT) {
+    // The guard in s per Δ₀: ZERO_GRADIENT for float data; for integer data half of one
+    // stored step across a central difference along the widest spacing, kept within
+    // [ZERO_GRADIENT_FLOOR, ZERO_GRADIENT].
+    let per_delta0 = match grid.step {
+        Some(q) => (0.5 * q / (2.0 * grid.spacing.max_element()) * grid.delta0)
+            .clamp(ZERO_GRADIENT_FLOOR, ZERO_GRADIENT),
+        None => ZERO_GRADIENT,
+    };
+    // No gradient, no normal (and a NaN gradient, whose comparisons are all false, is none).
+    if !(len.is_finite() && len * grid.delta0 > per_delta0) {
         return None;
     }
     Some(g / len)
@@ -240,6 +291,24 @@ pub fn normal_length(g: Vec3, guard: f32) -> Option<f32> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The lab's grid description gives the field's own guard on 3-D grids (every axis has
+    /// more than one node, so the widest spacing is the same), for float, 8-bit and 16-bit
+    /// data on anisotropic spacings.
+    #[test]
+    fn the_grid_spacing_guard_is_the_fields() {
+        let base = ScalarField::from_fn([3, 4, 5], Vec3::new(0.7, 1.0, 2.5), |i, j, k| {
+            (i + j + k) as f32 / 9.0
+        })
+        .unwrap();
+        for f in [
+            base.clone(),
+            base.quantized(8).unwrap(),
+            base.quantized(16).unwrap(),
+        ] {
+            assert_eq!(GridSpacing::of(&f).guard(), zero_gradient(&f));
+        }
+    }
 
     #[test]
     fn plateaus_have_no_normal() {

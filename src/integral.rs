@@ -266,7 +266,7 @@ impl Rule {
 
     /// Where in a segment of unit length the rule samples, from its end nearest the eye (t):
     /// 0, 1 or ½.
-    pub fn offset(self) -> f32 {
+    pub fn offset(self) -> f64 {
         match self {
             Rule::Left => 0.0,
             Rule::Right => 1.0,
@@ -277,7 +277,7 @@ impl Rule {
     /// The same place as a fraction of the segment [sᵢ₋₁, sᵢ] along lesson 1's s, which runs
     /// from the back toward the eye: 1 − [`Rule::offset`].
     pub fn s_fraction(self) -> f64 {
-        1.0 - self.offset() as f64
+        1.0 - self.offset()
     }
 }
 

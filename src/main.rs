@@ -148,6 +148,12 @@ enum LabCommand {
         #[arg(long)]
         target_dir: Option<PathBuf>,
     },
+    /// Run every lab's checks in a student's export DIR and print a table: lab, check,
+    /// result, diagnosis (for marking a class).
+    Grade {
+        /// The student's export (the folder `lab export` wrote).
+        dir: PathBuf,
+    },
 }
 
 /// How to read the volume.
@@ -1039,6 +1045,13 @@ fn run(cli: Cli) -> Result<()> {
     }
     match cli.command {
         Some(Command::Render(args)) => run_render(&args),
+        Some(Command::Lab {
+            command: LabCommand::Grade { dir },
+        }) => {
+            let rows = dvrlab::labs::grade(&dir)?;
+            print!("{}", dvrlab::labs::grade_table(&rows));
+            Ok(())
+        }
         Some(Command::Lab {
             command:
                 LabCommand::Export {

@@ -532,7 +532,7 @@ impl<C: Classify> Sampler<'_, C> {
                 self.preintegrated(t, entry + dir * start, entry + dir * (start + len), len)
             }
             None => self.segment(
-                entry + dir * (start + self.settings.rule.offset() * len),
+                entry + dir * (start + self.settings.rule.offset() as f32 * len),
                 len,
             ),
         }
@@ -647,7 +647,7 @@ pub fn cast_ray(
     let at = |i: u32| {
         let (start, len) = segments.get(i);
         (
-            entry + ray.dir * (start + settings.rule.offset() * len),
+            entry + ray.dir * (start + settings.rule.offset() as f32 * len),
             len,
         )
     };
@@ -908,7 +908,7 @@ pub fn probe_ray(
     (0..segments.len())
         .map(|i| {
             let (start, len) = segments.get(i);
-            let d = start + settings.rule.offset() * len;
+            let d = start + settings.rule.offset() as f32 * len;
             let p = entry + ray.dir * d;
             let (alpha, no_normal) =
                 match sampler.composite_segment(table, entry, ray.dir, start, len) {

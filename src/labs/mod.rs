@@ -1,0 +1,423 @@
+//! The course labs (book page "The labs"): for each of lessons 1–6 the student implements
+//! the stage's core function — the Riemann sum with its emission term, the TF lookup,
+//! trilinear interpolation, central differences with the zero-gradient guard, Phong's terms,
+//! the front-to-back step, and as lesson 6's bonus the crop box's slab test — behind a
+//! trait, and the checks here hold it to the laws the crate's own implementation obeys
+//! ([`Reference`] is the crate's).
+//!
+//! A check does not stop at "wrong": where it fails it says what it saw, labelled *yours*
+//! and *expected*, and names the typical mistake that produces what it saw (`tests/labs.rs`
+//! feeds each lab's typical mistakes and holds every diagnosis to naming its mistake).
+//! [`LABS`] lists the labs; `dvrlab lab export DIR` writes a standalone student crate per lab
+//! ([`export`]), `dvrlab lab grade DIR` marks a student's export ([`grade`]), and
+//! [`render_with`] draws a volume with any student's stages swapped in (the lab's
+//! `cargo run`, and the viewer).
+
+mod compositing;
+mod crop;
+mod export;
+mod grade;
+mod integral;
+mod lookup;
+mod normals;
+mod phong;
+mod render;
+mod trilinear;
+
+pub use compositing::{FrontToBack, compositing_properties};
+pub use crop::{CropRay, crop_properties};
+pub use export::export;
+pub use grade::{Grade, GradeRow, grade, grade_table, parse_checks};
+pub use integral::{RiemannSum, integral_properties};
+pub use lookup::{TfLookup, lookup_properties};
+pub use normals::{CentralNormal, normal_properties};
+pub use phong::{PhongShading, direction, phong, phong_properties};
+pub use render::{
+    LAB_CROP, LabRender, LabView, PASS_PSNR, Stages, render_lab, render_with, run_lab,
+};
+pub use trilinear::{Trilinear, trilinear_properties};
+
+use proptest::prelude::*;
+use proptest::test_runner::{
+    Config, RngAlgorithm, TestCaseError, TestError, TestRng, TestRunner,
+};
+use std::panic::AssertUnwindSafe;
+use std::process::ExitCode;
+
+/// The crate's own implementation of every stage (the labs' solutions).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Reference;
+
+// ---- Checks ---------------------------------------------------------------------------------
+
+/// A law a stage must obey, checked against any implementation `T`.
+pub struct Property<T: ?Sized> {
+    /// Its name (a Rust identifier).
+    pub name: &'static str,
+    /// The law, in words.
+    pub law: &'static str,
+    /// The check: `Err` is the diagnosis — what was seen, labelled *yours* and *expected*,
+    /// and the mistake it points to — one line per sentence.
+    pub run: fn(&T) -> Result<(), String>,
+}
+
+/// How a check came out.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Outcome {
+    /// The law holds.
+    Passed,
+    /// It does not: the diagnosis.
+    Failed(String),
+    /// The implementation is still `todo!()`.
+    NotImplemented,
+}
+
+/// One check's result.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CheckResult {
+    /// The property's name.
+    pub name: &'static str,
+    /// The law.
+    pub law: &'static str,
+    /// The outcome.
+    pub outcome: Outcome,
+}
+
+impl CheckResult {
+    /// The diagnosis of a failed check.
+    pub fn diagnosis(&self) -> Option<&str> {
+        match &self.outcome {
+            Outcome::Failed(why) => Some(why),
+            _ => None,
+        }
+    }
+
+    /// The report a student reads: one line when it passed or is not implemented; for a
+    /// failure the law, then `location` (the student's file and function) and the
+    /// diagnosis, indented.
+    pub fn report(&self, location: Option<&str>) -> String {
+        match &self.outcome {
+            Outcome::Passed => format!("passed: {}", self.name),
+            Outcome::NotImplemented => {
+                format!(
+                    "not implemented: {} (the stage is still todo!())",
+                    self.name
+                )
+            }
+            Outcome::Failed(why) => {
+                let mut out = format!("FAILED: {} — {}", self.name, self.law);
+                if let Some(at) = location {
+                    out += &format!("\n  in {at}");
+                }
+                for line in why.lines() {
+                    out += &format!("\n  {line}");
+                }
+                out
+            }
+        }
+    }
+}
+
+impl std::fmt::Display for CheckResult {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str(&self.report(None))
+    }
+}
+
+thread_local! {
+    /// Set while this thread runs a check: a student's panics are reported in the result,
+    /// not printed (nor backtraced) one by one.
+    static QUIET: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Installs, once, a panic hook that stays silent on threads running a check and defers to
+/// the previous hook everywhere else.
+fn quiet_checks() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if !QUIET.with(|q| q.get()) {
+                previous(info);
+            }
+        }));
+    });
+}
+
+/// The message of a panic's payload.
+fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
+    payload
+        .downcast_ref::<String>()
+        .cloned()
+        .or_else(|| payload.downcast_ref::<&str>().map(|s| s.to_string()))
+        .unwrap_or_else(|| "a panic".into())
+}
+
+/// Whether a message is `todo!()`'s.
+fn is_todo(message: &str) -> bool {
+    message.contains("not yet implemented")
+}
+
+/// Calls a student's stage, turning a panic into `Err("panicked: …")`; a `todo!()` goes on
+/// unwinding, so the whole check reports "not implemented".
+fn call<R>(f: impl FnOnce() -> R) -> Result<R, String> {
+    std::panic::catch_unwind(AssertUnwindSafe(f)).map_err(|payload| {
+        let message = panic_message(payload.as_ref());
+        if is_todo(&message) {
+            std::panic::resume_unwind(payload);
+        }
+        format!("your code panicked: {message}")
+    })
+}
+
+/// Runs one property against `imp`, catching panics (a `todo!()` is "not implemented").
+pub fn check_one<T: ?Sized>(property: &Property<T>, imp: &T) -> CheckResult {
+    quiet_checks();
+    QUIET.with(|q| q.set(true));
+    let result = std::panic::catch_unwind(AssertUnwindSafe(|| (property.run)(imp)));
+    QUIET.with(|q| q.set(false));
+    let outcome = match result {
+        Ok(Ok(())) => Outcome::Passed,
+        Ok(Err(why)) if is_todo(&why) => Outcome::NotImplemented,
+        Ok(Err(why)) => Outcome::Failed(why),
+        Err(panic) => {
+            let message = panic_message(panic.as_ref());
+            if is_todo(&message) {
+                Outcome::NotImplemented
+            } else {
+                Outcome::Failed(format!("your code panicked: {message}"))
+            }
+        }
+    };
+    CheckResult {
+        name: property.name,
+        law: property.law,
+        outcome,
+    }
+}
+
+/// Runs every property against `imp`.
+pub fn check_all<T: ?Sized>(properties: &[Property<T>], imp: &T) -> Vec<CheckResult> {
+    properties.iter().map(|p| check_one(p, imp)).collect()
+}
+
+/// What an exported lab's `cargo test` runs (its test harness): every property of the lab
+/// `crate_name` against the student's `imp`, one line per check (a failure as one block that
+/// names the student's file and function), then a count. Fails unless every check passes.
+pub fn run_checks<T: ?Sized>(
+    crate_name: &str,
+    properties: &[Property<T>],
+    imp: &T,
+) -> ExitCode {
+    let (title, location) = match lab(crate_name) {
+        Some(l) => (
+            format!("lab {}, {}", l.label(), l.title.to_lowercase()),
+            format!("src/lib.rs, Student::{}", l.method),
+        ),
+        None => (crate_name.to_string(), "src/lib.rs".to_string()),
+    };
+    println!("{title}: {} checks of {location}", properties.len());
+    let results = check_all(properties, imp);
+    for r in &results {
+        println!("{}", r.report(Some(&location)));
+    }
+    let count = |f: fn(&Outcome) -> bool| results.iter().filter(|r| f(&r.outcome)).count();
+    let passed = count(|o| *o == Outcome::Passed);
+    let failed = count(|o| matches!(o, Outcome::Failed(_)));
+    let todo = count(|o| *o == Outcome::NotImplemented);
+    println!(
+        "{passed} passed, {failed} failed, {todo} not implemented (README.md states the task)"
+    );
+    if passed == results.len() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    }
+}
+
+/// A deterministic property runner: the same cases in every run, so a class sees the same
+/// counterexamples; a failure is the test's own message for the smallest case found.
+fn cases<S: Strategy>(
+    strategy: S,
+    test: impl Fn(S::Value) -> Result<(), TestCaseError>,
+) -> Result<(), String> {
+    let config = Config {
+        cases: 128,
+        failure_persistence: None,
+        max_shrink_iters: 512,
+        ..Config::default()
+    };
+    let rng = TestRng::deterministic_rng(RngAlgorithm::ChaCha);
+    TestRunner::new_with_rng(config, rng)
+        .run(&strategy, test)
+        .map_err(|e| match e {
+            TestError::Fail(why, _) | TestError::Abort(why) => why.message().to_string(),
+        })
+}
+
+/// A failed case with `message` as its diagnosis.
+fn fail(message: String) -> TestCaseError {
+    TestCaseError::fail(message)
+}
+
+/// `x` to four significant digits (scientific below 10⁻³ and from 10⁵).
+fn num(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() {
+        format!("{x}")
+    } else if x.abs() < 1e-3 || x.abs() >= 1e5 {
+        format!("{x:.3e}")
+    } else {
+        let digits = (3 - x.abs().log10().floor() as i32).max(0) as usize;
+        format!("{x:.digits$}")
+    }
+}
+
+/// A vector to four significant digits per component.
+fn vec3(v: glam::Vec3) -> String {
+    format!(
+        "({}, {}, {})",
+        num(v.x as f64),
+        num(v.y as f64),
+        num(v.z as f64)
+    )
+}
+
+/// Whether `a` and `b` agree to a relative `tol` (with `tol` as the absolute floor).
+fn close(a: f64, b: f64, tol: f64) -> bool {
+    (a - b).abs() <= tol * (1.0 + b.abs())
+}
+
+// ---- The registry ---------------------------------------------------------------------------
+
+/// One lab.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Lab {
+    /// Lab number = its lesson's number (a bonus lab shares its lesson's).
+    pub number: u32,
+    /// A bonus exercise beside the lesson's main lab.
+    pub bonus: bool,
+    /// The student crate's name.
+    pub crate_name: &'static str,
+    /// Title.
+    pub title: &'static str,
+    /// What to implement, in a paragraph of the lab's README.
+    pub task: &'static str,
+    /// The maths it rests on, in a paragraph of the lab's README (the student derives the
+    /// code from it).
+    pub maths: &'static str,
+    /// The book chapter that teaches the stage (a file of `book/src/`).
+    pub chapter: &'static str,
+    /// What the lab's `cargo run` draws and how to read it.
+    pub picture: &'static str,
+    /// The trait (path from the crate root).
+    pub trait_path: &'static str,
+    /// The method the student writes.
+    pub method: &'static str,
+    /// The method's signature, as the student's impl writes it.
+    pub signature: &'static str,
+    /// What the student's `lib.rs` imports.
+    pub imports: &'static str,
+    /// What the solution needs beyond [`Lab::imports`] (the crate's helpers it calls, which
+    /// the student's version does not get).
+    pub solution_imports: &'static str,
+    /// The compiled solution: the source file (from the crate root) and the anchor around
+    /// the method's body.
+    pub source: (&'static str, &'static str),
+    /// The field of [`Stages`] the student's implementation fills.
+    pub stage: &'static str,
+    /// The function of this module listing the lab's properties (what its tests call).
+    pub checks: &'static str,
+}
+
+impl Lab {
+    /// "6", or "6 (bonus)".
+    pub fn label(&self) -> String {
+        if self.bonus {
+            format!("{} (bonus)", self.number)
+        } else {
+            self.number.to_string()
+        }
+    }
+
+    /// The stem of the PNG its `cargo run` writes: `lab03`, or `lab06b` for a bonus.
+    pub fn image_stem(&self) -> &'static str {
+        self.crate_name.split('_').next().unwrap_or(self.crate_name)
+    }
+}
+
+/// Every lab, in the lecture's order.
+pub const LABS: [Lab; 7] = [
+    integral::LAB,
+    lookup::LAB,
+    trilinear::LAB,
+    normals::LAB,
+    phong::LAB,
+    compositing::LAB,
+    crop::LAB,
+];
+
+/// The lab whose crate is called `crate_name`.
+pub fn lab(crate_name: &str) -> Option<&'static Lab> {
+    LABS.iter().find(|l| l.crate_name == crate_name)
+}
+
+/// The names and laws of `lab`'s properties (its [`Lab::checks`] list).
+pub fn property_names(lab: &Lab) -> Vec<(&'static str, &'static str)> {
+    fn names<T: ?Sized>(p: Vec<Property<T>>) -> Vec<(&'static str, &'static str)> {
+        p.iter().map(|p| (p.name, p.law)).collect()
+    }
+    match lab.checks {
+        "integral_properties" => names(integral_properties()),
+        "lookup_properties" => names(lookup_properties()),
+        "trilinear_properties" => names(trilinear_properties()),
+        "normal_properties" => names(normal_properties()),
+        "phong_properties" => names(phong_properties()),
+        "compositing_properties" => names(compositing_properties()),
+        "crop_properties" => names(crop_properties()),
+        _ => Vec::new(),
+    }
+}
+
+/// The crate's sources, compiled in, so an export needs no checkout (the solutions are these
+/// files' anchored bodies).
+const SOURCES: [(&str, &str); 7] = [
+    ("src/integral.rs", include_str!("../integral.rs")),
+    (
+        "src/classification.rs",
+        include_str!("../classification.rs"),
+    ),
+    (
+        "src/reconstruction.rs",
+        include_str!("../reconstruction.rs"),
+    ),
+    ("src/gradient.rs", include_str!("../gradient.rs")),
+    ("src/illumination.rs", include_str!("../illumination.rs")),
+    ("src/compositing.rs", include_str!("../compositing.rs")),
+    ("src/camera.rs", include_str!("../camera.rs")),
+];
+
+/// The lines between `// ANCHOR: name` and `// ANCHOR_END: name` of a compiled source,
+/// without their common indentation; `None` if the anchor is missing or empty.
+pub fn solution(lab: &Lab) -> Option<String> {
+    let (file, anchor) = lab.source;
+    let text = SOURCES.iter().find(|(f, _)| *f == file)?.1;
+    let lines: Vec<&str> = text.lines().collect();
+    let start = lines
+        .iter()
+        .position(|l| l.trim() == format!("// ANCHOR: {anchor}"))?;
+    let end = start
+        + lines[start..]
+            .iter()
+            .position(|l| l.trim() == format!("// ANCHOR_END: {anchor}"))?;
+    let body = &lines[start + 1..end];
+    let indent = body
+        .iter()
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| l.len() - l.trim_start().len())
+        .min()?;
+    let out: Vec<String> = body
+        .iter()
+        .map(|l| l.get(indent..).unwrap_or("").to_string())
+        .collect();
+    (!out.is_empty()).then(|| out.join("\n"))
+}
