@@ -4,8 +4,14 @@
 # `mdbook build book`. Needs mdbook and mdbook-katex on PATH:
 #   cargo install mdbook --locked --version 0.5.3
 #   cargo install mdbook-katex --locked --version 0.10.0
+#
+# `book/build.sh --students` builds the students' book into book/book-students instead: the
+# same pages without the appendix "Solutions to the labs" (its line is taken out of
+# SUMMARY.md for the build, and put back).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+students=false
+[ "${1:-}" = "--students" ] && students=true
 KATEX_VERSION=0.16.4
 # DVRLAB names an already built binary (CI passes its debug build); else build a release one.
 if [ -n "${DVRLAB:-}" ]; then
@@ -23,5 +29,15 @@ if [ ! -f "book/src/katex/katex-$KATEX_VERSION" ]; then
   touch "book/src/katex/katex-$KATEX_VERSION"
   rm -rf "$tmp"
 fi
-mdbook build book
-echo "book: $(pwd)/book/book/index.html"
+if $students; then
+  summary="$(mktemp)"
+  cp book/src/SUMMARY.md "$summary"
+  trap 'cp "$summary" book/src/SUMMARY.md' EXIT
+  grep -v '(appendix/solutions.md)' "$summary" > book/src/SUMMARY.md
+  mdbook build book --dest-dir book-students
+  cp "$summary" book/src/SUMMARY.md
+  echo "book: $(pwd)/book/book-students/index.html"
+else
+  mdbook build book
+  echo "book: $(pwd)/book/book/index.html"
+fi

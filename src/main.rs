@@ -153,6 +153,10 @@ enum LabCommand {
     Grade {
         /// The student's export (the folder `lab export` wrote).
         dir: PathBuf,
+        /// Where its labs build [default: DIR/target]. One per export: every export's labs
+        /// have the same crate names, and two exports built in one place mix their results.
+        #[arg(long)]
+        target_dir: Option<PathBuf>,
     },
 }
 
@@ -1046,9 +1050,9 @@ fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Some(Command::Render(args)) => run_render(&args),
         Some(Command::Lab {
-            command: LabCommand::Grade { dir },
+            command: LabCommand::Grade { dir, target_dir },
         }) => {
-            let rows = dvrlab::labs::grade(&dir)?;
+            let rows = dvrlab::labs::grade(&dir, target_dir.as_deref())?;
             print!("{}", dvrlab::labs::grade_table(&rows));
             Ok(())
         }

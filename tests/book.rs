@@ -109,6 +109,43 @@ fn every_include_names_an_existing_non_empty_anchor() {
     );
 }
 
+/// The lab stages' code is the students' to write: only the solutions appendix includes it
+/// (the lab anchors, and the anchors around them).
+#[test]
+fn only_the_solutions_appendix_shows_the_labs_code() {
+    let mut solutions: Vec<&str> = dvrlab::labs::LABS.iter().map(|l| l.source.1).collect();
+    solutions.extend([
+        "riemann_step",
+        "emission_terms",
+        "lut_lookup",
+        "trilinear",
+        "central_normal",
+        "normal",
+        "phong_terms",
+        "front_to_back",
+    ]);
+    let mut shown = Vec::new();
+    for (page, text) in pages() {
+        let in_appendix = page.ends_with("appendix/solutions.md");
+        for (_, anchor) in includes(&text) {
+            let Some(anchor) = anchor else { continue };
+            let is_solution = solutions.contains(&anchor.as_str());
+            assert!(
+                in_appendix || !is_solution,
+                "{} includes {anchor}, a lab's solution",
+                page.display()
+            );
+            if in_appendix && is_solution {
+                shown.push(anchor);
+            }
+        }
+    }
+    assert!(
+        shown.len() >= dvrlab::labs::LABS.len(),
+        "the solutions appendix shows {shown:?}: fewer than one per lab"
+    );
+}
+
 /// Figures the crate writes: lessonNN/<a registry figure> and appendix/<a symptom>.
 fn written_figures() -> Vec<String> {
     let mut out: Vec<String> = LESSONS

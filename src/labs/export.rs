@@ -96,8 +96,9 @@ fn lib(lab: &Lab, solutions: bool) -> anyhow::Result<String> {
         lab.imports.to_string()
     };
     Ok(format!(
-        "//! Lab {n}: {title}. README.md states the task and the maths; `cargo test` checks\n\
-         //! your `{method}`, `cargo run` draws it beside the crate's.\n\n\
+        "//! Lab {n}: {title}.\n//!\n\
+         //! README.md states the task and the maths; `cargo test` checks your `{method}`,\n\
+         //! `cargo run` draws it beside the crate's.\n\n\
          #![allow(unused_imports, unused_variables)]\n\n{imports}\n\n\
          /// Your implementation of the stage.\npub struct Student;\n\n\
          impl {trait_path} for Student {{\n    {signature} {{\n{body}\n    }}\n}}\n",

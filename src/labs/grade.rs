@@ -66,10 +66,10 @@ pub fn parse_checks(stdout: &str) -> Vec<(String, Grade)> {
     };
     for line in stdout.lines() {
         if let Some(rest) = line.strip_prefix("  ") {
-            if let Some((_, lines)) = &mut block {
-                if !rest.starts_with("in src/") {
-                    lines.push(rest.trim().to_string());
-                }
+            if let Some((_, lines)) = &mut block
+                && !rest.starts_with("in src/")
+            {
+                lines.push(rest.trim().to_string());
             }
             continue;
         }
@@ -90,10 +90,20 @@ pub fn parse_checks(stdout: &str) -> Vec<(String, Grade)> {
 
 /// Runs `cargo test --test checks` in each lab folder of the export `dir` (offline: the labs
 /// build from the cargo cache) and returns one row per check.
-pub fn grade(dir: &Path) -> anyhow::Result<Vec<GradeRow>> {
+///
+/// The labs build into `target_dir`, or `dir/target`: one per export, never shared with
+/// another export, because every export's labs have the same crate names, and cargo,
+/// finding a same-named crate already built there from files older than that build, runs
+/// the other student's checks (an inherited `CARGO_TARGET_DIR` is overridden for the same
+/// reason).
+pub fn grade(dir: &Path, target_dir: Option<&Path>) -> anyhow::Result<Vec<GradeRow>> {
     if !dir.is_dir() {
         anyhow::bail!("{} is not a folder (a `dvrlab lab export`)", dir.display());
     }
+    let target = match target_dir {
+        Some(t) => t.to_path_buf(),
+        None => dir.join("target"),
+    };
     let mut rows = Vec::new();
     for lab in &LABS {
         let root = dir.join(lab.crate_name);
@@ -110,6 +120,7 @@ pub fn grade(dir: &Path) -> anyhow::Result<Vec<GradeRow>> {
             .args(["test", "--offline", "--quiet", "--test", "checks"])
             .current_dir(&root)
             .env("RUST_BACKTRACE", "0")
+            .env("CARGO_TARGET_DIR", &target)
             .output()
             .map_err(|e| anyhow::anyhow!("cannot run cargo in {}: {e}", root.display()))?;
         let stdout = String::from_utf8_lossy(&output.stdout);

@@ -59,9 +59,10 @@ pub(super) const LAB: Lab = Lab {
             a normal, and rounding noise never does. Why does the guard need Δ₀ at all, and \
             what does a NaN sample do to ‖∇s‖ and to a comparison with it?",
     chapter: "05-normals.md",
-    picture: "An 8-bit sphere shaded with your normals beside the crate's, and a map of the \
-              pixels where the two disagree on whether a sample has a normal (the guard's \
-              pixels), with the PSNR between the two images: 60 dB or more counts as the same.",
+    picture: "An 8-bit ball (a flat core, a sloping shell, flat surroundings) shaded with your \
+              normals beside the crate's, and a map of the pixels where the two disagree on \
+              whether a sample has a normal (the guard's pixels, in red), with the PSNR between \
+              the two images: 60 dB or more, and no red pixel, counts as the same.",
     trait_path: "dvrlab::labs::CentralNormal",
     method: "central_normal",
     signature: "fn central_normal(\n        &self,\n        sample: &dyn Fn(Vec3) -> f32,\n        p: Vec3,\n        h: f32,\n        grid: &GridSpacing,\n    ) -> Option<Vec3>",
@@ -403,9 +404,7 @@ pub fn normal_properties() -> Vec<Property<dyn CentralNormal>> {
                 };
                 let g = 1.5 * ZERO_GRADIENT;
                 if !has_normal(imp, &byte, 1.0, Vec3::Z, g as f64 / byte.guard() as f64)? {
-                    return Err(format!(
-                        "8-bit data, unit spacing, Δ₀ = 1, ‖∇s‖·Δ₀ = 1.5 × ZERO_GRADIENT: yours no normal, expected a normal\ninteger data's guard is clamped to at most ZERO_GRADIENT per Δ₀"
-                    ));
+                    return Err("8-bit data, unit spacing, Δ₀ = 1, ‖∇s‖·Δ₀ = 1.5 × ZERO_GRADIENT: yours no normal, expected a normal\ninteger data's guard is clamped to at most ZERO_GRADIENT per Δ₀".to_string());
                 }
                 // 16-bit data on a 1 × 1 × 4 grid: half a step is below the floor.
                 let word = GridSpacing {
@@ -415,9 +414,7 @@ pub fn normal_properties() -> Vec<Property<dyn CentralNormal>> {
                 };
                 let g = 0.9 * ZERO_GRADIENT_FLOOR;
                 if has_normal(imp, &word, 1.0, Vec3::Z, g as f64 / word.guard() as f64)? {
-                    return Err(format!(
-                        "16-bit data, spacing (1, 1, 4), Δ₀ = 1, ‖∇s‖·Δ₀ = 0.9 × ZERO_GRADIENT_FLOOR: yours a normal, expected none\ninteger data's guard is clamped to at least ZERO_GRADIENT_FLOOR per Δ₀: below it is f32's rounding noise"
-                    ));
+                    return Err("16-bit data, spacing (1, 1, 4), Δ₀ = 1, ‖∇s‖·Δ₀ = 0.9 × ZERO_GRADIENT_FLOOR: yours a normal, expected none\ninteger data's guard is clamped to at least ZERO_GRADIENT_FLOOR per Δ₀: below it is f32's rounding noise".to_string());
                 }
                 Ok(())
             },

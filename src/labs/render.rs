@@ -298,10 +298,11 @@ pub const LAB_CROP: CropBox = CropBox {
     hi: [40, 40, 20],
 };
 
-/// The slice lab 3's picture zooms into: 8 × 8 voxels of Marschner–Lobb 41³ around the
-/// centre, between two planes of nodes (z = 20.3), so every pixel is interpolated in 3-D.
+/// The slice lab 3's picture zooms into: 8 × 8 voxels of Marschner–Lobb 41³ near its edge,
+/// where the rings are a few voxels apart, between two planes of nodes (z = 20.3), so every
+/// pixel is interpolated in 3-D and the cells' borders show as kinks in the shading.
 fn zoomed_slice(field: &ScalarField, stages: &Stages, size: u32) -> Image {
-    let (x0, y0, z, extent) = (16.0f32, 16.0f32, 20.3f32, 8.0f32);
+    let (x0, y0, z, extent) = (2.0f32, 16.0f32, 20.3f32, 8.0f32);
     let pixels = (0..size * size)
         .map(|i| {
             let (x, y) = ((i % size) as f32 + 0.5, (i / size) as f32 + 0.5);
@@ -419,7 +420,7 @@ pub fn run_lab(crate_name: &str, stages: Stages) -> anyhow::Result<()> {
             let yours = zoomed_slice(&field, &stages, 256);
             let theirs = zoomed_slice(&field, &crates, 256);
             let report = format!(
-                "the slice z = 20.3, voxels 16–24 in x and y, zoomed 32×: PSNR {:.1} dB against the crate's (a pass is {PASS_PSNR} dB or more)",
+                "the slice z = 20.3, voxels 2–10 in x and 16–24 in y, zoomed 32×: PSNR {:.1} dB against the crate's (a pass is {PASS_PSNR} dB or more)",
                 psnr(&yours, &theirs)
             );
             let panels = vec![
@@ -430,7 +431,7 @@ pub fn run_lab(crate_name: &str, stages: Stages) -> anyhow::Result<()> {
         }
         "normal" => {
             let ball = ball_8bit(41);
-            let camera = Camera::default_view(ball.grid(), 256, 256);
+            let camera = Camera::default_view(ball.grid(), 256, 256).zoomed(1.6);
             let shaded = LabView {
                 shaded: true,
                 ..view
