@@ -306,8 +306,10 @@ impl Emission {
 
     // ANCHOR: emission_terms
     /// The transparency Tᵢ = e^(−kΔ) and colour contribution cᵢ of a segment of length `dx`
-    /// whose sample has absorption `k` and emission `q`.
-    pub fn terms(self, k: f64, q: f64, dx: f64) -> (f64, f64) {
+    /// whose sample has absorption `k` and emission `q`: what [`integrate`] forms inline, and
+    /// the lab checks' oracle for it (the closed sum's terms). Not public: lab 1 asks the
+    /// student for them.
+    pub(crate) fn terms(self, k: f64, q: f64, dx: f64) -> (f64, f64) {
         let t = (-k * dx).exp();
         match self {
             Emission::Riemann => (t, q * dx),
@@ -352,10 +354,17 @@ pub fn integrate(m: &dyn Medium, i0: f64, n: usize, rule: Rule, emission: Emissi
     let dx = m.length() / n as f64;
     let mut i = i0;
     for seg in 0..n {
-        // Sample segment `seg` where the rule says; its transparency Tᵢ and colour cᵢ.
+        // Sample segment `seg` where the rule says: its k and q, then Tᵢ and cᵢ.
         let s = (seg as f64 + rule.s_fraction()) * dx;
-        let (t_i, c_i) = emission.terms(m.k(s), m.q(s), dx);
-        i = riemann_step(i, t_i, c_i);
+        let (k, q) = (m.k(s), m.q(s));
+        let t_i = (-k * dx).exp();
+        let c_i = match emission {
+            Emission::Riemann => q * dx,
+            // q(1 − e^(−kΔx))/k, with expm1 so that k → 0 gives qΔx without cancellation.
+            Emission::Segment if k * dx > 1e-12 => q * -(-k * dx).exp_m1() / k,
+            Emission::Segment => q * dx,
+        };
+        i = i * t_i + c_i;
     }
     i
     // ANCHOR_END: lab_integrate

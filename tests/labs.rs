@@ -103,6 +103,16 @@ fn recursion(
     })
 }
 
+/// The right terms (Tᵢ, cᵢ) of a segment, for the mistakes to get wrong one at a time.
+fn terms(e: Emission, k: f64, q: f64, dx: f64) -> (f64, f64) {
+    let t = (-k * dx).exp();
+    match e {
+        Emission::Riemann => (t, q * dx),
+        Emission::Segment if k * dx > 1e-12 => (t, q * -(-k * dx).exp_m1() / k),
+        Emission::Segment => (t, q * dx),
+    }
+}
+
 /// The segment form without its k → 0 limit.
 fn segment_no_limit(k: f64, q: f64, dx: f64) -> (f64, f64) {
     let t = (-k * dx).exp();
@@ -123,7 +133,7 @@ fn lab1_catches_the_typical_mistakes() {
                         i0,
                         n,
                         r.s_fraction(),
-                        |k, q, d| e.terms(k, q, d),
+                        |k, q, d| terms(e, k, q, d),
                         |i, t, c| (i + c) * t,
                     )
                 })),
@@ -137,7 +147,7 @@ fn lab1_catches_the_typical_mistakes() {
                         i0,
                         n,
                         r.s_fraction(),
-                        |k, q, d| e.terms(k, q, d),
+                        |k, q, d| terms(e, k, q, d),
                         |i, _, c| i + c,
                     )
                 })),
@@ -151,7 +161,7 @@ fn lab1_catches_the_typical_mistakes() {
                         i0,
                         n,
                         r.s_fraction(),
-                        |k, q, d| (1.0 - k * d, e.terms(k, q, d).1),
+                        |k, q, d| (1.0 - k * d, terms(e, k, q, d).1),
                         |i, t, c| i * t + c,
                     )
                 })),
@@ -165,7 +175,7 @@ fn lab1_catches_the_typical_mistakes() {
                         i0,
                         n,
                         r.s_fraction(),
-                        |k, q, d| Emission::Riemann.terms(k, q, d),
+                        |k, q, d| terms(Emission::Riemann, k, q, d),
                         |i, t, c| i * t + c,
                     )
                 })),
@@ -179,7 +189,7 @@ fn lab1_catches_the_typical_mistakes() {
                         i0,
                         n,
                         r.offset(),
-                        |k, q, d| e.terms(k, q, d),
+                        |k, q, d| terms(e, k, q, d),
                         |i, t, c| i * t + c,
                     )
                 })),
@@ -207,7 +217,7 @@ fn lab1_catches_the_typical_mistakes() {
                 &["k → 0"],
                 Box::new(Integrate(|m, i0, n, r, e| {
                     let terms = move |k, q, d| match e {
-                        Emission::Riemann => e.terms(k, q, d),
+                        Emission::Riemann => terms(e, k, q, d),
                         Emission::Segment => segment_no_limit(k, q, d),
                     };
                     recursion(m, i0, n, r.s_fraction(), terms, |i, t, c| i * t + c)

@@ -64,7 +64,7 @@ pub(super) const LAB: Lab = Lab {
     method: "integrate",
     signature: "fn integrate(\n        &self,\n        m: &dyn Medium,\n        i0: f64,\n        n: usize,\n        rule: Rule,\n        emission: Emission,\n    ) -> f64",
     imports: "use dvrlab::integral::{Emission, Medium, Rule};",
-    solution_imports: "use dvrlab::integral::riemann_step;",
+    solution_imports: "",
     source: ("src/integral.rs", "lab_integrate"),
     stage: "integral",
     checks: "integral_properties",
