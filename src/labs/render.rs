@@ -369,7 +369,8 @@ fn psnr(a: &Image, b: &Image) -> f64 {
 /// display, the viewer with `stages` swapped in; otherwise a picture of the lab's stage at
 /// work, the student's beside the crate's, written to `labNN.png` ([`super::Lab::image_stem`])
 /// with the PSNR between them and the pass level ([`PASS_PSNR`]) printed:
-/// lab 1 at a coarse step beside the crate's and the converged image, lab 3 a zoomed slice,
+/// lab 1 at a coarse step beside the crate's and the converged image, lab 3 a zoomed slice
+/// (contrast-stretched, and the difference magnified),
 /// lab 4 the 8-bit ball with the guard's pixels, the others Marschner–Lobb 41³ (shaded for
 /// lab 5, cut by [`LAB_CROP`] for the crop box).
 pub fn run_lab(crate_name: &str, stages: Stages) -> anyhow::Result<()> {
@@ -423,9 +424,37 @@ pub fn run_lab(crate_name: &str, stages: Stages) -> anyhow::Result<()> {
                 "the slice z = 20.3, voxels 2–10 in x and 16–24 in y, zoomed 32×: PSNR {:.1} dB against the crate's (a pass is {PASS_PSNR} dB or more)",
                 psnr(&yours, &theirs)
             );
+            // Grey stretched over the crate's range, so the rings' few hundredths of s show; the
+            // difference magnified 16 times.
+            let (lo, hi) = theirs
+                .pixels
+                .iter()
+                .fold((f32::MAX, f32::MIN), |(lo, hi), p| {
+                    (lo.min(p.x), hi.max(p.x))
+                });
+            let stretch = |i: &Image| Image {
+                width: i.width,
+                height: i.height,
+                pixels: i
+                    .pixels
+                    .iter()
+                    .map(|p| (*p - Vec3::splat(lo)) / (hi - lo).max(1e-6))
+                    .collect(),
+            };
+            let difference = Image {
+                width: yours.width,
+                height: yours.height,
+                pixels: yours
+                    .pixels
+                    .iter()
+                    .zip(&theirs.pixels)
+                    .map(|(a, b)| (*a - *b).abs() * 16.0)
+                    .collect(),
+            };
             let panels = vec![
-                ("yours, zoomed slice".to_string(), rgb(&yours)),
-                ("the crate's".to_string(), rgb(&theirs)),
+                ("yours, zoomed slice".to_string(), rgb(&stretch(&yours))),
+                ("the crate's".to_string(), rgb(&stretch(&theirs))),
+                ("difference, 16 times".to_string(), rgb(&difference)),
             ];
             (panels, report)
         }

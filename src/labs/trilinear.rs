@@ -33,8 +33,9 @@ pub(super) const LAB: Lab = Lab {
             pair up on each edge, and which fraction of f weights each step?",
     chapter: "04-reconstruction.md",
     picture: "A zoomed slice through Marschner–Lobb 41³ reconstructed by your trilinear \
-              beside the crate's, with the PSNR between them: 60 dB or more counts as the same \
-              image. A wrong weight shows as blocks or seams at the cell edges.",
+              beside the crate's (grey stretched over the slice's range) and their difference \
+              magnified 16 times, with the PSNR between them: 60 dB or more counts as the \
+              same image. A wrong weight shows as blocks or seams at the cell edges.",
     trait_path: "dvrlab::labs::Trilinear",
     method: "trilinear",
     signature: "fn trilinear(&self, c: &[f32; 8], f: Vec3) -> f32",
