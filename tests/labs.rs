@@ -795,6 +795,24 @@ impl CropRay for Crop {
     }
 }
 
+/// The interval `t` folded with each non-parallel axis's crossings, nearer first, by `keep`
+/// (parallel axes skipped, whatever the origin).
+fn slabs(
+    r: &Ray,
+    lo: Vec3,
+    hi: Vec3,
+    t: (f32, f32),
+    keep: impl Fn((f32, f32), (f32, f32)) -> (f32, f32),
+) -> (f32, f32) {
+    (0..3).filter(|&a| r.dir[a] != 0.0).fold(t, |t, a| {
+        let (ta, tb) = (
+            (lo[a] - r.origin[a]) / r.dir[a],
+            (hi[a] - r.origin[a]) / r.dir[a],
+        );
+        keep(t, (ta.min(tb), ta.max(tb)))
+    })
+}
+
 /// The two crossings never ordered: a negative direction component enters at hi.
 fn unordered(r: &Ray, lo: Vec3, hi: Vec3, t0: f32, t1: f32) -> Option<(f32, f32)> {
     let (mut t0, mut t1) = (t0, t1);
@@ -856,18 +874,9 @@ fn lab6b_catches_the_typical_mistakes() {
                 "an empty interval kept",
                 &["answer None"],
                 Box::new(Crop(|r, lo, hi, t0, t1| {
-                    let (mut t0, mut t1) = (t0, t1);
-                    for a in 0..3 {
-                        if r.dir[a] == 0.0 {
-                            continue;
-                        }
-                        let (ta, tb) = (
-                            (lo[a] - r.origin[a]) / r.dir[a],
-                            (hi[a] - r.origin[a]) / r.dir[a],
-                        );
-                        t0 = t0.max(ta.min(tb));
-                        t1 = t1.min(ta.max(tb));
-                    }
+                    let (t0, t1) = slabs(r, lo, hi, (t0, t1), |(t0, t1), (ta, tb)| {
+                        (t0.max(ta), t1.min(tb))
+                    });
                     Some((t0, t1))
                 })),
             ),
@@ -875,18 +884,9 @@ fn lab6b_catches_the_typical_mistakes() {
                 "min and max swapped: the interval grows",
                 &["largest entry and the smallest exit"],
                 Box::new(Crop(|r, lo, hi, t0, t1| {
-                    let (mut t0, mut t1) = (t0, t1);
-                    for a in 0..3 {
-                        if r.dir[a] == 0.0 {
-                            continue;
-                        }
-                        let (ta, tb) = (
-                            (lo[a] - r.origin[a]) / r.dir[a],
-                            (hi[a] - r.origin[a]) / r.dir[a],
-                        );
-                        t0 = t0.min(ta.min(tb));
-                        t1 = t1.max(ta.max(tb));
-                    }
+                    let (t0, t1) = slabs(r, lo, hi, (t0, t1), |(t0, t1), (ta, tb)| {
+                        (t0.min(ta), t1.max(tb))
+                    });
                     (t0 <= t1).then_some((t0, t1))
                 })),
             ),
