@@ -34,7 +34,7 @@ if $students; then
   cp book/src/SUMMARY.md "$summary"
   trap 'cp "$summary" book/src/SUMMARY.md' EXIT
   grep -v '(appendix/solutions.md)' "$summary" > book/src/SUMMARY.md
-  mdbook build book --dest-dir book-students
+  mdbook build book --dest-dir book/book-students
   cp "$summary" book/src/SUMMARY.md
   echo "book: $(pwd)/book/book-students/index.html"
 else
