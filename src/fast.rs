@@ -587,9 +587,8 @@ impl BlockWalk {
     /// block).
     #[inline(always)]
     fn advance(&mut self) -> f32 {
-        // One step written out per axis, so that each field access has a constant axis
-        // (with the axis a variable, `Vec3`'s indexing branched on it at every access: the
-        // engine's MIP frame took 103 ms on one core where this takes 81).
+        // One step written out per axis, so that each field access has a constant axis: with
+        // the axis a variable, `Vec3`'s indexing branches on it at every access.
         let t = self.t_next;
         if t.x <= t.y && t.x <= t.z {
             self.step::<0>();
@@ -1231,8 +1230,8 @@ impl CorrectedTable {
 
     /// Table interval `e` at fraction `f` (the sample s for an exact interval). Its ends are
     /// read from `entries` itself — 16 bytes an entry, 32 KB for a 1024-entry LUT at m = 2,
-    /// which stays in the L1 cache where a copy of each interval with its flag took 48 bytes
-    /// (Marschner–Lobb composite 2 %, Phong 3 % faster).
+    /// which stays in the L1 cache, where a copy of each interval with its flag would take
+    /// 48 bytes an entry.
     #[inline(always)]
     fn interpolate(&self, e: usize, f: f32, s: f32) -> Vec4 {
         if self.exact[e] {
@@ -1365,9 +1364,8 @@ struct FaceSample<'a, 'b> {
 impl FaceSample<'_, '_> {
     /// ∂s/∂x_A as the reference forms it: the node gradients' central difference where the
     /// sample lies at least h inside along A, else the one-sided quotient of the clipped
-    /// offsets (0 where they coincide). One function per axis, so that A is a constant
-    /// (a loop over the axes indexed the vectors with a branch each time: the face samples
-    /// cost 570 instructions each, 10 % of a Marschner–Lobb Phong frame).
+    /// offsets (0 where they coincide). One function per axis, so that A is a constant: a
+    /// loop over the axes would index the vectors with a branch each time.
     #[inline(always)]
     fn axis<const A: usize>(&self) -> f32 {
         let (pv, h, top) = (self.pv, self.h, self.top[A]);
@@ -1884,7 +1882,7 @@ pub fn render_counted(
                                             continue;
                                         }
                                     }
-                                    // (Indexed: iterating `v` costs 13 M more instructions a frame.)
+                                    // Indexed: k also picks the lane's bit in the masks and its shaded colour.
                                     #[allow(clippy::needless_range_loop)]
                                     for k in 0..count as usize {
                                         i += 1;

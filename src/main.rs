@@ -1,6 +1,7 @@
-//! The `dvrlab` command line: `render`, `view`, `info` and `bench`. With no subcommand it
-//! opens the viewer on the built-in Marschner–Lobb volume (without a display it writes the
-//! lesson gallery to `dvrlab-gallery/`).
+//! The `dvrlab` command line: `render`, `view`, `demo`, `lab` (`export`, `grade`), `volume`,
+//! `compare`, `figures`, `info` and `bench`. With no subcommand it opens the viewer on the
+//! built-in Marschner–Lobb volume (without a display it writes the lesson gallery to
+//! `dvrlab-gallery/`).
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
@@ -66,7 +67,7 @@ enum Command {
     },
     /// The course labs: `dvrlab lab export DIR` writes one student crate per lab (lessons
     /// 1–6, and lesson 6's bonus, the crop box) whose stage is `todo!()`; inside, `cargo
-    /// test` checks it and `cargo run` renders with it.
+    /// test` checks it and `cargo run` draws it. `dvrlab lab grade DIR` marks an export.
     Lab {
         #[command(subcommand)]
         command: LabCommand,

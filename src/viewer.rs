@@ -1,6 +1,6 @@
 //! The viewer: one window where every lesson of the registry is a panel of toggles over a
-//! live CPU rendering (issue "The viewer"; book appendix "The viewer"). Without a display it
-//! writes the lesson gallery instead, so `cargo run --release` is never a dead end.
+//! live CPU rendering (each book chapter's "Try it" names its lesson's toggles). Without a
+//! display it writes the lesson gallery instead, so `cargo run --release` is never a dead end.
 
 use crate::camera::{AxisView, Camera};
 use crate::classification::{
