@@ -36,12 +36,6 @@ pub struct ControlPoint {
 pub trait Classify: Sync {
     /// Colour and opacity (of one reference length Δ₀) at s; NaN s is empty (all zero).
     fn classify(&self, s: f32) -> Vec4;
-
-    /// The pre-integration table that pre-integrated classification reads, if this
-    /// classifier carries one ([`crate::preintegration::Classifier`]); `None` by default.
-    fn preintegrated(&self) -> Option<&crate::preintegration::PreIntegrated> {
-        None
-    }
 }
 
 /// Why a transfer function was rejected.

@@ -8,8 +8,7 @@
 use crate::classification::{ControlPoint, TransferFunction, preset};
 use crate::illumination::{Light, Phong};
 use crate::io::{self, LoadOptions, VolumeSpec};
-use crate::lessons::Unavailable;
-use crate::plot;
+use crate::plot::{self, Unavailable};
 use crate::preintegration::{Integration, PreIntegrated};
 use crate::render::{Buffer, Classification, Image, RaySampling, Shading};
 use crate::slicing::Slicing;
@@ -32,7 +31,7 @@ pub const REAL_VOLUME: &str = crate::data::HEAD_SPEC;
 
 /// Every figure of the demos, in the order `demo all` writes them: the lesson registry's
 /// figure list for lesson 8, and the source of each figure's title.
-pub const FIGURES: &[crate::lessons::Figure] = &[
+pub const FIGURES: &[plot::Figure] = &[
     fig(
         "sampling-ml.png",
         "Sampling along the ray, Marschner-Lobb 41^3: 1/20x, 1/10x, 1x, 64 and 640 samples per ray, 1/10x without opacity correction",
@@ -87,8 +86,8 @@ pub const FIGURES: &[crate::lessons::Figure] = &[
     ),
 ];
 
-const fn fig(file: &'static str, caption: &'static str) -> crate::lessons::Figure {
-    crate::lessons::Figure { file, caption }
+const fn fig(file: &'static str, caption: &'static str) -> plot::Figure {
+    plot::Figure { file, caption }
 }
 
 /// The caption of figure `file` in [`FIGURES`] (every demo figure is listed there).

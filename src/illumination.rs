@@ -3,6 +3,7 @@
 //! "Illumination"; viewer panel "Illumination").
 
 use glam::{Vec3, Vec4};
+use proptest::prelude::{Strategy, any, prop};
 
 /// Phong coefficients: I = I_a·k_d + I_p·k_d·max(0, N·L) + I_p·k_s·max(0, R·V)^n.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -316,10 +317,34 @@ impl Light {
     }
 }
 
+/// Valid Phong coefficients: I_a, I_p, k_d, k_s in [0, 1], n in [1, 100), either sidedness
+/// (a proptest strategy, shared by this stage's tests, the lab's checks and
+/// `tests/properties.rs`).
+pub fn phong() -> impl Strategy<Value = Phong> {
+    (
+        0.0f32..=1.0,
+        0.0f32..=1.0,
+        0.0f32..=1.0,
+        0.0f32..=1.0,
+        1.0f32..100.0,
+        any::<bool>(),
+    )
+        .prop_map(|(i_a, i_p, k_d, k_s, n, two)| {
+            Phong::new(i_a, i_p, k_d, k_s, n, two).unwrap()
+        })
+}
+
+/// Directions of length ≥ 0.1 (not unit: the laws hold for any length).
+pub fn direction() -> impl Strategy<Value = Vec3> {
+    prop::array::uniform3(-1.0f32..1.0)
+        .prop_filter("non-zero", |v| Vec3::from_array(*v).length() > 0.1)
+        .prop_map(Vec3::from_array)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::labs::{direction, phong};
+    use super::{direction, phong};
     use proptest::prelude::*;
 
     /// How far two ways of forming R·V may shade apart: R·V differs by a few ulp (some

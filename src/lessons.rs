@@ -9,6 +9,7 @@ use crate::gradient::{Estimator, GradientSettings};
 use crate::illumination::{Light, Phong};
 use crate::integral::{self, ConvergenceStudy, PiecewiseConstant, Rule};
 use crate::plot::{self, PALETTE, Series};
+pub use crate::plot::{Figure, Unavailable};
 use crate::reconstruction::Filter;
 use crate::render::{Classification, ScalarColour, Shading};
 use crate::render::{RenderSettings, render};
@@ -42,26 +43,6 @@ pub enum Stage {
     /// The same images faster: empty-space skipping, a corrected lookup table, bricks and
     /// precomputed gradients (`fast`).
     Acceleration,
-}
-
-/// A figure a lesson writes.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Figure {
-    /// File name inside the output folder.
-    pub file: &'static str,
-    /// What it shows.
-    pub caption: &'static str,
-}
-
-/// A figure that is not written because its input cannot be had (a data file, a GPU
-/// adapter): an empty image in its place would pass for a result.
-#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
-#[error("{file}: not written: {reason}")]
-pub struct Unavailable {
-    /// The figure's file name.
-    pub file: String,
-    /// What is missing, and where it was looked for.
-    pub reason: String,
 }
 
 /// What [`write_figures`] wrote, and what it could not.

@@ -12,7 +12,7 @@
 //! along the segment (the table's diagonal) and an approximation elsewhere: a 3-D table over
 //! (s_front, s_back, ℓ) would be exact, at n times the memory and build time.
 
-use crate::classification::{Classify, Lut};
+use crate::classification::{Classify, Lut, TransferFunction};
 use glam::{Vec3, Vec4};
 
 /// The largest table side accepted (4096² entries of 16 bytes: 256 MiB).
@@ -262,7 +262,23 @@ impl Classify for Classifier {
     fn classify(&self, s: f32) -> Vec4 {
         self.lut.classify(s)
     }
+}
 
+/// What the renderers classify with: lesson 2's [`Classify`], and the table that
+/// pre-integrated classification reads where the classifier carries one (lesson 2's
+/// contract knows nothing of lesson 8: this trait adds it).
+pub trait ClassifyPreIntegrated: Classify {
+    /// The pre-integration table, if any; `None` by default.
+    fn preintegrated(&self) -> Option<&PreIntegrated> {
+        None
+    }
+}
+
+impl ClassifyPreIntegrated for Lut {}
+
+impl ClassifyPreIntegrated for TransferFunction {}
+
+impl ClassifyPreIntegrated for Classifier {
     fn preintegrated(&self) -> Option<&PreIntegrated> {
         self.table.as_ref()
     }

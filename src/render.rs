@@ -8,6 +8,7 @@ use crate::compositing::{Accumulator, back_to_front, opacity_correction};
 use crate::gradient::{GradientSettings, gradient, normal};
 use crate::illumination::{Light, Phong};
 use crate::integral::Rule;
+use crate::preintegration::ClassifyPreIntegrated;
 use crate::reconstruction::{Filter, cell_corners, trilinear};
 use crate::slicing::{FACE_MARGIN, SlicePlanes};
 use crate::traversal::{Mode, Order, Segments, jitter_offset};
@@ -581,7 +582,7 @@ pub(crate) fn guard_pixel(colour: Vec3, guard_hit: bool, highlight: bool) -> Vec
 /// for its own length and composites it; the other modes reduce the samples as [`Mode`] says.
 pub fn cast_ray(
     field: &ScalarField,
-    tf: &impl Classify,
+    tf: &impl ClassifyPreIntegrated,
     ray: &Ray,
     settings: &RenderSettings,
     offset: f32,
@@ -871,7 +872,7 @@ pub struct ProbeSample {
 /// ignored (the probe walks segments); an empty list means the ray misses the box.
 pub fn probe_ray(
     field: &ScalarField,
-    tf: &impl Classify,
+    tf: &impl ClassifyPreIntegrated,
     ray: &Ray,
     settings: &RenderSettings,
     offset: f32,
@@ -1051,7 +1052,7 @@ impl RaySampling {
 /// shown by nearest ray. Stats count the rays actually cast.
 pub fn render_sampled(
     field: &ScalarField,
-    tf: &impl Classify,
+    tf: &impl ClassifyPreIntegrated,
     camera: &Camera,
     settings: &RenderSettings,
     rays: RaySampling,
@@ -1080,7 +1081,7 @@ pub struct DifferenceStats {
 /// with the number of finished pixels after each tile (from worker threads).
 pub fn render(
     field: &ScalarField,
-    tf: &impl Classify,
+    tf: &impl ClassifyPreIntegrated,
     camera: &Camera,
     settings: &RenderSettings,
     progress: &(dyn Fn(u64) + Sync),

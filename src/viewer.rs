@@ -2083,15 +2083,18 @@ pub fn run(spec: &str) -> anyhow::Result<()> {
     run_with_stages(spec, None)
 }
 
+/// Whether a window can open: `DISPLAY` or `WAYLAND_DISPLAY` is set.
+pub fn has_display() -> bool {
+    std::env::var_os("DISPLAY").is_some() || std::env::var_os("WAYLAND_DISPLAY").is_some()
+}
+
 /// [`run`], with a student's stages swapped into the renderer (a lab's
 /// `cargo run --features viewer`).
 pub fn run_with_stages(
     spec: &str,
     stages: Option<Arc<crate::labs::Stages>>,
 ) -> anyhow::Result<()> {
-    let has_display =
-        std::env::var_os("DISPLAY").is_some() || std::env::var_os("WAYLAND_DISPLAY").is_some();
-    if has_display {
+    if has_display() {
         let spec = spec.to_string();
         let options = eframe::NativeOptions {
             viewport: egui::ViewportBuilder::default()

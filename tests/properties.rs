@@ -536,7 +536,7 @@ fn gradient_estimators_converge_at_their_order() {
 
 // ---- Lesson 5: Phong ----------------------------------------------------------------------
 
-use dvrlab::labs::{direction, phong};
+use dvrlab::illumination::{direction, phong};
 
 proptest! {
     #![proptest_config(config())]

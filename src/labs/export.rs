@@ -135,7 +135,10 @@ fn main(lab: &Lab) -> String {
          //! `--features viewer` and a display, opens the viewer instead); README.md says what\n\
          //! it should show.\n\n\
          use std::sync::Arc;\n\n\
-         fn main() -> anyhow::Result<()> {{\n    let stages = dvrlab::labs::Stages {{\n        {stage}: Some(Arc::new({name}::Student)),\n        ..Default::default()\n    }};\n    dvrlab::labs::run_lab({name:?}, stages)\n}}\n",
+         fn main() -> anyhow::Result<()> {{\n    let stages = dvrlab::labs::Stages {{\n        {stage}: Some(Arc::new({name}::Student)),\n        ..Default::default()\n    }};\n    \
+         #[cfg(feature = \"viewer\")]\n    if dvrlab::viewer::has_display() {{\n        \
+         return dvrlab::viewer::run_with_stages(\"marschner-lobb:41\", Some(Arc::new(stages)));\n    }}\n    \
+         dvrlab::labs::run_lab({name:?}, stages)\n}}\n",
         n = lab.label(),
         name = lab.crate_name,
         stage = lab.stage,

@@ -31,7 +31,7 @@ pub use grade::{Grade, GradeRow, grade, grade_table, parse_checks};
 pub use integral::{RiemannSum, integral_properties};
 pub use lookup::{TfLookup, lookup_properties};
 pub use normals::{CentralNormal, normal_properties};
-pub use phong::{PhongShading, direction, phong, phong_properties};
+pub use phong::{PhongShading, phong_properties};
 pub use render::{
     LAB_CROP, LabRender, LabView, PASS_PSNR, Stages, render_lab, render_with, run_lab,
 };

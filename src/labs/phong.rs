@@ -1,9 +1,8 @@
 //! Lab 5: Phong's three terms.
 
 use super::{Lab, Property, Reference, call, cases, fail, num, vec3};
-use crate::illumination::{Phong, PhongTerms, phong_terms};
+use crate::illumination::{Phong, PhongTerms, direction, phong, phong_terms};
 use glam::Vec3;
-use proptest::prelude::*;
 
 /// Lab 5: Phong's three terms (f32 by design, as the renderer's shading is).
 pub trait PhongShading {
@@ -45,29 +44,6 @@ pub(super) const LAB: Lab = Lab {
     stage: "phong",
     checks: "phong_properties",
 };
-
-/// Valid Phong coefficients: I_a, I_p, k_d, k_s in [0, 1], n in [1, 100), either sidedness
-/// (a strategy the crate's own property tests share).
-pub fn phong() -> impl Strategy<Value = Phong> {
-    (
-        0.0f32..=1.0,
-        0.0f32..=1.0,
-        0.0f32..=1.0,
-        0.0f32..=1.0,
-        1.0f32..100.0,
-        any::<bool>(),
-    )
-        .prop_map(|(i_a, i_p, k_d, k_s, n, two)| {
-            Phong::new(i_a, i_p, k_d, k_s, n, two).unwrap()
-        })
-}
-
-/// Directions of length ≥ 0.1 (not unit: the laws hold for any length).
-pub fn direction() -> impl Strategy<Value = Vec3> {
-    prop::array::uniform3(-1.0f32..1.0)
-        .prop_filter("non-zero", |v| Vec3::from_array(*v).length() > 0.1)
-        .prop_map(Vec3::from_array)
-}
 
 /// Coefficients whose products all differ, so that a term names its factors.
 fn probe() -> Phong {

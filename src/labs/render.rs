@@ -365,9 +365,8 @@ fn psnr(a: &Image, b: &Image) -> f64 {
     a.psnr(b).unwrap_or(0.0)
 }
 
-/// A lab's `cargo run` (the lab's crate name says which): with the `viewer` feature and a
-/// display, the viewer with `stages` swapped in; otherwise a picture of the lab's stage at
-/// work, the student's beside the crate's, written to `labNN.png` ([`super::Lab::image_stem`])
+/// A lab's `cargo run` (the lab's crate name says which; with the `viewer` feature and a
+/// display the lab's main opens the viewer instead): a picture of the lab's stage at work, the student's beside the crate's, written to `labNN.png` ([`super::Lab::image_stem`])
 /// with the PSNR between them and the pass level ([`PASS_PSNR`]) printed:
 /// lab 1 at a coarse step beside the crate's and the converged image, lab 3 a zoomed slice
 /// (contrast-stretched, and the difference magnified),
@@ -375,14 +374,6 @@ fn psnr(a: &Image, b: &Image) -> f64 {
 /// lab 5, cut by [`LAB_CROP`] for the crop box).
 pub fn run_lab(crate_name: &str, stages: Stages) -> anyhow::Result<()> {
     let lab = lab(crate_name).ok_or_else(|| anyhow::anyhow!("no lab {crate_name:?}"))?;
-    #[cfg(feature = "viewer")]
-    {
-        let has_display = std::env::var_os("DISPLAY").is_some()
-            || std::env::var_os("WAYLAND_DISPLAY").is_some();
-        if has_display {
-            return crate::viewer::run_with_stages("marschner-lobb:41", Some(Arc::new(stages)));
-        }
-    }
     let lut = crate::classification::preset(crate::classification::DEFAULT_PRESET)
         .expect("the default preset")
         .lut(1024);
