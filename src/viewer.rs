@@ -90,6 +90,8 @@ struct Pass {
     tf: Arc<Classifier>,
     rays: RaySampling,
     gpu: Option<Result<Slicing, String>>,
+    /// The GPU slicer's plane count (read only where the `gpu` feature builds the slicer).
+    #[cfg_attr(not(feature = "gpu"), allow(dead_code))]
     slices: u32,
     /// A student's stages: the labs' renderer draws the frame with them.
     stages: Option<Arc<crate::labs::Stages>>,
