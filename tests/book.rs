@@ -204,8 +204,8 @@ fn every_figure_shown_is_one_the_crate_writes() {
 }
 
 /// The chapters in SUMMARY.md, in order: the lecture's (theory, implementation, errors), the
-/// acceleration lesson beyond it, then the appendix; every page exists and every chapter
-/// ends with a "Try it" section.
+/// acceleration lesson beyond it, then the appendix; every page exists, every chapter's file
+/// carries its lesson's number, and every chapter ends with a "Try it" section.
 #[test]
 fn chapters_follow_the_lecture_and_end_with_try_it() {
     let summary = std::fs::read_to_string(book().join("SUMMARY.md")).unwrap();
@@ -237,6 +237,20 @@ fn chapters_follow_the_lecture_and_end_with_try_it() {
         "acceleration",
     ];
     assert_eq!(chapters.len(), order.len(), "{chapters:?}");
+    // A chapter's file carries its lesson's number (lesson 1 spans the optical model and
+    // the Riemann sum), and every lesson of the registry has a chapter.
+    let lesson_of = [1, 1, 2, 3, 4, 5, 6, 7, 8, 9];
+    for (c, n) in chapters.iter().zip(lesson_of) {
+        assert!(
+            c.starts_with(&format!("{n:02}-")),
+            "{c} is not numbered as lesson {n}"
+        );
+        assert!(
+            LESSONS.iter().any(|l| l.number == n),
+            "{c}: no lesson {n} in the registry"
+        );
+    }
+    assert_eq!(LESSONS.len(), 9, "one chapter per lesson");
     for (c, want) in chapters.iter().zip(order) {
         assert!(c.contains(want), "{c} where the lecture has {want}");
         let text = std::fs::read_to_string(book().join(c)).unwrap();

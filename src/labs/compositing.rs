@@ -35,7 +35,7 @@ pub(super) const LAB: Lab = Lab {
             to back, the ray is walked from the eye, and what it meets is seen through \
             everything in front of it. Derive the update of C and A that gives the same pixel \
             as back to front, and say why `c` is not multiplied by α here.",
-    chapter: "07-traversal.md",
+    chapter: "06-traversal.md",
     picture: "Marschner–Lobb composited with your step beside the crate's, with the PSNR \
               between them: 60 dB or more counts as the same image.",
     trait_path: "dvrlab::labs::FrontToBack",

@@ -53,7 +53,7 @@ pub(super) const LAB: Lab = Lab {
             slab keeps; the box keeps what all three keep and the volume's interval allows. \
             What does a slab keep when d_a = 0, and what does IEEE arithmetic make of \
             (lo_a − o_a)/d_a there?",
-    chapter: "07-traversal.md",
+    chapter: "06-traversal.md",
     picture: "Marschner–Lobb cut by a crop box with your slab test beside the crate's, with the \
               PSNR between them: 60 dB or more counts as the same image.",
     trait_path: "dvrlab::labs::CropRay",

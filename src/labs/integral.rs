@@ -54,7 +54,7 @@ pub(super) const LAB: Lab = Lab {
             segment's end nearest the eye (sᵢ), `Rule::Right` the end farthest from it (sᵢ₋₁), \
             `Rule::Midpoint` its middle. The checks measure each scheme's order of \
             convergence: which one is second order, and why?",
-    chapter: "02-riemann-sum.md",
+    chapter: "01-riemann-sum.md",
     picture: "The Marschner–Lobb volume drawn by your sum at a coarse step (4 voxels per \
               segment) beside the crate's at the same step and the converged image (¼ voxel), \
               with each PSNR against the converged one. Your coarse image should match the \

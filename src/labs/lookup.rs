@@ -33,7 +33,7 @@ pub(super) const LAB: Lab = Lab {
             neighbouring entries the lookup is their linear interpolation, so it passes \
             through every entry and is continuous. Work out which two entries surround a given \
             s, and the weight of each.",
-    chapter: "03-classification.md",
+    chapter: "02-classification.md",
     picture: "Marschner–Lobb classified by your lookup beside the crate's, with the PSNR \
               between them; 60 dB or more counts as the same image.",
     trait_path: "dvrlab::labs::TfLookup",

@@ -58,7 +58,7 @@ pub(super) const LAB: Lab = Lab {
             [ZERO_GRADIENT_FLOOR, ZERO_GRADIENT] per Δ₀: a change of one stored value always has \
             a normal, and rounding noise never does. Why does the guard need Δ₀ at all, and \
             what does a NaN sample do to ‖∇s‖ and to a comparison with it?",
-    chapter: "05-normals.md",
+    chapter: "04-normals.md",
     picture: "An 8-bit ball (a flat core, a sloping shell, flat surroundings) shaded with your \
               normals beside the crate's, and a map of the pixels where the two disagree on \
               whether a sample has a normal (the guard's pixels, in red), with the PSNR between \

@@ -32,7 +32,7 @@ pub(super) const LAB: Lab = Lab {
             direction of L mirrored about N. The dot products are cosines only for unit \
             vectors. Work out R from N and L, and what the terms must be when the light is \
             behind the surface (N·L ≤ 0).",
-    chapter: "06-illumination.md",
+    chapter: "05-illumination.md",
     picture: "Marschner–Lobb shaded with your terms beside the crate's (a headlight), with the \
               PSNR between them: 60 dB or more counts as the same image.",
     trait_path: "dvrlab::labs::PhongShading",

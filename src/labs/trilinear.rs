@@ -31,7 +31,7 @@ pub(super) const LAB: Lab = Lab {
             reconstructs a cell by seven of them: first along x on each of the four edges that \
             run along x, then along y between those results, then once along z. Which corners \
             pair up on each edge, and which fraction of f weights each step?",
-    chapter: "04-reconstruction.md",
+    chapter: "03-reconstruction.md",
     picture: "A zoomed slice through Marschner–Lobb 41³ reconstructed by your trilinear \
               beside the crate's (grey stretched over the slice's range) and their difference \
               magnified 16 times, with the PSNR between them: 60 dB or more counts as the \
