@@ -7,6 +7,8 @@ use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+mod support;
+
 fn dvrlab(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_dvrlab"))
         .args(args)
@@ -885,10 +887,8 @@ fn slicing_flags_are_checked() {
 #[cfg(feature = "gpu")]
 #[test]
 fn gpu_backends_render_from_the_command_line() {
-    if dvrlab::gpu::Gpu::new().is_err()
-        && std::env::var_os("DVRLAB_REQUIRE_GPU").is_none_or(|v| v != "1")
-    {
-        return eprintln!("skipped: no GPU adapter");
+    if support::gpu().is_none() {
+        return;
     }
     let d = temp();
     for extra in [

@@ -11,6 +11,8 @@ use dvrlab::traversal::Mode;
 use dvrlab::volume::ScalarField;
 use glam::Vec3;
 
+mod support;
+
 fn draw(field: &ScalarField, lut: &Lut, cam: &Camera, s: &RenderSettings) -> Image {
     render(field, lut, cam, s, &|_| {}).0
 }
@@ -401,16 +403,12 @@ fn window_level_is_the_equivalent_piecewise_linear_tf() {
 #[cfg(feature = "gpu")]
 #[test]
 fn cpu_and_gpu_clip_the_same_pixels() {
-    use dvrlab::gpu::{Gpu, SliceSettings, Target, render_slices};
+    use dvrlab::gpu::{SliceSettings, Target, render_slices};
     use dvrlab::render::Classification;
     use dvrlab::slicing::{SlicePlanes, Slicing};
     use dvrlab::traversal::Order;
-    let gpu = match Gpu::new() {
-        Ok(g) => g,
-        Err(e) if std::env::var_os("DVRLAB_REQUIRE_GPU").is_some_and(|v| v == "1") => {
-            panic!("DVRLAB_REQUIRE_GPU=1 but {e}")
-        }
-        Err(e) => return eprintln!("skipped: {e}"),
+    let Some(gpu) = support::gpu() else {
+        return;
     };
     let field = dvrlab::synthetic::marschner_lobb_field(41);
     let g = field.grid();

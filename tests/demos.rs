@@ -9,6 +9,8 @@ use dvrlab::demos::{DEMOS, Figure, Rendered, Session, figures};
 use dvrlab::lessons::Unavailable;
 use std::path::Path;
 
+mod support;
+
 const SIZE: u32 = 96;
 
 fn render(name: &str) -> Vec<Result<Rendered, Unavailable>> {
@@ -140,13 +142,8 @@ fn classification_aliasing_and_preintegration() {
                 Ok(gpu) => format!("{:?}", gpu.notes),
                 Err(u) => u.to_string(),
             };
-            // Without the `gpu` feature there is no GPU path to require.
-            if cfg!(feature = "gpu")
-                && std::env::var_os("DVRLAB_REQUIRE_GPU").is_some_and(|v| v == "1")
-            {
-                panic!("DVRLAB_REQUIRE_GPU=1 but the GPU panels were skipped: {why}");
-            }
-            return eprintln!("skipped the GPU panels: {why}");
+            support::skip::<()>(format!("the GPU panels: {why}"));
+            return;
         }
     };
     let cpu = figure(&r, "classification-ml.png");

@@ -15,17 +15,10 @@ use dvrlab::volume::ScalarField;
 use glam::Vec3;
 use std::path::Path;
 
+mod support;
+
 fn gpu() -> Option<Gpu> {
-    match Gpu::new() {
-        Ok(gpu) => Some(gpu),
-        Err(e) if std::env::var_os("DVRLAB_REQUIRE_GPU").is_some_and(|v| v == "1") => {
-            panic!("DVRLAB_REQUIRE_GPU=1 but {e}")
-        }
-        Err(e) => {
-            eprintln!("skipped: {e}");
-            None
-        }
-    }
+    support::gpu()
 }
 
 fn ml() -> ScalarField {

@@ -5,6 +5,8 @@
 use dvrlab::lessons::{LESSONS, write_figures};
 use std::path::Path;
 
+mod support;
+
 #[test]
 fn registry_is_numbered_in_order() {
     for (i, l) in LESSONS.iter().enumerate() {
@@ -52,8 +54,7 @@ fn every_lesson_writes_its_figures() {
         let written = write_figures(l, dir.path()).unwrap();
         // Only a GPU figure may be missing, and only where no adapter opens (or the build has
         // no GPU support) and none is required.
-        let gpu_required = cfg!(feature = "gpu")
-            && std::env::var_os("DVRLAB_REQUIRE_GPU").is_some_and(|v| v == "1");
+        let gpu_required = support::gpu_required();
         for u in &written.skipped {
             assert!(
                 !gpu_required && u.reason.contains("no GPU"),

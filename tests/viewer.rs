@@ -9,6 +9,8 @@ use dvrlab::viewer::Viewer;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 
+mod support;
+
 fn harness(viewer: Viewer) -> Harness<'static, Viewer> {
     Harness::builder()
         .with_size(egui::vec2(1100.0, 760.0))
@@ -18,16 +20,7 @@ fn harness(viewer: Viewer) -> Harness<'static, Viewer> {
 /// Whether a GPU adapter opens; without one the GPU tests say why and skip, unless
 /// DVRLAB_REQUIRE_GPU=1 (CI), which makes that a failure.
 fn gpu_available() -> bool {
-    match dvrlab::gpu::Gpu::new() {
-        Ok(_) => true,
-        Err(e) if std::env::var_os("DVRLAB_REQUIRE_GPU").is_some_and(|v| v == "1") => {
-            panic!("DVRLAB_REQUIRE_GPU=1 but {e}")
-        }
-        Err(e) => {
-            eprintln!("skipped: {e}");
-            false
-        }
-    }
+    support::gpu().is_some()
 }
 
 fn viewer() -> Viewer {
@@ -116,26 +109,14 @@ fn snapshot_options() -> egui_kittest::SnapshotOptions {
 /// Whether the adapter is lavapipe, the renderer the snapshots were recorded on; prints why
 /// not and returns false, or panics where DVRLAB_REQUIRE_GPU=1 demands lavapipe.
 fn lavapipe_or_skip() -> bool {
-    let gpu = dvrlab::gpu::Gpu::new();
-    let require = std::env::var_os("DVRLAB_REQUIRE_GPU").is_some_and(|v| v == "1");
-    match &gpu {
-        Ok(g) if g.info.contains("llvmpipe") => true,
-        Ok(g) if !require => {
-            eprintln!(
-                "skipped: snapshots are recorded on lavapipe, not {}",
-                g.info
-            );
-            false
-        }
-        Err(e) if !require => {
-            eprintln!("skipped: {e}");
-            false
-        }
-        Ok(g) => panic!(
-            "DVRLAB_REQUIRE_GPU=1 but the adapter is {}, not lavapipe",
+    match support::gpu() {
+        Some(g) if g.info.contains("llvmpipe") => true,
+        Some(g) => support::skip(format!(
+            "snapshots are recorded on lavapipe, not {}",
             g.info
-        ),
-        Err(e) => panic!("DVRLAB_REQUIRE_GPU=1 but {e}"),
+        ))
+        .unwrap_or(false),
+        None => false,
     }
 }
 
