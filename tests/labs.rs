@@ -1054,6 +1054,11 @@ fn export_writes_the_student_crates() {
         assert_eq!(lib.matches("todo!(").count(), 1, "{lib}");
         assert!(!lib.contains("Hint") && !lib.contains("// -"), "{lib}");
         assert!(lib.contains(lab.trait_path));
+        let signature = lab.signature().expect("the trait declares the method");
+        assert!(
+            signature.starts_with(&format!("fn {}(", lab.method)) && lib.contains(&signature),
+            "{signature}\n{lib}"
+        );
         let checks = std::fs::read_to_string(path.join("tests/checks.rs")).unwrap();
         assert!(
             checks.contains(&format!("run_checks({:?}", lab.crate_name)),

@@ -40,7 +40,6 @@ pub(super) const LAB: Lab = Lab {
               between them: 60 dB or more counts as the same image.",
     trait_path: "dvrlab::labs::FrontToBack",
     method: "front_to_back",
-    signature: "fn front_to_back(&self, acc: &mut Accumulator, c: Vec3, alpha: f32)",
     imports: "use dvrlab::compositing::Accumulator;\nuse glam::Vec3;",
     solution_imports: "",
     source: ("src/compositing.rs", "lab_front_to_back"),

@@ -58,7 +58,6 @@ pub(super) const LAB: Lab = Lab {
               PSNR between them: 60 dB or more counts as the same image.",
     trait_path: "dvrlab::labs::CropRay",
     method: "crop_interval",
-    signature: "fn crop_interval(\n        &self,\n        ray: &Ray,\n        lo: Vec3,\n        hi: Vec3,\n        t0: f32,\n        t1: f32,\n    ) -> Option<(f32, f32)>",
     imports: "use dvrlab::camera::Ray;\nuse glam::Vec3;",
     solution_imports: "",
     source: ("src/camera.rs", "lab_crop"),

@@ -90,6 +90,9 @@ fn lib(lab: &Lab, solutions: bool) -> anyhow::Result<String> {
             lab.title.to_lowercase()
         )
     };
+    let signature = lab
+        .signature()
+        .ok_or_else(|| anyhow::anyhow!("{}: no method in its trait", lab.crate_name))?;
     let imports = if solutions && !lab.solution_imports.is_empty() {
         format!("{}\n{}", lab.imports, lab.solution_imports)
     } else {
@@ -106,7 +109,7 @@ fn lib(lab: &Lab, solutions: bool) -> anyhow::Result<String> {
         title = lab.title,
         method = lab.method,
         trait_path = lab.trait_path,
-        signature = lab.signature,
+        signature = signature,
     ))
 }
 
@@ -167,7 +170,7 @@ fn readme(lab: &Lab) -> String {
         n = lab.label(),
         title = lab.title,
         task = lab.task,
-        signature = lab.signature.replace("\n    ", "\n"),
+        signature = lab.signature().unwrap_or_default().replace("\n    ", "\n"),
         maths = lab.maths,
         file = lab.chapter,
         count = property_names(lab).len(),

@@ -62,7 +62,6 @@ pub(super) const LAB: Lab = Lab {
               the step shrinks.",
     trait_path: "dvrlab::labs::RiemannSum",
     method: "integrate",
-    signature: "fn integrate(\n        &self,\n        m: &dyn Medium,\n        i0: f64,\n        n: usize,\n        rule: Rule,\n        emission: Emission,\n    ) -> f64",
     imports: "use dvrlab::integral::{Emission, Medium, Rule};",
     solution_imports: "",
     source: ("src/integral.rs", "lab_integrate"),

@@ -38,7 +38,6 @@ pub(super) const LAB: Lab = Lab {
               between them; 60 dB or more counts as the same image.",
     trait_path: "dvrlab::labs::TfLookup",
     method: "lut_lookup",
-    signature: "fn lut_lookup(&self, table: &[Vec4], s: f32) -> Vec4",
     imports: "use glam::Vec4;",
     solution_imports: "",
     source: ("src/classification.rs", "lab_lookup"),

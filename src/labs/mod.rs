@@ -313,8 +313,6 @@ pub struct Lab {
     pub trait_path: &'static str,
     /// The method the student writes.
     pub method: &'static str,
-    /// The method's signature, as the student's impl writes it.
-    pub signature: &'static str,
     /// What the student's `lib.rs` imports.
     pub imports: &'static str,
     /// What the solution needs beyond [`Lab::imports`] (the crate's helpers it calls, which
@@ -337,6 +335,19 @@ impl Lab {
         } else {
             self.number.to_string()
         }
+    }
+
+    /// The method's signature as the trait declares it (and the student's impl writes it),
+    /// read from the trait's compiled source: `fn name(…) -> …`, continuation lines indented
+    /// as inside an impl block.
+    pub fn signature(&self) -> Option<String> {
+        let name = self.trait_path.rsplit("::").next()?;
+        LAB_SOURCES.iter().find_map(|text| {
+            let body = &text[text.find(&format!("pub trait {name} {{"))?..];
+            let start = body.find(&format!("fn {}(", self.method))?;
+            let end = start + body[start..].find(';')?;
+            Some(body[start..end].to_string())
+        })
     }
 
     /// The stem of the PNG its `cargo run` writes: `lab03`, or `lab06b` for a bonus.
@@ -377,6 +388,17 @@ pub fn property_names(lab: &Lab) -> Vec<(&'static str, &'static str)> {
         _ => Vec::new(),
     }
 }
+
+/// The labs' own sources, compiled in, where each trait declares its method.
+const LAB_SOURCES: [&str; 7] = [
+    include_str!("integral.rs"),
+    include_str!("lookup.rs"),
+    include_str!("trilinear.rs"),
+    include_str!("normals.rs"),
+    include_str!("phong.rs"),
+    include_str!("compositing.rs"),
+    include_str!("crop.rs"),
+];
 
 /// The crate's sources, compiled in, so an export needs no checkout (the solutions are these
 /// files' anchored bodies).

@@ -65,7 +65,6 @@ pub(super) const LAB: Lab = Lab {
               the two images: 60 dB or more, and no red pixel, counts as the same.",
     trait_path: "dvrlab::labs::CentralNormal",
     method: "central_normal",
-    signature: "fn central_normal(\n        &self,\n        sample: &dyn Fn(Vec3) -> f32,\n        p: Vec3,\n        h: f32,\n        grid: &GridSpacing,\n    ) -> Option<Vec3>",
     imports: "use dvrlab::gradient::{GridSpacing, ZERO_GRADIENT, ZERO_GRADIENT_FLOOR};\nuse glam::Vec3;",
     solution_imports: "",
     source: ("src/gradient.rs", "lab_normal"),

@@ -37,7 +37,6 @@ pub(super) const LAB: Lab = Lab {
               PSNR between them: 60 dB or more counts as the same image.",
     trait_path: "dvrlab::labs::PhongShading",
     method: "phong_terms",
-    signature: "fn phong_terms(&self, p: &Phong, normal: Vec3, to_light: Vec3, to_eye: Vec3) -> PhongTerms",
     imports: "use dvrlab::illumination::{Phong, PhongTerms};\nuse glam::Vec3;",
     solution_imports: "",
     source: ("src/illumination.rs", "lab_phong"),

@@ -38,7 +38,6 @@ pub(super) const LAB: Lab = Lab {
               same image. A wrong weight shows as blocks or seams at the cell edges.",
     trait_path: "dvrlab::labs::Trilinear",
     method: "trilinear",
-    signature: "fn trilinear(&self, c: &[f32; 8], f: Vec3) -> f32",
     imports: "use glam::Vec3;",
     solution_imports: "use dvrlab::reconstruction::lerp;",
     source: ("src/reconstruction.rs", "lab_trilinear"),
