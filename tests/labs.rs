@@ -1055,8 +1055,14 @@ fn export_writes_the_student_crates() {
         assert!(!lib.contains("Hint") && !lib.contains("// -"), "{lib}");
         assert!(lib.contains(lab.trait_path));
         let signature = lab.signature().expect("the trait declares the method");
+        let balanced = |open: char, close: char| {
+            signature.matches(open).count() == signature.matches(close).count()
+        };
         assert!(
-            signature.starts_with(&format!("fn {}(", lab.method)) && lib.contains(&signature),
+            signature.starts_with(&format!("fn {}(", lab.method))
+                && balanced('(', ')')
+                && balanced('[', ']')
+                && lib.contains(&format!("{signature} {{")),
             "{signature}\n{lib}"
         );
         let checks = std::fs::read_to_string(path.join("tests/checks.rs")).unwrap();

@@ -345,7 +345,18 @@ impl Lab {
         LAB_SOURCES.iter().find_map(|text| {
             let body = &text[text.find(&format!("pub trait {name} {{"))?..];
             let start = body.find(&format!("fn {}(", self.method))?;
-            let end = start + body[start..].find(';')?;
+            // The declaration ends at the first `;` outside brackets (`[f32; 8]` holds one).
+            let mut depth = 0i32;
+            let end = start
+                + body[start..].char_indices().find_map(|(i, c)| {
+                    match c {
+                        '(' | '[' | '<' => depth += 1,
+                        ')' | ']' | '>' if !body[start..][..i].ends_with('-') => depth -= 1,
+                        ';' if depth == 0 => return Some(i),
+                        _ => {}
+                    }
+                    None
+                })?;
             Some(body[start..end].to_string())
         })
     }
