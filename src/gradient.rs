@@ -256,7 +256,8 @@ pub fn central_normal(
     let len = g.length();
     // The guard in s per Δ₀: ZERO_GRADIENT for float data; for integer data half of one
     // stored step across a central difference along the widest spacing, kept within
-    // [ZERO_GRADIENT_FLOOR, ZERO_GRADIENT].
+    // [ZERO_GRADIENT_FLOOR, ZERO_GRADIENT]. The rule of `guard`, written out because this
+    // body is what a solved lab copies; the lab's checks hold it to `GridSpacing::guard`.
     let per_delta0 = match grid.step {
         Some(q) => (0.5 * q / (2.0 * grid.spacing.max_element()) * grid.delta0)
             .clamp(ZERO_GRADIENT_FLOOR, ZERO_GRADIENT),

@@ -158,7 +158,7 @@ fn is_todo(message: &str) -> bool {
     message.contains("not yet implemented")
 }
 
-/// Calls a student's stage, turning a panic into `Err("panicked: …")`; a `todo!()` goes on
+/// Calls a student's stage, turning a panic into `Err("your code panicked: …")`; a `todo!()` goes on
 /// unwinding, so the whole check reports "not implemented".
 fn call<R>(f: impl FnOnce() -> R) -> Result<R, String> {
     std::panic::catch_unwind(AssertUnwindSafe(f)).map_err(|payload| {
@@ -350,8 +350,8 @@ impl Lab {
             let end = start
                 + body[start..].char_indices().find_map(|(i, c)| {
                     match c {
-                        '(' | '[' | '<' => depth += 1,
-                        ')' | ']' | '>' if !body[start..][..i].ends_with('-') => depth -= 1,
+                        '(' | '[' => depth += 1,
+                        ')' | ']' => depth -= 1,
                         ';' if depth == 0 => return Some(i),
                         _ => {}
                     }
