@@ -4,7 +4,8 @@
 //! and writes the lesson's figures. `cargo run --release --example lesson01_integral [DIR]`
 
 use dvrlab::integral::{ConvergenceStudy, LinearEmission, Medium, lesson_medium};
-use dvrlab::lessons::{lesson, output_dir, piecewise_study, write_figures};
+use dvrlab::lessons::l01_integral::study::piecewise_study;
+use dvrlab::lessons::{lesson, output_dir, write_figures};
 
 fn main() -> anyhow::Result<()> {
     let this = lesson(1).expect("lesson 1 is registered");

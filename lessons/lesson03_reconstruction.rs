@@ -3,8 +3,9 @@
 //! Prints the RMS error of each filter on Marschner–Lobb against the analytic function and
 //! writes the lesson's figures. `cargo run --release --example lesson03_reconstruction [DIR]`
 
+use dvrlab::lessons::l03_reconstruction::study::reconstruction_table;
 use dvrlab::lessons::{lesson, output_dir, write_figures};
-use dvrlab::synthetic::{ML_DEFAULT_N, reconstruction_table};
+use dvrlab::synthetic::ML_DEFAULT_N;
 
 fn main() -> anyhow::Result<()> {
     let this = lesson(3).expect("lesson 3 is registered");

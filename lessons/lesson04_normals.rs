@@ -6,8 +6,8 @@
 //! `cargo run --release --example lesson04_normals [DIR]`
 
 use dvrlab::gradient::ZERO_GRADIENT;
+use dvrlab::lessons::l04_normals::study::gradient_table;
 use dvrlab::lessons::{lesson, output_dir, write_figures};
-use dvrlab::synthetic::gradient_table;
 
 fn main() -> anyhow::Result<()> {
     let this = lesson(4).expect("lesson 4 is registered");

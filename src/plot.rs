@@ -6,26 +6,6 @@ use crate::classification::TransferFunction;
 use noto_sans_mono_bitmap::{FontWeight, RasterHeight, get_raster, get_raster_width};
 use tiny_skia::{Color, FillRule, Paint, PathBuilder, Pixmap, Rect, Stroke, Transform};
 
-/// A figure a lesson writes.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Figure {
-    /// File name inside the output folder.
-    pub file: &'static str,
-    /// What it shows.
-    pub caption: &'static str,
-}
-
-/// A figure that is not written because its input cannot be had (a data file, a GPU
-/// adapter): an empty image in its place would pass for a result.
-#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
-#[error("{file}: not written: {reason}")]
-pub struct Unavailable {
-    /// The figure's file name.
-    pub file: String,
-    /// What is missing, and where it was looked for.
-    pub reason: String,
-}
-
 /// Height of label text in pixels.
 const TEXT: RasterHeight = RasterHeight::Size16;
 

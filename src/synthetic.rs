@@ -1,8 +1,6 @@
 //! Built-in test volumes with analytic definitions: the Marschner–Lobb signal and a
 //! distance field (lessons 2–3; book chapter "Reconstruction"; viewer panel "Volume").
 
-use crate::gradient::{Estimator, GradientSettings, gradient};
-use crate::reconstruction::Filter;
 use crate::volume::{Volume, VoxelType};
 use glam::{DVec3, Vec3};
 use std::f64::consts::PI;
@@ -70,7 +68,7 @@ pub fn unit_cube_from_voxel(n: usize, p_voxel: Vec3) -> DVec3 {
 }
 
 /// Samples `f` on an n³ grid over [−1, 1]³ with unit spacing (world = voxel index).
-fn sample_unit_cube(n: usize, f: impl Fn(DVec3) -> f64) -> Volume {
+pub fn sample_unit_cube(n: usize, f: impl Fn(DVec3) -> f64) -> Volume {
     let mut values = Vec::with_capacity(n * n * n);
     for k in 0..n {
         for j in 0..n {
@@ -112,130 +110,6 @@ pub fn hdr_volume(n: usize) -> Volume {
 /// corners), voxel spacing 1. `n` must be ≥ 2 (the CLI checks it).
 pub fn sphere_volume(n: usize) -> Volume {
     sample_unit_cube(n, |p| p.length())
-}
-
-/// The RMS error of `filter` reconstructing the n³ Marschner–Lobb samples against the analytic
-/// function, over `count`³ interior points (a fixed, irrational-offset lattice inside
-/// [1, n−2]³ voxel coordinates, where no cubic tap needs clamping).
-pub fn marschner_lobb_rms(n: usize, filter: Filter, count: usize) -> f64 {
-    let volume = marschner_lobb_volume(n);
-    // ρ already lies in [0,1]: normalise over exactly that range so s = ρ.
-    let field = volume
-        .normalized(Some((0.0, 1.0)))
-        .expect("(0, 1) is a valid range");
-    let span = (n - 3) as f64;
-    let mut sum = 0.0;
-    for k in 0..count {
-        for j in 0..count {
-            for i in 0..count {
-                let frac =
-                    |a: usize, offset: f64| 1.0 + span * ((a as f64 + offset) / count as f64);
-                let p = Vec3::new(
-                    frac(i, 0.3137) as f32,
-                    frac(j, 0.541) as f32,
-                    frac(k, 0.779) as f32,
-                );
-                let e = filter.sample(&field, p) as f64
-                    - marschner_lobb(unit_cube_from_voxel(n, p));
-                sum += e * e;
-            }
-        }
-    }
-    (sum / (count * count * count) as f64).sqrt()
-}
-
-/// A Markdown table of [`marschner_lobb_rms`] for every filter (the sinc at each radius):
-/// what lesson 3's program prints and the book's reconstruction chapter includes.
-pub fn reconstruction_table(n: usize, count: usize) -> String {
-    let mut out = format!(
-        "Marschner–Lobb {n}³, RMS error against the analytic function at {} interior points:\n\n",
-        count * count * count
-    );
-    out += "| filter | RMS | interpolating |\n|---|---|---|\n";
-    let sincs = crate::reconstruction::SINC_RADII.map(|radius| Filter::Sinc { radius });
-    for f in Filter::ALL
-        .into_iter()
-        .filter(|f| !matches!(f, Filter::Sinc { .. }))
-        .chain(sincs)
-    {
-        let name = match f {
-            Filter::Sinc { radius } => format!("sinc, radius {radius}"),
-            f => f.name().to_string(),
-        };
-        out += &format!(
-            "| {name} | {:.5} | {} |\n",
-            marschner_lobb_rms(n, f, count),
-            if f.is_interpolating() { "yes" } else { "no" }
-        );
-    }
-    out
-}
-
-/// The RMS error of `estimator`'s gradient (h = 1 voxel, trilinear) on [`smooth`] sampled at
-/// n³ nodes over [−1, 1]³, against [`smooth_gradient`], at `count`³ fixed points of
-/// [−0.8, 0.8]³ (the same world points for every n, so errors at different n compare).
-pub fn gradient_rms(n: usize, estimator: Estimator, count: usize) -> f64 {
-    let field = sample_unit_cube(n, smooth)
-        .normalized(Some((0.0, 1.0)))
-        .expect("valid range");
-    let settings = GradientSettings {
-        estimator,
-        ..GradientSettings::default()
-    };
-    // Voxel → [−1,1]³ scales coordinates by 2/(n−1); gradients scale by the inverse.
-    let to_unit = (n - 1) as f64 / 2.0;
-    let mut sum = 0.0;
-    for k in 0..count {
-        for j in 0..count {
-            for i in 0..count {
-                let u = |a: usize, o: f64| -0.8 + 1.6 * (a as f64 + o) / count as f64;
-                let p = DVec3::new(u(i, 0.31), u(j, 0.53), u(k, 0.77));
-                let voxel = ((p + DVec3::ONE) * to_unit).as_vec3();
-                let g = gradient(&field, voxel, &settings).as_dvec3() * to_unit;
-                sum += (g - smooth_gradient(p)).length_squared();
-            }
-        }
-    }
-    (sum / (count * count * count) as f64).sqrt()
-}
-
-/// A text table of [`gradient_rms`] for each estimator as n doubles, with the measured order
-/// (the slope of log₂ error over the last two doublings).
-pub fn gradient_table(sizes: &[usize], count: usize) -> String {
-    let mut out = format!("{:>6}", "n");
-    for e in Estimator::ALL {
-        out += &format!("  {:>12}", e.name());
-    }
-    out.push('\n');
-    let rows: Vec<Vec<f64>> = sizes
-        .iter()
-        .map(|&n| {
-            Estimator::ALL
-                .iter()
-                .map(|&e| gradient_rms(n, e, count))
-                .collect()
-        })
-        .collect();
-    for (n, row) in sizes.iter().zip(&rows) {
-        out += &format!("{n:>6}");
-        for e in row {
-            out += &format!("  {e:>12.3e}");
-        }
-        out.push('\n');
-    }
-    out += &format!("{:>6}", "order");
-    if rows.len() >= 2 {
-        let (a, b) = (&rows[rows.len() - 2], &rows[rows.len() - 1]);
-        let ratio = (sizes[sizes.len() - 1] - 1) as f64 / (sizes[sizes.len() - 2] - 1) as f64;
-        for (e, (ea, eb)) in Estimator::ALL.iter().zip(a.iter().zip(b)) {
-            out += &format!(
-                "  {:>12}",
-                format!("{:.2} (exp {})", (ea / eb).ln() / ratio.ln(), e.order())
-            );
-        }
-    }
-    out.push('\n');
-    out
 }
 
 #[cfg(test)]

@@ -4,7 +4,7 @@
 //! them; the tests check that each command reproduces its image.
 
 use crate::camera::{AxisView, Camera, Projection, View};
-use crate::classification::{DEFAULT_PRESET, TransferFunction, preset};
+use crate::classification::{DEFAULT_PRESET, TransferFunction, Window, preset};
 use crate::illumination::Light;
 use crate::preintegration::{self, Classifier};
 use crate::reconstruction::Filter;
@@ -112,6 +112,23 @@ impl Default for ViewState {
 }
 
 impl ViewState {
+    /// Selects a transfer-function preset (what the classification panel does); unknown names
+    /// change nothing.
+    pub fn select_tf(&mut self, name: &str) {
+        if let Some(tf) = preset(name) {
+            self.tf_name = name.to_string();
+            self.tf = tf;
+        }
+    }
+
+    /// Sets a window/level transfer function (a window it cannot build changes nothing).
+    pub fn set_window(&mut self, w: Window) {
+        if let Ok(tf) = TransferFunction::window(w) {
+            self.tf = tf;
+            self.tf_name = "window".into();
+        }
+    }
+
     /// The camera for an image of `size`².
     pub fn camera(&self, field: &ScalarField, size: u32) -> Camera {
         let g = field.grid();
@@ -257,6 +274,9 @@ impl ViewState {
             };
             push("--gradient", s.gradient.estimator.name().into());
             push("--gradient-step", format!("{}", s.gradient.h));
+            if let Some(g) = s.gradient_opacity.filter(|_| s.mode != Mode::Absorption) {
+                push("--gradient-opacity", format!("{g}"));
+            }
         }
         if s.classification != Classification::Post {
             a.push("--classification".into());

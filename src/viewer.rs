@@ -3,23 +3,17 @@
 //! display it writes the lesson gallery instead, so `cargo run --release` is never a dead end.
 
 use crate::camera::{AxisView, Camera};
-use crate::classification::{
-    DEFAULT_PRESET, PRESETS, TransferFunction, WINDOW_PRESETS, Window, preset,
-};
-use crate::clipping::{ClipPlane, CropBox};
-use crate::gradient::Estimator;
-use crate::illumination::{Light, Phong};
-use crate::integral::Rule;
+use crate::classification::{TransferFunction, Window};
 use crate::io::{self, LoadOptions, VolumeSpec};
-use crate::lessons::{LESSONS, Stage, write_figures};
+use crate::lessons::{LESSONS, write_figures};
+use crate::panel::{LessonPanel, PanelView};
 use crate::preintegration::Classifier;
-use crate::reconstruction::Filter;
 use crate::render::{
-    Classification, Image, ProbeSample, RaySampling, RenderSettings, RenderStats, ScalarColour,
-    Shading, probe_ray, render_sampled,
+    Classification, Image, ProbeSample, RaySampling, RenderSettings, RenderStats, probe_ray,
+    render_sampled,
 };
 use crate::slicing::Slicing;
-use crate::traversal::{Mode, Order, jitter_offset};
+use crate::traversal::{Mode, jitter_offset};
 use crate::volume::ScalarField;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -447,10 +441,8 @@ pub struct Viewer {
     /// What the last pre-integration table took to build (it is rebuilt when the TF, the
     /// LUT, the table side or the segment length changes).
     pub table_build: Option<String>,
-    tf_selected: usize,
-    tf_dragging: Option<usize>,
-    tf_log: bool,
-    tf_path: String,
+    /// Each lesson's panel, in the registry's order.
+    panels: Vec<Box<dyn LessonPanel>>,
     /// The last error (a rejected file, a failed write), shown in the window.
     pub error: Option<String>,
     /// The last export's or load's outcome, shown in the window.
@@ -540,10 +532,7 @@ impl Viewer {
             classifiers: Vec::new(),
             quantized: None,
             table_build: None,
-            tf_selected: 0,
-            tf_dragging: None,
-            tf_log: true,
-            tf_path: "transfer-function.json".into(),
+            panels: crate::lessons::panels(),
             error: None,
             status: None,
             path_input: String::new(),
@@ -703,19 +692,13 @@ impl Viewer {
     /// Makes the TF the window/level TF of `w` (the classification panel's sliders and the
     /// right-drag); a window that is not valid changes nothing.
     pub fn set_window(&mut self, w: Window) {
-        if let Ok(tf) = TransferFunction::window(w) {
-            self.state.tf = tf;
-            self.state.tf_name = "window".into();
-        }
+        self.state.set_window(w);
     }
 
     /// Selects a transfer-function preset (what the classification panel does); unknown names
     /// change nothing.
     pub fn select_tf(&mut self, name: &str) {
-        if let Some(tf) = preset(name) {
-            self.state.tf_name = name.to_string();
-            self.state.tf = tf;
-        }
+        self.state.select_tf(name);
     }
 
     /// Starts the A/B compare mode with A = the current settings (the camera stays shared).
@@ -1087,180 +1070,28 @@ impl Viewer {
         ui.separator();
         self.export_panel(ui);
         ui.separator();
-        for lesson in LESSONS {
+        let mut demo = None;
+        for (lesson, panel) in LESSONS.iter().zip(&mut self.panels) {
             let title = format!("{}. {}", lesson.number, lesson.title);
             egui::CollapsingHeader::new(title)
                 .default_open(lesson.number == 1)
                 .show(ui, |ui| {
-                    self.lesson_controls(ui, lesson.stage);
-                    let flags: Vec<&str> = lesson.toggles.iter().map(|t| t.flag).collect();
-                    ui.small(format!("CLI: {}", flags.join(" ")));
+                    let mut view = PanelView {
+                        state: &mut self.state,
+                        field: &self.loaded.field,
+                        histogram: &self.loaded.histogram,
+                        table_build: self.table_build.as_deref(),
+                        error: &mut self.error,
+                        demo: None,
+                    };
+                    panel.ui(ui, &mut view);
+                    demo = demo.or(view.demo);
+                    ui.small(format!("CLI: {}", lesson.cli_flags().join(" ")));
                 });
         }
-    }
-
-    /// The transfer-function editor: the opacity curve and control points over the data's
-    /// histogram. Drag a point to move it, click elsewhere to add one, right-click to delete one;
-    /// the selected point's colour below; a colour legend with ticks in data units; save and
-    /// load the TF file format.
-    fn tf_editor(&mut self, ui: &mut egui::Ui) {
-        let size = egui::vec2(300.0, 120.0);
-        let (rect, response) = ui.allocate_exact_size(size, egui::Sense::click_and_drag());
-        response.widget_info(|| {
-            egui::WidgetInfo::labeled(egui::Role::Canvas, true, "transfer function editor")
-        });
-        let painter = ui.painter_at(rect);
-        painter.rect_filled(rect, 0.0, egui::Color32::from_gray(24));
-        let hist = &self.loaded.histogram;
-        let max = hist.iter().copied().max().unwrap_or(1).max(1) as f32;
-        let bar_w = size.x / hist.len() as f32;
-        for (i, &c) in hist.iter().enumerate() {
-            let f = if self.tf_log {
-                (c as f32).ln_1p() / max.ln_1p()
-            } else {
-                c as f32 / max
-            };
-            let x = rect.left() + i as f32 * bar_w;
-            let bar = egui::Rect::from_min_max(
-                egui::pos2(x, rect.bottom() - f * size.y),
-                egui::pos2(x + bar_w, rect.bottom()),
-            );
-            painter.rect_filled(bar, 0.0, egui::Color32::from_gray(70));
+        if let Some(name) = demo {
+            self.load_demo(name);
         }
-        let to_screen =
-            |s: f32, a: f32| egui::pos2(rect.left() + s * size.x, rect.bottom() - a * size.y);
-        let from_screen =
-            |p: egui::Pos2| ((p.x - rect.left()) / size.x, (rect.bottom() - p.y) / size.y);
-        let tf = &self.state.tf;
-        let curve: Vec<egui::Pos2> = (0..=200)
-            .map(|i| i as f32 / 200.0)
-            .map(|s| to_screen(s, tf.eval(s).w))
-            .collect();
-        painter.add(egui::Shape::line(
-            curve,
-            egui::Stroke::new(2.0, egui::Color32::from_rgb(230, 120, 60)),
-        ));
-        for (i, c) in tf.points().iter().enumerate() {
-            let q = |v: f32| (v * 255.0).round() as u8;
-            let fill = egui::Color32::from_rgb(q(c.rgba[0]), q(c.rgba[1]), q(c.rgba[2]));
-            let stroke = if i == self.tf_selected {
-                egui::Color32::WHITE
-            } else {
-                egui::Color32::GRAY
-            };
-            painter.circle(
-                to_screen(c.s, c.rgba[3]),
-                5.0,
-                fill,
-                egui::Stroke::new(1.5, stroke),
-            );
-        }
-        // The point under the pointer, if any (within 8 pixels), on this frame's points.
-        let points = tf.points().to_vec();
-        let nearest = |pos: egui::Pos2| {
-            points
-                .iter()
-                .enumerate()
-                .map(|(i, c)| (i, to_screen(c.s, c.rgba[3]).distance(pos)))
-                .filter(|(_, d)| *d < 8.0)
-                .min_by(|a, b| a.1.total_cmp(&b.1))
-                .map(|(i, _)| i)
-        };
-        let pointer = response.interact_pointer_pos().or(response.hover_pos());
-        let mut edited = false;
-        if response.drag_started() {
-            // The point under the press, not under the pointer once the drag is detected.
-            let origin = ui.input(|i| i.pointer.press_origin()).or(pointer);
-            self.tf_dragging = origin.and_then(nearest);
-        }
-        if let (Some(i), Some(pos)) = (self.tf_dragging, pointer)
-            && response.dragged()
-        {
-            let (s, a) = from_screen(pos);
-            self.state.tf.move_point(i, s, a);
-            self.tf_selected = i;
-            edited = true;
-        }
-        if response.drag_stopped() {
-            self.tf_dragging = None;
-        }
-        if let Some(pos) = pointer {
-            if response.secondary_clicked() {
-                if let Some(i) = nearest(pos) {
-                    self.state.tf.remove_point(i);
-                    self.tf_selected = 0;
-                    edited = true;
-                }
-            } else if response.clicked() {
-                // A click on a point selects it; elsewhere it adds one there.
-                match nearest(pos) {
-                    Some(i) => self.tf_selected = i,
-                    None => {
-                        let (s, a) = from_screen(pos);
-                        self.tf_selected = self.state.tf.add_point(s, a);
-                        edited = true;
-                    }
-                }
-            }
-        }
-        ui.horizontal(|ui| {
-            if let Some(c) = self.state.tf.points().get(self.tf_selected) {
-                let mut rgb = [c.rgba[0], c.rgba[1], c.rgba[2]];
-                ui.label(format!(
-                    "point {} (s = {:.3}, α = {:.3})",
-                    self.tf_selected, c.s, c.rgba[3]
-                ));
-                if ui.color_edit_button_rgb(&mut rgb).changed() {
-                    self.state.tf.set_colour(self.tf_selected, rgb);
-                    edited = true;
-                }
-            }
-            ui.checkbox(&mut self.tf_log, "log histogram");
-        });
-        if edited {
-            self.state.tf_name = "custom".into();
-        }
-        // The colour legend, with ticks in data units.
-        let (bar, _) = ui.allocate_exact_size(egui::vec2(size.x, 14.0), egui::Sense::hover());
-        for x in 0..size.x as usize {
-            let v = self.state.tf.eval(x as f32 / (size.x - 1.0));
-            let q = |c: f32| (c.clamp(0.0, 1.0) * 255.0).round() as u8;
-            let px = egui::Rect::from_min_size(
-                egui::pos2(bar.left() + x as f32, bar.top()),
-                egui::vec2(1.0, bar.height()),
-            );
-            ui.painter()
-                .rect_filled(px, 0.0, egui::Color32::from_rgb(q(v.x), q(v.y), q(v.z)));
-        }
-        let (lo, hi) = self.loaded.field.range();
-        ui.horizontal(|ui| {
-            for t in [0.0, 0.25, 0.5, 0.75, 1.0] {
-                ui.small(format!("{:.4}", lo + t * (hi - lo)));
-            }
-        });
-        ui.horizontal(|ui| {
-            ui.add(
-                egui::TextEdit::singleline(&mut self.tf_path)
-                    .hint_text("TF file")
-                    .desired_width(160.0),
-            );
-            if ui.button("Save TF").clicked() {
-                self.error = std::fs::write(&self.tf_path, self.state.tf.to_json())
-                    .err()
-                    .map(|e| format!("cannot write {}: {e}", self.tf_path));
-            }
-            if ui.button("Load TF").clicked() {
-                match TransferFunction::load(Path::new(&self.tf_path)) {
-                    Ok(tf) => {
-                        self.state.tf = tf;
-                        self.state.tf_name = "custom".into();
-                        self.tf_selected = 0;
-                        self.error = None;
-                    }
-                    Err(e) => self.error = Some(e.to_string()),
-                }
-            }
-        });
     }
 
     /// A/B compare: capture the current settings as A, change them (B), and see both with
@@ -1335,365 +1166,6 @@ impl Viewer {
             ui.small(status.clone());
         }
         ui.add(egui::Label::new(egui::RichText::new(&command).monospace().small()).wrap());
-    }
-
-    /// The compositing lesson's cut: a crop box (a low and a high node per axis), a clipping
-    /// plane (its normal's direction and its offset from the box centre) and its cap.
-    fn clip_controls(&mut self, ui: &mut egui::Ui) {
-        let grid = *self.loaded.field.grid();
-        let dims = grid.dims();
-        let clip = &mut self.state.settings.clip;
-        ui.separator();
-        ui.label("Cut the volume open");
-        let mut crop_on = clip.crop.is_some();
-        ui.checkbox(&mut crop_on, "crop box (voxel indices)");
-        if crop_on {
-            let mut c = clip.crop.unwrap_or(CropBox::full(dims));
-            for (a, name) in ["x", "y", "z"].into_iter().enumerate() {
-                let last = dims[a] - 1;
-                ui.horizontal(|ui| {
-                    ui.add(egui::Slider::new(&mut c.lo[a], 0..=last).text(format!("{name}₀")));
-                    ui.add(egui::Slider::new(&mut c.hi[a], 0..=last).text(format!("{name}₁")));
-                });
-                c.hi[a] = c.hi[a].max(c.lo[a]);
-            }
-            clip.crop = CropBox::new(c.lo, c.hi, dims).ok();
-        } else {
-            clip.crop = None;
-        }
-        let mut plane_on = clip.plane.is_some();
-        ui.checkbox(&mut plane_on, "clipping plane (keeps N·x ≤ D)");
-        if plane_on {
-            let centre = 0.5 * grid.box_max();
-            let radius = (0.5 * grid.box_max().length()).max(f32::MIN_POSITIVE);
-            let p = clip.plane.unwrap_or(ClipPlane {
-                normal: glam::Vec3::X,
-                d: glam::Vec3::X.dot(centre),
-            });
-            let mut azimuth = p.normal.y.atan2(p.normal.x).to_degrees();
-            let mut elevation = p.normal.z.clamp(-1.0, 1.0).asin().to_degrees();
-            let mut offset = (p.d - p.normal.dot(centre)) / radius;
-            ui.add(egui::Slider::new(&mut azimuth, -180.0..=180.0).text("normal azimuth °"));
-            ui.add(egui::Slider::new(&mut elevation, -90.0..=90.0).text("normal elevation °"));
-            ui.add(egui::Slider::new(&mut offset, -1.0..=1.0).text("offset from the centre"));
-            let (az, el) = (azimuth.to_radians(), elevation.to_radians());
-            let n = glam::Vec3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin());
-            clip.plane = ClipPlane::new(n, n.dot(centre) + offset * radius).ok();
-            ui.checkbox(&mut clip.cap, "cap the cut (show the data on it)");
-        } else {
-            clip.plane = None;
-            clip.cap = false;
-        }
-    }
-
-    fn lesson_controls(&mut self, ui: &mut egui::Ui, stage: Stage) {
-        let tf_name = self.state.tf_name.clone();
-        let s = &mut self.state.settings;
-        match stage {
-            Stage::Integral => {
-                ui.add(
-                    egui::Slider::new(&mut s.step, 0.05..=8.0)
-                        .logarithmic(true)
-                        .text("step Δ/Δ₀"),
-                );
-                egui::ComboBox::from_label("sample rule")
-                    .selected_text(s.rule.name())
-                    .show_ui(ui, |ui| {
-                        for r in Rule::ALL {
-                            ui.selectable_value(&mut s.rule, r, r.name());
-                        }
-                    });
-            }
-            Stage::Classification => {
-                let mut chosen = tf_name.clone();
-                egui::ComboBox::from_label("transfer function")
-                    .selected_text(&chosen)
-                    .show_ui(ui, |ui| {
-                        for p in PRESETS {
-                            ui.selectable_value(&mut chosen, p.name.to_string(), p.name)
-                                .on_hover_text(p.description);
-                        }
-                    });
-                ui.horizontal(|ui| {
-                    ui.label("classify");
-                    ui.radio_value(&mut s.classification, Classification::Post, "post");
-                    ui.radio_value(&mut s.classification, Classification::Pre, "pre");
-                    ui.radio_value(
-                        &mut s.classification,
-                        Classification::PreIntegrated,
-                        "pre-integrated",
-                    );
-                });
-                if s.classification == Classification::PreIntegrated
-                    && let Some(t) = &self.table_build
-                {
-                    ui.small(t.clone());
-                }
-                if chosen != tf_name {
-                    self.select_tf(&chosen);
-                }
-                // Window/level: a linear grey and opacity ramp over a window of s.
-                let current = self.state.tf.window_of();
-                let mut on = current.is_some();
-                ui.checkbox(&mut on, "window/level (right-drag on the image)")
-                    .on_hover_text("grey and opacity rise linearly across the window");
-                match (on, current) {
-                    (true, Some(mut w)) => {
-                        ui.add(
-                            egui::Slider::new(&mut w.centre, Window::CENTRES).text("level C"),
-                        );
-                        ui.add(
-                            egui::Slider::new(&mut w.width, Window::WIDTHS)
-                                .logarithmic(true)
-                                .text("window W"),
-                        );
-                        let range = self.loaded.field.range();
-                        egui::ComboBox::from_label("CT window (HU)")
-                            .selected_text("preset…")
-                            .show_ui(ui, |ui| {
-                                for &(name, c, width) in WINDOW_PRESETS {
-                                    if ui.button(format!("{name} ({c}, {width})")).clicked() {
-                                        w = Window::from_data_units(c, width, range);
-                                    }
-                                }
-                            });
-                        if Some(w) != current {
-                            self.set_window(w);
-                        }
-                    }
-                    (true, None) => self.set_window(Window::FULL),
-                    (false, Some(_)) => self.select_tf(DEFAULT_PRESET),
-                    (false, None) => {}
-                }
-                self.tf_editor(ui);
-            }
-            Stage::Reconstruction => {
-                egui::ComboBox::from_label("filter")
-                    .selected_text(s.filter.name())
-                    .show_ui(ui, |ui| {
-                        for f in Filter::ALL {
-                            // The sinc keeps its radius when picked again.
-                            let same = f.name() == s.filter.name();
-                            if ui.selectable_label(same, f.name()).clicked() && !same {
-                                s.filter = f;
-                            }
-                        }
-                    });
-                if let Filter::Sinc { radius } = &mut s.filter {
-                    ui.add(
-                        egui::Slider::new(radius, crate::reconstruction::SINC_RADII)
-                            .text("sinc radius (taps each side)"),
-                    );
-                }
-            }
-            Stage::Normals => {
-                egui::ComboBox::from_label("gradient")
-                    .selected_text(s.gradient.estimator.name())
-                    .show_ui(ui, |ui| {
-                        for e in Estimator::ALL {
-                            ui.selectable_value(&mut s.gradient.estimator, e, e.name());
-                        }
-                    });
-                ui.add(
-                    egui::Slider::new(&mut s.gradient.h, 0.25..=3.0).text("step h (voxels)"),
-                );
-                ui.checkbox(
-                    &mut s.gradient_guard,
-                    "zero-gradient guard (off: magenta where no normal)",
-                );
-                ui.add_enabled(
-                    s.gradient_guard,
-                    egui::Checkbox::new(
-                        &mut s.highlight_guarded,
-                        "highlight the pixels the guard saved",
-                    ),
-                );
-                if s.shading.is_none() {
-                    ui.small("(normals matter once Phong shading is on, lesson 5)");
-                }
-            }
-            Stage::Illumination => {
-                let mut on = s.shading.is_some();
-                ui.checkbox(&mut on, "Phong shading");
-                match (on, s.shading.as_mut()) {
-                    (true, Some(sh)) => {
-                        let p = &mut sh.phong;
-                        ui.add(egui::Slider::new(&mut p.i_a, 0.0..=1.0).text("ambient I_a"));
-                        p.i_p = 1.0 - p.i_a;
-                        ui.add(egui::Slider::new(&mut p.k_d, 0.0..=1.0).text("diffuse k_d"));
-                        ui.add(egui::Slider::new(&mut p.k_s, 0.0..=1.0).text("specular k_s"));
-                        ui.add(egui::Slider::new(&mut p.n, 1.0..=100.0).text("shininess n"));
-                        ui.checkbox(&mut p.two_sided, "two-sided");
-                        let mut head = sh.light == Light::Headlight;
-                        ui.checkbox(&mut head, "headlight (off: from +x+z)");
-                        sh.light = if head {
-                            Light::Headlight
-                        } else {
-                            Light::Directional(glam::Vec3::new(1.0, 0.0, 1.0))
-                        };
-                    }
-                    (true, None) => {
-                        s.shading = Some(Shading {
-                            phong: Phong::default(),
-                            light: Light::Headlight,
-                        })
-                    }
-                    (false, _) => s.shading = None,
-                }
-            }
-            Stage::Traversal => {
-                let mut name = s.mode.name();
-                egui::ComboBox::from_label("mode")
-                    .selected_text(name)
-                    .show_ui(ui, |ui| {
-                        for m in Mode::NAMES {
-                            ui.selectable_value(&mut name, m, m);
-                        }
-                    });
-                let iso = match s.mode {
-                    Mode::Threshold { iso } | Mode::ThresholdAccumulate { iso } => iso,
-                    _ => 0.5,
-                };
-                let mode = Mode::from_name(name, Some(iso)).expect("listed names parse");
-                // A background left at the old mode's default follows the new mode's.
-                if s.background == s.mode.default_background() {
-                    s.background = mode.default_background();
-                }
-                s.mode = mode;
-                if let Mode::Threshold { iso } | Mode::ThresholdAccumulate { iso } = &mut s.mode
-                {
-                    ui.add(egui::Slider::new(iso, 0.0..=1.0).text("isovalue S"));
-                }
-                ui.add(
-                    egui::Slider::new(&mut s.early_termination, 0.5..=1.0)
-                        .text("early termination A_max"),
-                );
-                let mut jitter = s.jitter.is_some();
-                ui.checkbox(&mut jitter, "jitter");
-                s.jitter = jitter.then_some(1);
-                let mut tf_colour = s.scalar_colour == ScalarColour::Tf;
-                ui.checkbox(
-                    &mut tf_colour,
-                    "colour mip/minip/average/additive/threshold by the TF",
-                );
-                s.scalar_colour = if tf_colour {
-                    ScalarColour::Tf
-                } else {
-                    ScalarColour::Grey
-                };
-                let mut btf = s.order == Order::BackToFront;
-                ui.checkbox(&mut btf, "back to front");
-                s.order = if btf {
-                    Order::BackToFront
-                } else {
-                    Order::FrontToBack
-                };
-                self.clip_controls(ui);
-            }
-            Stage::Errors => self.error_controls(ui),
-            Stage::Acceleration => {
-                ui.checkbox(
-                    &mut self.state.fast_path,
-                    "fast path (empty-space skipping, corrected table, bricks)",
-                );
-                ui.label(
-                    "The same image either way (within 2/255); compare the frame time and \
-                     samples per second in the status line.",
-                );
-            }
-            Stage::Hardware => {
-                let sampling = &mut self.state.sampling;
-                ui.label("Sampling");
-                ui.radio_value(sampling, Sampling::Segments, "segments along rays");
-                ui.radio_value(
-                    sampling,
-                    Sampling::Planes(Slicing::ViewAligned),
-                    "view-aligned planes (as 3-D slicing)",
-                );
-                ui.radio_value(
-                    sampling,
-                    Sampling::Planes(Slicing::AxisAligned),
-                    "axis-aligned planes (as 2-D slicing)",
-                );
-                ui.add(egui::Slider::new(&mut self.state.slices, 2..=1024).text("slices"));
-                ui.label("Renderer");
-                ui.horizontal(|ui| {
-                    ui.radio_value(&mut self.state.backend, Backend::Cpu, "CPU");
-                    ui.radio_value(&mut self.state.backend, Backend::Gpu, "GPU (wgpu slicing)");
-                });
-                if let Some(Err(why)) = self.state.gpu_slicing() {
-                    ui.colored_label(
-                        egui::Color32::from_rgb(230, 160, 40),
-                        format!("drawn on the CPU: {why}"),
-                    );
-                }
-            }
-        }
-    }
-
-    /// Lesson 8: the demos as A/B presets, and the toggles that make each artifact.
-    fn error_controls(&mut self, ui: &mut egui::Ui) {
-        ui.label("Demos: A = the artifact, B = the remedy (A/B compare)");
-        for d in crate::demos::DEMOS {
-            if ui.button(d.title).on_hover_text(d.about).clicked() {
-                self.load_demo(d.name);
-            }
-        }
-        ui.separator();
-        let state = &mut self.state;
-        if state.settings.classification == Classification::PreIntegrated {
-            ui.add(
-                egui::Slider::new(&mut state.table, 2..=1024)
-                    .logarithmic(true)
-                    .text("pre-integration table side"),
-            );
-            if let Some(t) = &self.table_build {
-                ui.small(t.clone());
-            }
-        } else {
-            ui.small("pre-integrated classification: lesson 2's classify toggle");
-        }
-        let bits = |b: Option<u32>| b.map_or("float".to_string(), |b| format!("{b} bits"));
-        egui::ComboBox::from_label("volume precision")
-            .selected_text(bits(state.quantize))
-            .show_ui(ui, |ui| {
-                for b in [None, Some(16), Some(12), Some(8), Some(6), Some(4)] {
-                    ui.selectable_value(&mut state.quantize, b, bits(b));
-                }
-            });
-        egui::ComboBox::from_label("LUT entries")
-            .selected_text(format!("{}", state.lut_len))
-            .show_ui(ui, |ui| {
-                for n in [16, 64, 256, 1024, 4096] {
-                    ui.selectable_value(&mut state.lut_len, n, format!("{n}"));
-                }
-            });
-        let mut u8_buffer = state.settings.buffer == crate::render::Buffer::U8;
-        ui.checkbox(&mut u8_buffer, "8-bit compositing buffer");
-        state.settings.buffer = if u8_buffer {
-            crate::render::Buffer::U8
-        } else {
-            crate::render::Buffer::F32
-        };
-        ui.checkbox(&mut state.settings.opacity_correction, "opacity correction");
-        let name = |r: RaySampling| match r {
-            RaySampling::PerPixel => "1 ray per pixel".to_string(),
-            RaySampling::Supersample(k) => format!("{k}×{k} rays per pixel"),
-            RaySampling::Scale(f) => format!("{f}× rays (blocks)"),
-        };
-        egui::ComboBox::from_label("rays")
-            .selected_text(name(state.rays))
-            .show_ui(ui, |ui| {
-                for r in [
-                    RaySampling::Scale(0.25),
-                    RaySampling::Scale(0.5),
-                    RaySampling::PerPixel,
-                    RaySampling::Supersample(2),
-                    RaySampling::Supersample(3),
-                ] {
-                    ui.selectable_value(&mut state.rays, r, name(r));
-                }
-            });
     }
 
     /// Loads demo `name`'s A/B preset: its first figure's artifact panel as A and remedy

@@ -37,10 +37,41 @@ fn programs_and_modules_exist() {
             "{}",
             l.program
         );
+        let folder = root.join("src/lessons").join(l.folder);
+        assert!(
+            folder.join("mod.rs").is_file(),
+            "lesson {}: src/lessons/{}/mod.rs",
+            l.number,
+            l.folder
+        );
+        assert!(
+            l.folder.starts_with(&format!("l{:02}_", l.number)),
+            "{}",
+            l.folder
+        );
+        // Each stage module is the crate root's name for a module of the folder, or an engine.
+        let lib = std::fs::read_to_string(root.join("src/lib.rs")).unwrap();
         for m in l.modules {
+            let aliased = lib.lines().any(|line| {
+                line.starts_with(&format!("pub use lessons::{}", l.folder))
+                    && (line.ends_with(&format!(" as {m};"))
+                        || line.ends_with(&format!("::{m};")))
+            });
             assert!(
-                root.join(format!("src/{m}.rs")).is_file(),
-                "lesson {}: src/{m}.rs",
+                aliased || root.join(format!("src/{m}.rs")).is_file(),
+                "lesson {}: {m} is neither a module of its folder nor src/{m}.rs",
+                l.number
+            );
+        }
+        for c in l.chapters {
+            assert!(
+                root.join("book/src").join(c).is_file(),
+                "lesson {}: book/src/{c}",
+                l.number
+            );
+            assert!(
+                c.starts_with(&format!("{:02}-", l.number)),
+                "lesson {}'s chapter {c} carries another number",
                 l.number
             );
         }

@@ -1,6 +1,7 @@
 //! `dvrlab lab export DIR`: one standalone student crate per lab.
 
-use super::{LABS, Lab, property_names, solution};
+use crate::labs::check::Lab;
+use crate::labs::registry::{LABS, property_names, solution};
 use std::path::{Path, PathBuf};
 
 /// The build profile every exported lab crate gets: the settings of dvrlab's own

@@ -1,7 +1,7 @@
 //! `dvrlab lab grade DIR`: an instructor's view of a student's export — every lab's checks
 //! run, and one table row per check.
 
-use super::LABS;
+use crate::labs::registry::LABS;
 use std::path::Path;
 use std::process::Command;
 

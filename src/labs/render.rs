@@ -1,10 +1,6 @@
 //! Rendering with a student's stages swapped in: the labs' renderer ([`render_with`]), and
 //! each lab's `cargo run` ([`run_lab`]), whose picture shows the lab's own stage at work.
 
-use super::{
-    CentralNormal, CropRay, FrontToBack, LABS, PhongShading, RiemannSum, TfLookup, Trilinear,
-    lab,
-};
 use crate::camera::{self, Camera};
 use crate::classification::{Classify, Lut};
 use crate::clipping::CropBox;
@@ -12,6 +8,14 @@ use crate::compositing::{self, Accumulator, opacity_correction};
 use crate::gradient::{self, GridSpacing};
 use crate::illumination::{Phong, phong_terms};
 use crate::integral::{Emission, Medium, Rule};
+use crate::labs::registry::{LABS, lab};
+use crate::lessons::l01_integral::lab::RiemannSum;
+use crate::lessons::l02_classification::lab::TfLookup;
+use crate::lessons::l03_reconstruction::lab::Trilinear;
+use crate::lessons::l04_normals::lab::CentralNormal;
+use crate::lessons::l05_illumination::lab::PhongShading;
+use crate::lessons::l06_traversal::lab::FrontToBack;
+use crate::lessons::l06_traversal::lab_crop::CropRay;
 use crate::reconstruction::{self, cell_corners};
 use crate::render::Image;
 use crate::volume::ScalarField;
@@ -366,7 +370,7 @@ fn psnr(a: &Image, b: &Image) -> f64 {
 }
 
 /// A lab's `cargo run` (the lab's crate name says which; with the `viewer` feature and a
-/// display the lab's main opens the viewer instead): a picture of the lab's stage at work, the student's beside the crate's, written to `labNN.png` ([`super::Lab::image_stem`])
+/// display the lab's main opens the viewer instead): a picture of the lab's stage at work, the student's beside the crate's, written to `labNN.png` ([`crate::labs::Lab::image_stem`])
 /// with the PSNR between them and the pass level ([`PASS_PSNR`]) printed:
 /// lab 1 at a coarse step beside the crate's and the converged image, lab 3 a zoomed slice
 /// (contrast-stretched, and the difference magnified),
@@ -491,4 +495,144 @@ pub fn run_lab(crate_name: &str, stages: Stages) -> anyhow::Result<()> {
     image.save_with_format(&out, image::ImageFormat::Png)?;
     println!("wrote {out}: {report}");
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    //! The labs' renderer and reports with mistaken stages from several labs.
+
+    use super::*;
+    use crate::labs::check::{Reference, check_one};
+    use crate::labs::registry::{property_names, solution};
+    use crate::lessons::l02_classification::lab::lookup_properties;
+    use crate::lessons::l02_classification::lab::tests::Lookup;
+    use crate::lessons::l03_reconstruction::lab::tests::{Tri, tri};
+    use crate::lessons::l04_normals::lab::tests::{Normal, central, per_delta0};
+    use crate::lessons::l06_traversal::lab::compositing_properties;
+    use crate::lessons::l06_traversal::lab::tests::Step;
+    use crate::lessons::l06_traversal::lab_crop::tests::{Crop, unordered};
+
+    /// A failure is one block: the check's line, the student's file and function, the diagnosis
+    /// with *yours* and *expected*; a panic in the student's code is part of it, not a crash.
+    #[test]
+    fn a_failure_is_one_block_naming_the_students_code() {
+        let r = check_one(
+            &compositing_properties()[0],
+            &Step(|acc, c, _| acc.c += c) as &dyn FrontToBack,
+        );
+        let report = r.report(Some("src/lib.rs, Student::front_to_back"));
+        let lines: Vec<&str> = report.lines().collect();
+        assert!(
+            lines[0].starts_with("FAILED: one_step_from_half_opacity — "),
+            "{report}"
+        );
+        assert_eq!(lines[1], "  in src/lib.rs, Student::front_to_back");
+        assert!(
+            report.contains("yours") && report.contains("expected"),
+            "{report}"
+        );
+        assert_eq!(report.matches("FAILED").count(), 1, "{report}");
+        let panics = Lookup(|t, s| t[(s * 100.0) as usize]);
+        let r = check_one(&lookup_properties()[0], &panics as &dyn TfLookup);
+        let why = r.diagnosis().expect("a failure");
+        assert!(
+            why.contains("your code panicked: index out of bounds"),
+            "{why}"
+        );
+        assert!(!why.contains("RUST_BACKTRACE"), "{why}");
+    }
+
+    /// Every lab's solution is the crate's own code: its anchored body exists, and the labs'
+    /// renderer with every stage swapped for the reference is the crate's assembly exactly (the
+    /// same functions, in the same order); a broken stage changes the image.
+    #[test]
+    fn solutions_and_the_labs_renderer() {
+        for lab in &LABS {
+            let s = solution(lab).unwrap_or_else(|| panic!("{}: no solution", lab.crate_name));
+            assert!(s.lines().count() >= 3, "{}: {s}", lab.crate_name);
+            assert!(!property_names(lab).is_empty(), "{}", lab.crate_name);
+        }
+        let field = crate::synthetic::marschner_lobb_field(17);
+        let lut = crate::classification::preset("spectrum").unwrap().lut(256);
+        let cam = crate::camera::Camera::default_view(field.grid(), 32, 32);
+        let view = LabView {
+            step: 0.5,
+            shaded: true,
+            background: Vec3::ZERO,
+            crop: None,
+        };
+        let reference = Stages {
+            lookup: Some(Arc::new(Reference)),
+            trilinear: Some(Arc::new(Reference)),
+            normal: Some(Arc::new(Reference)),
+            phong: Some(Arc::new(Reference)),
+            compositing: Some(Arc::new(Reference)),
+            ..Default::default()
+        };
+        let plain = render_with(&field, &lut, &cam, &view, &Stages::default());
+        let by_reference = render_lab(&field, &lut, &cam, &view, &reference);
+        assert_eq!(by_reference.image, plain);
+        assert!(by_reference.guard_disagrees.iter().all(|d| !d));
+        assert!(
+            plain.pixels.iter().any(|p| p.max_element() > 0.2),
+            "a black image"
+        );
+        // A guard 400 times too high disagrees with the crate's on some pixels.
+        let high = Stages {
+            normal: Some(Arc::new(Normal(|s, p, h, g| {
+                let v = central(s, p, h, g);
+                (v.length() * g.delta0 > 1e4 * per_delta0(g)).then(|| v.normalize())
+            }))),
+            ..Default::default()
+        };
+        let by_high = render_lab(&field, &lut, &cam, &view, &high);
+        assert!(by_high.guard_disagrees.iter().any(|d| *d));
+        // Lab 1's integral per channel is compositing: the midpoint terms of a constant piece are
+        // the exact segment, α·rgb and 1 − α (1e-4: f64 sums against f32 compositing, and α
+        // clamped below 1 by 1e-9 for the logarithm).
+        let integral = Stages {
+            integral: Some(Arc::new(Reference)),
+            ..Default::default()
+        };
+        let by_integral = render_with(&field, &lut, &cam, &view, &integral);
+        let worst = by_integral.max_difference(&plain).unwrap();
+        assert!(worst < 1e-4, "lab 1's renderer differs by {worst}");
+        let broken = Stages {
+            trilinear: Some(Arc::new(Tri(|c, f| tri(c, Vec3::new(f.x, f.z, f.y))))),
+            ..Default::default()
+        };
+        assert_ne!(render_with(&field, &lut, &cam, &view, &broken), plain);
+        // The crop box: one as large as the volume changes nothing; a smaller one cuts, the same
+        // with the crate's stage passed in as with none, and a broken stage cuts differently.
+        let crop = |hi: [usize; 3]| LabView {
+            crop: Some(crate::clipping::CropBox { lo: [0, 0, 0], hi }),
+            ..view
+        };
+        assert_eq!(
+            render_with(&field, &lut, &cam, &crop([16, 16, 16]), &Stages::default()),
+            plain
+        );
+        let cut = render_with(&field, &lut, &cam, &crop([16, 16, 8]), &Stages::default());
+        assert_ne!(cut, plain);
+        let with = |c: Arc<dyn CropRay + Send + Sync>| Stages {
+            crop: Some(c),
+            ..Default::default()
+        };
+        let cut_by_reference = render_with(
+            &field,
+            &lut,
+            &cam,
+            &crop([16, 16, 8]),
+            &with(Arc::new(Reference)),
+        );
+        assert_eq!(cut_by_reference, cut);
+        let cut_unordered = render_with(
+            &field,
+            &lut,
+            &cam,
+            &crop([16, 16, 8]),
+            &with(Arc::new(Crop(unordered))),
+        );
+        assert_ne!(cut_unordered, cut);
+    }
 }
