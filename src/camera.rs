@@ -387,6 +387,18 @@ impl Camera {
     }
 }
 
+/// The eight corners of the box [lo, hi]: corner c takes hi on the axes whose bit is set in c
+/// (bit 0 x, bit 1 y, bit 2 z), so corners differing in one bit share an edge.
+pub fn box_corners(lo: Vec3, hi: Vec3) -> [Vec3; 8] {
+    std::array::from_fn(|c| {
+        Vec3::new(
+            if c & 1 == 1 { hi.x } else { lo.x },
+            if c & 2 == 2 { hi.y } else { lo.y },
+            if c & 4 == 4 { hi.z } else { lo.z },
+        )
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -256,12 +256,7 @@ pub fn clip_from_world(camera: &Camera, box_max: Vec3) -> Mat4 {
     let (r, u, f, e) = (camera.right, camera.up, camera.forward, camera.eye);
     let mut near = f32::INFINITY;
     let mut far = f32::NEG_INFINITY;
-    for c in 0..8 {
-        let corner = Vec3::new(
-            if c & 1 == 1 { box_max.x } else { 0.0 },
-            if c & 2 == 2 { box_max.y } else { 0.0 },
-            if c & 4 == 4 { box_max.z } else { 0.0 },
-        );
+    for corner in crate::camera::box_corners(Vec3::ZERO, box_max) {
         let d = f.dot(corner - e);
         (near, far) = (near.min(d), far.max(d));
     }

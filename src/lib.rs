@@ -27,6 +27,8 @@
 #![warn(missing_docs)]
 
 pub mod bench;
+pub mod blocks;
+pub mod book;
 pub mod camera;
 pub mod data;
 pub mod fast;

@@ -486,123 +486,16 @@ impl LoadArgs {
 }
 
 fn run_render(args: &RenderArgs) -> Result<()> {
-    // Check every flag before loading anything.
-    if !(args.step.is_finite() && (dvrlab::render::MIN_STEP..=1e6).contains(&args.step)) {
-        bail!(
-            "--step must lie in [0.001, 1e6] (units of Δ₀), got {}",
-            args.step
-        );
-    }
-    if !(2..=1 << 20).contains(&args.lut) {
-        bail!(
-            "--lut must be between 2 and 1048576 entries, got {}",
-            args.lut
-        );
-    }
-    let (azimuth, elevation) = (args.azimuth.unwrap_or(30.0), args.elevation.unwrap_or(20.0));
-    if !(-90.0..=90.0).contains(&elevation) || !azimuth.is_finite() {
-        bail!("--elevation must lie in [-90, 90] and --azimuth must be finite");
-    }
-    let view = match &args.view {
-        Some(_) if args.azimuth.is_some() || args.elevation.is_some() => {
-            bail!(
-                "--view is an axis view; --azimuth and --elevation set an orbit view: give one"
-            )
-        }
-        Some(v) => View::Axis(AxisView::from_name(v).expect("clap checked the name")),
-        None => View::Orbit { azimuth, elevation },
-    };
-    let plane = args
-        .clip_plane
-        .as_deref()
-        .map(clipping::parse_plane)
-        .transpose()
-        .map_err(anyhow::Error::msg)?;
-    if let Some(text) = &args.crop {
-        // The syntax and the order now; the grid's extent once the volume is loaded.
-        clipping::parse_crop(text, [usize::MAX; 3]).map_err(anyhow::Error::msg)?;
-    }
-    if args.cap && plane.is_none() {
-        bail!("--cap needs --clip-plane (it paints the plane's cut face)");
-    }
-    let window_preset = match &args.window_preset {
-        Some(name) => Some(*WINDOW_PRESETS.iter().find(|p| p.0 == name).with_context(
-            || {
-                let names: Vec<&str> = WINDOW_PRESETS.iter().map(|p| p.0).collect();
-                format!(
-                    "unknown --window-preset {name:?}; one of {}",
-                    names.join(", ")
-                )
-            },
-        )?),
-        None => None,
-    };
-    let mut tf = match (&args.window, window_preset) {
-        (Some(_), Some(_)) => bail!("--window and --window-preset: give one"),
-        (Some(_), _) | (_, Some(_)) if args.tf.is_some() => {
-            bail!("--window and --window-preset make the transfer function: drop --tf")
-        }
-        (Some(text), None) => {
-            let v: Vec<f32> = text
-                .split(',')
-                .map(|w| w.trim().parse::<f32>())
-                .collect::<Result<_, _>>()
-                .ok()
-                .filter(|v: &Vec<f32>| v.len() == 2)
-                .with_context(|| format!("--window {text:?}: expected two numbers C,W"))?;
-            TransferFunction::window(Window {
-                centre: v[0],
-                width: v[1],
-            })
-            .map_err(|e| anyhow::anyhow!("--window: {e}"))?
-        }
-        _ => TransferFunction::preset_or_file(args.tf.as_deref().unwrap_or(DEFAULT_PRESET))?,
-    };
-    let filter = match (Filter::from_name(&args.filter), args.sinc_radius) {
-        (Some(Filter::Sinc { .. }), Some(radius))
-            if u8::try_from(radius).is_ok_and(|r| SINC_RADII.contains(&r)) =>
-        {
-            Filter::Sinc {
-                radius: radius as u8,
-            }
-        }
-        (Some(Filter::Sinc { .. }), Some(radius)) => bail!(
-            "--sinc-radius must be {} to {}, got {radius}",
-            SINC_RADII.start(),
-            SINC_RADII.end()
-        ),
-        (_, Some(_)) => bail!("--sinc-radius needs --filter sinc"),
-        (Some(filter), None) => filter,
-        (None, _) => unreachable!("clap checked the name"),
-    };
-    let rule = Rule::from_name(&args.rule).expect("clap checked the name");
-    let projection = match (args.projection.as_deref(), view) {
-        (Some("ortho"), _) | (None, View::Axis(_)) => Projection::Orthographic,
-        _ => Projection::Perspective,
-    };
-    let mut settings = traversal_settings(args, filter, rule)?;
-    let rays = RaySampling::from_flags(args.supersample, args.image_scale).with_context(|| {
-        format!(
-            "--supersample K needs K ≥ 1 and --image-scale F needs F in (0, 1], not both changed; got {} and {}",
-            args.supersample, args.image_scale
-        )
-    })?;
-    if let Some(bits) = args.quantize
-        && !(1..=16).contains(&bits)
-    {
-        bail!("--quantize must be 1 to 16 bits, got {bits}");
-    }
-    let preintegrated = settings.classification == Classification::PreIntegrated;
-    if args.table.is_some() && !preintegrated {
-        bail!("--table applies to --classification preintegrated");
-    }
-    let table_side = args.table.unwrap_or(preintegration::DEFAULT_SIDE);
-    if !(2..=preintegration::MAX_SIDE).contains(&table_side) {
-        bail!(
-            "--table must be 2 to {} entries per side, got {table_side}",
-            preintegration::MAX_SIDE
-        );
-    }
+    let RenderPlan {
+        view,
+        projection,
+        plane,
+        window_preset,
+        mut tf,
+        mut settings,
+        rays,
+        preintegrated,
+    } = args.plan()?;
     let (volume, _) = args.load.load(&args.volume)?;
     let field = volume.normalized(args.range)?;
     let crop = args
@@ -631,30 +524,8 @@ fn run_render(args: &RenderArgs) -> Result<()> {
         );
     }
     let g = *field.grid();
-    let camera = match (args.size.as_str(), view) {
-        ("voxels", View::Axis(axis)) if projection == Projection::Orthographic => {
-            Camera::voxel_columns(axis, g.dims(), g.spacing())
-        }
-        ("voxels", _) => bail!("--size voxels needs an orthographic axis view (--view)"),
-        (s, _) => {
-            let (width, height) = parse_size(s)?;
-            Camera::fit(view, projection, g.box_max(), g.spacing(), width, height)
-        }
-    };
-    let camera = match args.zoom {
-        None => camera,
-        Some(z) if args.size == "voxels" => {
-            bail!("--zoom {z} does not combine with --size voxels")
-        }
-        Some(z) if z.is_finite() && z > 0.0 && z <= 100.0 => camera.zoomed(z),
-        Some(z) => bail!("--zoom must lie in (0, 100], got {z}"),
-    };
+    let camera = args.camera(view, projection, rays, &g)?;
     let (width, height) = (camera.width, camera.height);
-    if let RaySampling::Supersample(k) = rays
-        && width.max(height) as u64 * k as u64 > 16384
-    {
-        bail!("--supersample {k}: the rays' image would exceed 16384 pixels on a side");
-    }
     let slicing = match (args.backend.as_str(), args.sampling.as_str()) {
         ("gpu-3d", _) | (_, "view-planes") => Some(Slicing::ViewAligned),
         ("gpu-2d", _) | (_, "axis-planes") => Some(Slicing::AxisAligned),
@@ -741,32 +612,7 @@ fn run_render(args: &RenderArgs) -> Result<()> {
         None => render_sampled(&field, &classifier, &camera, &settings, rays, &|_| {}),
     };
     if let Some(n) = args.frames {
-        if n == 0 {
-            bail!("--frames must be at least 1");
-        }
-        let (mut times, mut last) = (Vec::with_capacity(n), None);
-        for _ in 0..n + usize::from(n > 1) {
-            let start = std::time::Instant::now();
-            let frame = draw();
-            times.push(start.elapsed().as_secs_f64() * 1e3);
-            last = Some(frame);
-        }
-        if n > 1 {
-            times.remove(0); // the warm-up
-        }
-        let (image, stats) = last.expect("at least one frame");
-        println!(
-            "median {:.3} ms ({n} frames, {} threads, {} samples, {} path, checksum {:016x})",
-            dvrlab::bench::median(&mut times),
-            rayon::current_num_threads(),
-            stats.samples,
-            if fast.is_some() { "fast" } else { "reference" },
-            image.checksum()
-        );
-        image
-            .save_png(&args.out)
-            .with_context(|| format!("cannot write {}", args.out.display()))?;
-        return Ok(());
+        return time_frames(args, n, fast.is_some(), draw);
     }
     let (image, stats) = match &fast {
         Some(_) => draw(),
@@ -783,6 +629,229 @@ fn run_render(args: &RenderArgs) -> Result<()> {
         args.out.display(),
         stats.samples
     );
+    Ok(())
+}
+
+impl RenderArgs {
+    /// Every flag checked against the others before a volume is loaded (what needs the
+    /// volume — the crop's extent, a CT window in data units, the image size — is checked
+    /// once it is), and the view, the settings and the transfer function they ask for.
+    fn plan(&self) -> Result<RenderPlan> {
+        let args = self;
+        // Check every flag before loading anything.
+        if !(args.step.is_finite() && (dvrlab::render::MIN_STEP..=1e6).contains(&args.step)) {
+            bail!(
+                "--step must lie in [0.001, 1e6] (units of Δ₀), got {}",
+                args.step
+            );
+        }
+        if !(2..=1 << 20).contains(&args.lut) {
+            bail!(
+                "--lut must be between 2 and 1048576 entries, got {}",
+                args.lut
+            );
+        }
+        let (azimuth, elevation) =
+            (args.azimuth.unwrap_or(30.0), args.elevation.unwrap_or(20.0));
+        if !(-90.0..=90.0).contains(&elevation) || !azimuth.is_finite() {
+            bail!("--elevation must lie in [-90, 90] and --azimuth must be finite");
+        }
+        let view = match &args.view {
+            Some(_) if args.azimuth.is_some() || args.elevation.is_some() => {
+                bail!(
+                    "--view is an axis view; --azimuth and --elevation set an orbit view: give one"
+                )
+            }
+            Some(v) => View::Axis(AxisView::from_name(v).expect("clap checked the name")),
+            None => View::Orbit { azimuth, elevation },
+        };
+        let plane = args
+            .clip_plane
+            .as_deref()
+            .map(clipping::parse_plane)
+            .transpose()
+            .map_err(anyhow::Error::msg)?;
+        if let Some(text) = &args.crop {
+            // The syntax and the order now; the grid's extent once the volume is loaded.
+            clipping::parse_crop(text, [usize::MAX; 3]).map_err(anyhow::Error::msg)?;
+        }
+        if args.cap && plane.is_none() {
+            bail!("--cap needs --clip-plane (it paints the plane's cut face)");
+        }
+        let window_preset = match &args.window_preset {
+            Some(name) => Some(*WINDOW_PRESETS.iter().find(|p| p.0 == name).with_context(
+                || {
+                    let names: Vec<&str> = WINDOW_PRESETS.iter().map(|p| p.0).collect();
+                    format!(
+                        "unknown --window-preset {name:?}; one of {}",
+                        names.join(", ")
+                    )
+                },
+            )?),
+            None => None,
+        };
+        let tf = match (&args.window, window_preset) {
+            (Some(_), Some(_)) => bail!("--window and --window-preset: give one"),
+            (Some(_), _) | (_, Some(_)) if args.tf.is_some() => {
+                bail!("--window and --window-preset make the transfer function: drop --tf")
+            }
+            (Some(text), None) => {
+                let v: Vec<f32> = text
+                    .split(',')
+                    .map(|w| w.trim().parse::<f32>())
+                    .collect::<Result<_, _>>()
+                    .ok()
+                    .filter(|v: &Vec<f32>| v.len() == 2)
+                    .with_context(|| format!("--window {text:?}: expected two numbers C,W"))?;
+                TransferFunction::window(Window {
+                    centre: v[0],
+                    width: v[1],
+                })
+                .map_err(|e| anyhow::anyhow!("--window: {e}"))?
+            }
+            _ => {
+                TransferFunction::preset_or_file(args.tf.as_deref().unwrap_or(DEFAULT_PRESET))?
+            }
+        };
+        let filter = match (Filter::from_name(&args.filter), args.sinc_radius) {
+            (Some(Filter::Sinc { .. }), Some(radius))
+                if u8::try_from(radius).is_ok_and(|r| SINC_RADII.contains(&r)) =>
+            {
+                Filter::Sinc {
+                    radius: radius as u8,
+                }
+            }
+            (Some(Filter::Sinc { .. }), Some(radius)) => bail!(
+                "--sinc-radius must be {} to {}, got {radius}",
+                SINC_RADII.start(),
+                SINC_RADII.end()
+            ),
+            (_, Some(_)) => bail!("--sinc-radius needs --filter sinc"),
+            (Some(filter), None) => filter,
+            (None, _) => unreachable!("clap checked the name"),
+        };
+        let rule = Rule::from_name(&args.rule).expect("clap checked the name");
+        let projection = match (args.projection.as_deref(), view) {
+            (Some("ortho"), _) | (None, View::Axis(_)) => Projection::Orthographic,
+            _ => Projection::Perspective,
+        };
+        let settings = traversal_settings(args, filter, rule)?;
+        let rays = RaySampling::from_flags(args.supersample, args.image_scale).with_context(|| {
+            format!(
+                "--supersample K needs K ≥ 1 and --image-scale F needs F in (0, 1], not both changed; got {} and {}",
+                args.supersample, args.image_scale
+            )
+        })?;
+        if let Some(bits) = args.quantize
+            && !(1..=16).contains(&bits)
+        {
+            bail!("--quantize must be 1 to 16 bits, got {bits}");
+        }
+        let preintegrated = settings.classification == Classification::PreIntegrated;
+        if args.table.is_some() && !preintegrated {
+            bail!("--table applies to --classification preintegrated");
+        }
+        let table_side = args.table.unwrap_or(preintegration::DEFAULT_SIDE);
+        if !(2..=preintegration::MAX_SIDE).contains(&table_side) {
+            bail!(
+                "--table must be 2 to {} entries per side, got {table_side}",
+                preintegration::MAX_SIDE
+            );
+        }
+        Ok(RenderPlan {
+            view,
+            projection,
+            plane,
+            window_preset,
+            tf,
+            settings,
+            rays,
+            preintegrated,
+        })
+    }
+
+    /// The camera of the image `--size` and `--zoom` ask for, on grid `g`.
+    fn camera(
+        &self,
+        view: View,
+        projection: Projection,
+        rays: RaySampling,
+        g: &dvrlab::volume::Grid,
+    ) -> Result<Camera> {
+        let args = self;
+        let camera = match (args.size.as_str(), view) {
+            ("voxels", View::Axis(axis)) if projection == Projection::Orthographic => {
+                Camera::voxel_columns(axis, g.dims(), g.spacing())
+            }
+            ("voxels", _) => bail!("--size voxels needs an orthographic axis view (--view)"),
+            (s, _) => {
+                let (width, height) = parse_size(s)?;
+                Camera::fit(view, projection, g.box_max(), g.spacing(), width, height)
+            }
+        };
+        let camera = match args.zoom {
+            None => camera,
+            Some(z) if args.size == "voxels" => {
+                bail!("--zoom {z} does not combine with --size voxels")
+            }
+            Some(z) if z.is_finite() && z > 0.0 && z <= 100.0 => camera.zoomed(z),
+            Some(z) => bail!("--zoom must lie in (0, 100], got {z}"),
+        };
+        let (width, height) = (camera.width, camera.height);
+        if let RaySampling::Supersample(k) = rays
+            && width.max(height) as u64 * k as u64 > 16384
+        {
+            bail!("--supersample {k}: the rays' image would exceed 16384 pixels on a side");
+        }
+        Ok(camera)
+    }
+}
+
+/// What `dvrlab render`'s flags ask for, checked ([`RenderArgs::plan`]).
+struct RenderPlan {
+    view: View,
+    projection: Projection,
+    plane: Option<clipping::ClipPlane>,
+    window_preset: Option<(&'static str, f64, f64)>,
+    tf: TransferFunction,
+    settings: RenderSettings,
+    rays: RaySampling,
+    preintegrated: bool,
+}
+
+/// `--frames N`: draws N frames (after one to warm up, when N > 1), prints their median time
+/// and the last image's checksum, and writes it.
+fn time_frames(
+    args: &RenderArgs,
+    n: usize,
+    fast: bool,
+    draw: impl Fn() -> (dvrlab::render::Image, dvrlab::render::RenderStats),
+) -> Result<()> {
+    if n == 0 {
+        bail!("--frames must be at least 1");
+    }
+    let (mut times, mut last) = (Vec::with_capacity(n), None);
+    for _ in 0..n + usize::from(n > 1) {
+        let start = std::time::Instant::now();
+        let frame = draw();
+        times.push(start.elapsed().as_secs_f64() * 1e3);
+        last = Some(frame);
+    }
+    if n > 1 {
+        times.remove(0); // the warm-up
+    }
+    let (image, stats) = last.expect("at least one frame");
+    println!(
+        "median {:.3} ms ({n} frames, {} threads, {} samples, {} path, checksum {:016x})",
+        dvrlab::bench::median(&mut times),
+        rayon::current_num_threads(),
+        stats.samples,
+        if fast { "fast" } else { "reference" },
+        image.checksum()
+    );
+    image
+        .save_png(&args.out)
+        .with_context(|| format!("cannot write {}", args.out.display()))?;
     Ok(())
 }
 
@@ -1137,7 +1206,7 @@ fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Some(Command::Figures { out }) => {
-            let written = dvrlab::lessons::write_book_figures(&out)?;
+            let written = dvrlab::book::write_figures(&out)?;
             eprintln!("wrote {} figures to {}", written.paths.len(), out.display());
             written.all().map(|_| ())
         }

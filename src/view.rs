@@ -500,3 +500,21 @@ impl ViewState {
         s
     }
 }
+
+/// What draws a view's frames in place of the crate's renderers — a lab's student stages, in
+/// the viewer a lab's `cargo run --features viewer` opens. The viewer is handed one and asks
+/// it for each frame; it knows nothing of what is behind it.
+pub trait FrameSource: Send + Sync {
+    /// The frame of `settings` over `field`, classified by `lut`, seen by `camera`, and a
+    /// note naming what drew it (shown under the image).
+    fn draw(
+        &self,
+        field: &ScalarField,
+        lut: &crate::classification::Lut,
+        camera: &Camera,
+        settings: &RenderSettings,
+    ) -> (Image, String);
+
+    /// Sets up the view it opens on (by default, the view is left as it is).
+    fn open(&self, _state: &mut ViewState) {}
+}

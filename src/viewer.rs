@@ -21,7 +21,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc::{Receiver, Sender, channel};
 use std::time::Instant;
 
-pub use crate::view::{Backend, COARSE_FACTOR, FULL_SIZE, Sampling, ViewState};
+pub use crate::view::{Backend, COARSE_FACTOR, FULL_SIZE, FrameSource, Sampling, ViewState};
 
 /// The synthetic volumes the Volume row and the File menu offer.
 pub const SYNTHETIC: [&str; 3] = ["marschner-lobb:41", "marschner-lobb:81", "sphere:64"];
@@ -87,8 +87,8 @@ struct Pass {
     /// The GPU slicer's plane count (read only where the `gpu` feature builds the slicer).
     #[cfg_attr(not(feature = "gpu"), allow(dead_code))]
     slices: u32,
-    /// A student's stages: the labs' renderer draws the frame with them.
-    stages: Option<Arc<crate::labs::Stages>>,
+    /// What draws the frame in place of the renderers, if anything.
+    source: Option<Arc<dyn FrameSource>>,
     /// The fast path may draw it (the acceleration lesson's toggle).
     fast: bool,
 }
@@ -273,19 +273,9 @@ impl GpuSlot {
 impl Worker {
     /// Draws one pass: on the GPU if it asks for it and that works, else on the CPU.
     fn draw(&mut self, camera: &Camera, pass: &Pass) -> (Image, RenderStats, String) {
-        if let Some(stages) = &pass.stages {
-            let s = &pass.settings;
-            let view = crate::labs::LabView {
-                step: s.step,
-                shaded: s.shading.is_some(),
-                background: s.background,
-                crop: s.clip.crop,
-            };
-            let image =
-                crate::labs::render_with(&pass.field, &pass.tf.lut, camera, &view, stages);
+        if let Some(source) = &pass.source {
+            let (image, note) = source.draw(&pass.field, &pass.tf.lut, camera, &pass.settings);
             let rays = camera.width as u64 * camera.height as u64;
-            let names = stages.names().join(", ");
-            let note = format!("CPU, the labs' renderer with your stage ({names})");
             return (image, RenderStats { rays, samples: 0 }, note);
         }
         let mut renderer = "CPU".to_string();
@@ -476,9 +466,9 @@ pub struct Viewer {
     dragging: bool,
     /// Show the frame time and samples per second (off for reproducible snapshots).
     pub show_timing: bool,
-    /// A student's stages (a lab's `cargo run --features viewer`): frames are drawn by the
-    /// labs' renderer with them swapped in.
-    pub stages: Option<Arc<crate::labs::Stages>>,
+    /// What draws the frames in place of the renderers (a lab's student stages), if
+    /// anything ([`run_with_source`]).
+    pub source: Option<Arc<dyn FrameSource>>,
 }
 
 impl Viewer {
@@ -555,7 +545,7 @@ impl Viewer {
             repaint,
             dragging: false,
             show_timing: true,
-            stages: None,
+            source: None,
         })
     }
 
@@ -758,7 +748,7 @@ impl Viewer {
             },
             gpu: state.gpu_slicing(),
             slices: settings.planes.map_or(state.slices, |p| p.count),
-            stages: self.stages.clone(),
+            source: self.source.clone(),
             fast: state.fast_path,
         }
     }
@@ -1554,7 +1544,7 @@ pub fn gallery(dir: &Path) -> anyhow::Result<PathBuf> {
 /// window cannot open, says so in one line, writes the gallery to `dvrlab-gallery/` and
 /// prints its path.
 pub fn run(spec: &str) -> anyhow::Result<()> {
-    run_with_stages(spec, None)
+    run_with_source(spec, None)
 }
 
 /// Whether a window can open: `DISPLAY` or `WAYLAND_DISPLAY` is set.
@@ -1562,12 +1552,9 @@ pub fn has_display() -> bool {
     std::env::var_os("DISPLAY").is_some() || std::env::var_os("WAYLAND_DISPLAY").is_some()
 }
 
-/// [`run`], with a student's stages swapped into the renderer (a lab's
-/// `cargo run --features viewer`).
-pub fn run_with_stages(
-    spec: &str,
-    stages: Option<Arc<crate::labs::Stages>>,
-) -> anyhow::Result<()> {
+/// [`run`], with the frames drawn by `source` (a lab's `cargo run --features viewer` hands it
+/// the student's stages), which also sets up the view it opens on.
+pub fn run_with_source(spec: &str, source: Option<Arc<dyn FrameSource>>) -> anyhow::Result<()> {
     if has_display() {
         let spec = spec.to_string();
         let options = eframe::NativeOptions {
@@ -1581,11 +1568,10 @@ pub fn run_with_stages(
             options,
             Box::new(move |cc| {
                 let mut viewer = Viewer::new(&spec, true, Some(cc.egui_ctx.clone()))?;
-                if stages.as_ref().is_some_and(|s| s.crop.is_some()) {
-                    // The crop lab: start cut open, so the student's stage is in the frame.
-                    viewer.state.settings.clip.crop = Some(crate::labs::LAB_CROP);
+                if let Some(source) = &source {
+                    source.open(&mut viewer.state);
                 }
-                viewer.stages = stages;
+                viewer.source = source;
                 Ok(Box::new(viewer) as Box<dyn eframe::App>)
             }),
         );

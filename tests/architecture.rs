@@ -31,7 +31,7 @@ const ORDER: &[(&str, &[&str])] = &[
         ],
     ),
     ("fields, files and figures", &["synthetic", "io", "plot"]),
-    ("engines", &["render", "fast", "gpu"]),
+    ("engines", &["blocks", "render", "fast", "gpu"]),
     (
         "views and the labs' runner",
         &[
@@ -66,7 +66,10 @@ const ORDER: &[(&str, &[&str])] = &[
             "labs",
         ],
     ),
-    ("the application", &["bench", "info", "viewer", "main"]),
+    (
+        "the application",
+        &["bench", "book", "info", "viewer", "main"],
+    ),
 ];
 
 /// `text` without its comments (line and block), so a doc comment's example does not count.

@@ -60,7 +60,7 @@ fn every_include_names_an_existing_non_empty_anchor() {
             count += 1;
             // A table the crate measures: written by `dvrlab figures` with the figures.
             if let Some(table) = path.strip_prefix("figures/") {
-                let tables = dvrlab::lessons::book_tables();
+                let tables = dvrlab::book::tables();
                 assert!(
                     tables.iter().any(|(file, _)| *file == table),
                     "{}: {path} is not a table `dvrlab figures` writes",

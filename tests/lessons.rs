@@ -1,6 +1,6 @@
 //! The lessons registry is the one list: every lesson has its program declared in Cargo.toml
-//! at `lessons/<program>.rs`, its stage modules in `src/`, and writes exactly the figures it
-//! lists, none of them blank.
+//! at `lessons/<program>.rs`, its folder under `src/lessons/` and its chapters in `book/src/`
+//! carrying its number, and writes exactly the figures it lists, none of them blank.
 
 use dvrlab::lessons::{LESSONS, write_figures};
 use std::path::Path;
@@ -58,8 +58,10 @@ fn programs_and_modules_exist() {
                         || line.ends_with(&format!("::{m};")))
             });
             assert!(
-                aliased || root.join(format!("src/{m}.rs")).is_file(),
-                "lesson {}: {m} is neither a module of its folder nor src/{m}.rs",
+                aliased
+                    || root.join(format!("src/{m}.rs")).is_file()
+                    || root.join(format!("src/{m}/mod.rs")).is_file(),
+                "lesson {}: {m} is neither a module of its folder nor one of src/",
                 l.number
             );
         }

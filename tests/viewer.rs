@@ -593,7 +593,7 @@ fn a_students_stage_renders_in_the_viewer() {
         }
     }
     let mut v = viewer();
-    v.stages = Some(Arc::new(Stages {
+    v.source = Some(Arc::new(Stages {
         trilinear: Some(Arc::new(Reference)),
         ..Default::default()
     }));
@@ -615,7 +615,7 @@ fn a_students_stage_renders_in_the_viewer() {
         "a black frame"
     );
     let mut v = viewer();
-    v.stages = Some(Arc::new(Stages {
+    v.source = Some(Arc::new(Stages {
         trilinear: Some(Arc::new(Broken)),
         ..Default::default()
     }));

@@ -141,7 +141,7 @@ fn main(lab: &Lab) -> String {
          use std::sync::Arc;\n\n\
          fn main() -> anyhow::Result<()> {{\n    let stages = dvrlab::labs::Stages {{\n        {stage}: Some(Arc::new({name}::Student)),\n        ..Default::default()\n    }};\n    \
          #[cfg(feature = \"viewer\")]\n    if dvrlab::viewer::has_display() {{\n        \
-         return dvrlab::viewer::run_with_stages(\"marschner-lobb:41\", Some(Arc::new(stages)));\n    }}\n    \
+         return dvrlab::viewer::run_with_source(\"marschner-lobb:41\", Some(Arc::new(stages)));\n    }}\n    \
          dvrlab::labs::run_lab({name:?}, stages)\n}}\n",
         n = lab.label(),
         name = lab.crate_name,

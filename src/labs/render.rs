@@ -497,6 +497,38 @@ pub fn run_lab(crate_name: &str, stages: Stages) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The labs' renderer as the viewer's frame source: the frame drawn with the student's
+/// stages swapped in.
+impl crate::view::FrameSource for Stages {
+    fn draw(
+        &self,
+        field: &ScalarField,
+        lut: &Lut,
+        camera: &Camera,
+        settings: &crate::render::RenderSettings,
+    ) -> (Image, String) {
+        let view = LabView {
+            step: settings.step,
+            shaded: settings.shading.is_some(),
+            background: settings.background,
+            crop: settings.clip.crop,
+        };
+        let image = render_with(field, lut, camera, &view, self);
+        let names = self.names().join(", ");
+        (
+            image,
+            format!("CPU, the labs' renderer with your stage ({names})"),
+        )
+    }
+
+    /// The crop lab opens cut open, so the student's stage is in the frame.
+    fn open(&self, state: &mut crate::view::ViewState) {
+        if self.crop.is_some() {
+            state.settings.clip.crop = Some(LAB_CROP);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     //! The labs' renderer and reports with mistaken stages from several labs.

@@ -127,40 +127,6 @@ pub fn write_figures(lesson: &Lesson, dir: &Path) -> anyhow::Result<Written> {
     Ok(written)
 }
 
-/// The tables the book includes, each a path under the figures folder and its Markdown:
-/// measured by the crate, like the figures, so no number is typed into a chapter.
-pub fn book_tables() -> Vec<(&'static str, String)> {
-    vec![(
-        "lesson03/reconstruction-rms.md",
-        l03_reconstruction::study::reconstruction_table(crate::synthetic::ML_DEFAULT_N, 24),
-    )]
-}
-
-/// Writes every figure the book shows into `dir`: each lesson's under `dir/lessonNN/`, the
-/// troubleshooting gallery under `dir/appendix/`, and the [`book_tables`]. Deterministic on
-/// the CPU (the GPU panels depend on the driver).
-pub fn write_book_figures(dir: &Path) -> anyhow::Result<Written> {
-    let mut all = Written::default();
-    for lesson in LESSONS {
-        let w = write_figures(lesson, &dir.join(format!("lesson{:02}", lesson.number)))?;
-        all.paths.extend(w.paths);
-        all.skipped.extend(w.skipped);
-    }
-    let appendix = dir.join("appendix");
-    std::fs::create_dir_all(&appendix)?;
-    for (file, img) in crate::demos::troubleshooting_images(200) {
-        let path = appendix.join(file);
-        img.save_with_format(&path, image::ImageFormat::Png)?;
-        all.paths.push(path);
-    }
-    for (file, text) in book_tables() {
-        let path = dir.join(file);
-        std::fs::write(&path, text)?;
-        all.paths.push(path);
-    }
-    Ok(all)
-}
-
 /// The output folder of a lesson program: its first argument, else `dvrlab-out/<program>`.
 pub fn output_dir(lesson: &Lesson) -> PathBuf {
     std::env::args_os()

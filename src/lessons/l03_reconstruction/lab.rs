@@ -46,7 +46,7 @@ pub const LAB: Lab = Lab {
 };
 
 fn corner(i: usize) -> Vec3 {
-    Vec3::new((i & 1) as f32, ((i >> 1) & 1) as f32, ((i >> 2) & 1) as f32)
+    crate::camera::box_corners(Vec3::ZERO, Vec3::ONE)[i]
 }
 
 fn corner_name(i: usize) -> String {

@@ -334,6 +334,7 @@ pub fn central_normal(
 pub fn normal(g: Vec3, guard: f32) -> Option<Vec3> {
     normal_length(g, guard).map(|len| g / len)
 }
+// ANCHOR_END: normal
 
 /// ‖∇s‖ where [`normal`] gives a normal (the guard's test), `None` where it does not: what
 /// N·V = (∇s·V)/‖∇s‖ needs without forming N.
@@ -342,7 +343,6 @@ pub fn normal_length(g: Vec3, guard: f32) -> Option<f32> {
     let len = g.length();
     (len.is_finite() && len > guard).then_some(len)
 }
-// ANCHOR_END: normal
 
 #[cfg(test)]
 mod tests {

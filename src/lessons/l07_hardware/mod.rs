@@ -6,7 +6,7 @@ pub mod figures;
 #[cfg(feature = "viewer")]
 pub mod panel;
 
-use crate::camera::Camera;
+use crate::camera::{Camera, box_corners};
 use crate::lesson::{Figure, Lesson, Stage, Toggle};
 use glam::Vec3;
 
@@ -90,12 +90,7 @@ pub struct SlicePlanes {
 fn extent_along(n: Vec3, box_max: Vec3) -> (f32, f32) {
     let mut lo = f32::INFINITY;
     let mut hi = f32::NEG_INFINITY;
-    for c in 0..8 {
-        let corner = Vec3::new(
-            if c & 1 == 1 { box_max.x } else { 0.0 },
-            if c & 2 == 2 { box_max.y } else { 0.0 },
-            if c & 4 == 4 { box_max.z } else { 0.0 },
-        );
+    for corner in box_corners(Vec3::ZERO, box_max) {
         let d = n.dot(corner);
         (lo, hi) = (lo.min(d), hi.max(d));
     }
@@ -219,13 +214,8 @@ impl SlicePlanes {
     /// As [`SlicePlanes::polygon`] for the box [lo, hi].
     pub fn polygon_in(&self, k: u32, lo: Vec3, hi: Vec3) -> Vec<Vec3> {
         let (n, d) = (self.normal, self.offset(k));
-        let corner = |c: usize| {
-            Vec3::new(
-                if c & 1 == 1 { hi.x } else { lo.x },
-                if c & 2 == 2 { hi.y } else { lo.y },
-                if c & 4 == 4 { hi.z } else { lo.z },
-            )
-        };
+        let corners = box_corners(lo, hi);
+        let corner = |c: usize| corners[c];
         // The 12 edges join corners that differ in one bit.
         let mut points: Vec<Vec3> = Vec::with_capacity(6);
         for a in 0..8usize {
