@@ -419,6 +419,8 @@ impl<'g> SliceRenderer<'g> {
         })
     }
 
+    /// Long because it builds everything a renderer holds at once — the textures, the TF row or
+    /// table, the uniforms and both pipelines — from the one layout they share.
     fn upload(
         gpu: &'g Gpu,
         field: &ScalarField,
@@ -651,6 +653,9 @@ impl<'g> SliceRenderer<'g> {
     }
 
     /// [`SliceRenderer::render`] without the error scopes.
+    ///
+    /// Long because it is one frame, encoded in the order the GPU runs it: the uniforms, the
+    /// slices drawn, the copy to the readback buffer and its map.
     fn render_unchecked(
         &self,
         camera: &Camera,

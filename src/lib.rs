@@ -21,7 +21,7 @@
 //! the registry's types in [`lesson`] — and the fields, files and plots they are drawn from
 //! ([`synthetic`], [`io`], [`plot`]). Above them stand the engines that compose the stages
 //! ([`render`], the reference ray caster; [`fast`]; `gpu`, the wgpu slicer), the labs'
-//! runner ([`labs`]) and the application (`dvrlab`'s CLI, [`bench`], [`info`], `viewer`).
+//! runner ([`labs`]) and the application (`dvrlab`'s CLI, [`mod@bench`], [`info`], `viewer`).
 //! `tests/architecture.rs` holds every import to that order.
 
 #![warn(missing_docs)]

@@ -874,6 +874,8 @@ fn classifier(
 }
 
 /// Checks the lesson 4–6 flags against each other and builds the settings.
+///
+/// Long because it is one check per combination of flags, each with its own message.
 fn traversal_settings(args: &RenderArgs, filter: Filter, rule: Rule) -> Result<RenderSettings> {
     let threshold = args.mode.starts_with("threshold");
     match args.iso {
@@ -1106,6 +1108,7 @@ fn parse_size(text: &str) -> Result<(u32, u32)> {
     Ok((w, h))
 }
 
+/// Long because it is the subcommands' dispatch, one arm each.
 fn run(cli: Cli) -> Result<()> {
     if let Some(n) = cli.threads {
         if !(1..=1024).contains(&n) {

@@ -580,6 +580,9 @@ pub(crate) fn guard_pixel(colour: Vec3, guard_hit: bool, highlight: bool) -> Vec
 /// ([`Segments`]: length Δ, the first ending at `offset`·Δ, the last shorter), each sampled
 /// once where the rule says; composite mode classifies, shades, corrects each sample's opacity
 /// for its own length and composites it; the other modes reduce the samples as [`Mode`] says.
+///
+/// Long because every mode shares the one walk over the segments: side by side, the modes
+/// differ only in what they do with a sample.
 pub fn cast_ray(
     field: &ScalarField,
     tf: &impl ClassifyPreIntegrated,

@@ -172,6 +172,8 @@ impl ViewState {
 
     /// The `dvrlab render` arguments (after `render`) that reproduce the full frame of this
     /// state at `size`² pixels, every toggle included.
+    ///
+    /// Long because it is one flag per setting, in the order `dvrlab render --help` lists them.
     pub fn command_line(&self, out: &str, size: u32) -> Vec<String> {
         let s = &self.settings;
         let mut a: Vec<String> = vec![

@@ -418,6 +418,134 @@ pub fn data_sets() -> Vec<String> {
         .collect()
 }
 
+/// The three orthogonal slice views of the loaded volume: each slice's node index and
+/// texture, and what the cursor is over.
+pub struct SliceViews {
+    /// Node index of each slice (x, y, z).
+    pub index: [usize; 3],
+    textures: [Option<(usize, egui::TextureHandle)>; 3],
+    /// What the cursor is over in a slice view: the node and its s and data value.
+    pub probe: Option<String>,
+}
+
+impl SliceViews {
+    /// The middle slices of a grid of `dims`.
+    fn new(dims: [usize; 3]) -> SliceViews {
+        SliceViews {
+            index: dims.map(|n| n / 2),
+            textures: [None, None, None],
+            probe: None,
+        }
+    }
+
+    /// Three orthogonal slices through the nodes with a crosshair at the other slices, and
+    /// the value under the cursor (s and data units), to relate the rendering to the data.
+    fn ui(&mut self, ui: &mut egui::Ui, field: &ScalarField) {
+        let dims = field.grid().dims();
+        let (lo, hi) = field.range();
+        for (index, n) in self.index.iter_mut().zip(dims) {
+            *index = (*index).min(n - 1);
+        }
+        // For the slice normal to `a`: the image's right and up axes.
+        let axes = [(1, 2), (0, 2), (0, 1)];
+        for (a, name) in ["x", "y", "z"].iter().enumerate() {
+            let (r, u) = axes[a];
+            let k = self.index[a];
+            let stale = self.textures[a]
+                .as_ref()
+                .is_none_or(|(index, _)| *index != k);
+            if stale {
+                let mut img =
+                    egui::ColorImage::filled([dims[r], dims[u]], egui::Color32::BLACK);
+                for y in 0..dims[u] {
+                    for x in 0..dims[r] {
+                        let mut node = [0usize; 3];
+                        node[a] = k;
+                        node[r] = x;
+                        node[u] = dims[u] - 1 - y;
+                        let s = field.at(node[0], node[1], node[2]);
+                        img.pixels[y * dims[r] + x] = if s.is_nan() {
+                            egui::Color32::from_rgb(200, 0, 0)
+                        } else {
+                            egui::Color32::from_gray((s * 255.0).round() as u8)
+                        };
+                    }
+                }
+                let tex = ui.ctx().load_texture(
+                    format!("slice-{name}"),
+                    img,
+                    egui::TextureOptions::NEAREST,
+                );
+                self.textures[a] = Some((k, tex));
+            }
+            ui.add(
+                egui::Slider::new(&mut self.index[a], 0..=dims[a] - 1)
+                    .text(format!("{name} slice")),
+            );
+            let Some((_, tex)) = &self.textures[a] else {
+                continue;
+            };
+            let side = 180.0;
+            let aspect = dims[u] as f32 / dims[r] as f32;
+            let size = if aspect > 1.0 {
+                egui::vec2(side / aspect, side)
+            } else {
+                egui::vec2(side, side * aspect)
+            };
+            let response =
+                ui.add(egui::Image::new((tex.id(), size)).sense(egui::Sense::hover()));
+            let rect = response.rect;
+            // The crosshair: where the other two slices cut this one.
+            let px = |i: usize, n: usize| (i as f32 + 0.5) / n as f32;
+            let cx = rect.left() + px(self.index[r], dims[r]) * rect.width();
+            let cy = rect.bottom() - px(self.index[u], dims[u]) * rect.height();
+            let stroke = egui::Stroke::new(1.0, egui::Color32::from_rgb(255, 200, 0));
+            ui.painter().line_segment(
+                [egui::pos2(cx, rect.top()), egui::pos2(cx, rect.bottom())],
+                stroke,
+            );
+            ui.painter().line_segment(
+                [egui::pos2(rect.left(), cy), egui::pos2(rect.right(), cy)],
+                stroke,
+            );
+            if let Some(pos) = response.hover_pos() {
+                let fx = ((pos.x - rect.left()) / rect.width() * dims[r] as f32) as usize;
+                let fy = ((rect.bottom() - pos.y) / rect.height() * dims[u] as f32) as usize;
+                let mut node = [0usize; 3];
+                node[a] = k;
+                node[r] = fx.min(dims[r] - 1);
+                node[u] = fy.min(dims[u] - 1);
+                let s = field.at(node[0], node[1], node[2]);
+                let value = lo + s as f64 * (hi - lo);
+                self.probe = Some(format!("node {node:?}: s = {s:.4}, value {value:.5}"));
+            }
+        }
+        if let Some(p) = &self.probe {
+            ui.small(p.clone());
+        }
+    }
+}
+
+/// The export panel's settings, and the export under way.
+pub struct ExportPanel {
+    /// The scale of exported PNGs (× the full frame's side).
+    pub scale: u32,
+    /// Frames in an exported turntable.
+    pub turntable_frames: u32,
+    /// Views written so far, of how many.
+    progress: Option<(Arc<AtomicUsize>, usize)>,
+}
+
+impl Default for ExportPanel {
+    fn default() -> ExportPanel {
+        ExportPanel {
+            scale: 1,
+            turntable_frames: 36,
+            progress: None,
+        }
+    }
+}
+
 /// The viewer's state and its render worker.
 pub struct Viewer {
     /// What the panels edit.
@@ -443,20 +571,14 @@ pub struct Viewer {
     /// The newest frame shown.
     pub frame: Option<Frame>,
     textures: Vec<egui::TextureHandle>,
-    /// Node index of each orthogonal slice view (x, y, z).
-    pub slice_index: [usize; 3],
-    slice_textures: [Option<(usize, egui::TextureHandle)>; 3],
-    /// What the cursor is over in a slice view: the node and its s and data value.
-    pub probe: Option<String>,
+    /// The slice views beside the rendering.
+    pub slices: SliceViews,
     /// The A/B compare mode: A's state (its camera follows the current one), or `None`.
     pub compare: Option<ViewState>,
     /// The ray probe's pixel (in full-frame pixels) and its samples.
     pub ray_probe: Option<((u32, u32), Vec<ProbeSample>)>,
-    /// The scale of exported PNGs (× the full frame's side).
-    pub export_scale: u32,
-    /// Frames in an exported turntable.
-    pub turntable_frames: u32,
-    export_progress: Option<(Arc<AtomicUsize>, usize)>,
+    /// The export panel's settings and the export under way.
+    pub export: ExportPanel,
     generation: u64,
     requested: Option<(ViewState, Option<ViewState>, bool)>,
     tasks: Option<Sender<Task>>,
@@ -480,7 +602,7 @@ impl Viewer {
         repaint: Option<egui::Context>,
     ) -> Result<Viewer, String> {
         let loaded = load(spec)?;
-        let slice_index = loaded.field.grid().dims().map(|n| n / 2);
+        let slices = SliceViews::new(loaded.field.grid().dims());
         let state = ViewState {
             volume_spec: spec.to_string(),
             ..ViewState::default()
@@ -529,14 +651,10 @@ impl Viewer {
             loading: None,
             frame: None,
             textures: Vec::new(),
-            slice_index,
-            slice_textures: [None, None, None],
-            probe: None,
+            slices,
             compare: None,
             ray_probe: None,
-            export_scale: 1,
-            turntable_frames: 36,
-            export_progress: None,
+            export: ExportPanel::default(),
             generation: 0,
             requested: None,
             tasks,
@@ -610,7 +728,7 @@ impl Viewer {
                 }
             }
             Reply::Exported(result) => {
-                self.export_progress = None;
+                self.export.progress = None;
                 match result {
                     Ok(message) => self.status = Some(message),
                     Err(e) => self.error = Some(e),
@@ -623,9 +741,7 @@ impl Viewer {
                 match result {
                     Ok(l) => {
                         self.loaded = l;
-                        self.slice_textures = [None, None, None];
-                        self.slice_index = self.loaded.field.grid().dims().map(|n| n / 2);
-                        self.probe = None;
+                        self.slices = SliceViews::new(self.loaded.field.grid().dims());
                         self.ray_probe = None;
                         self.state.volume_spec = spec;
                         self.error = None;
@@ -880,22 +996,22 @@ impl Viewer {
         self.ray_probe = Some(((x, y), self.probe_samples(x, y)));
     }
 
-    /// Writes the current view at `export_scale` × the full frame's side to `out`, with the
+    /// Writes the current view at `export.scale` × the full frame's side to `out`, with the
     /// TF file an edited TF needs and the command that reproduces it (`out` with `.txt`).
     pub fn export_png(&mut self, out: &str) {
-        let size = FULL_SIZE * self.export_scale.max(1);
+        let size = FULL_SIZE * self.export.scale.max(1);
         let state = self.state.clone();
-        self.export(vec![(state, PathBuf::from(out))], size);
+        self.write_views(vec![(state, PathBuf::from(out))], size);
     }
 
-    /// Writes a turntable: `turntable_frames` views orbiting the azimuth from the current
+    /// Writes a turntable: `export.turntable_frames` views orbiting the azimuth from the current
     /// one, as `dir/frame_000.png`, … with a command per frame.
     pub fn export_turntable(&mut self, dir: &str) {
         if let Err(e) = std::fs::create_dir_all(dir) {
             self.error = Some(format!("cannot create {dir}: {e}"));
             return;
         }
-        let n = self.turntable_frames.max(1);
+        let n = self.export.turntable_frames.max(1);
         let views = (0..n)
             .map(|i| {
                 let mut state = self.state.clone();
@@ -906,10 +1022,10 @@ impl Viewer {
                 (state, Path::new(dir).join(format!("frame_{i:03}.png")))
             })
             .collect();
-        self.export(views, FULL_SIZE * self.export_scale.max(1));
+        self.write_views(views, FULL_SIZE * self.export.scale.max(1));
     }
 
-    fn export(&mut self, states: Vec<(ViewState, PathBuf)>, size: u32) {
+    fn write_views(&mut self, states: Vec<(ViewState, PathBuf)>, size: u32) {
         let field = self.loaded.field.clone();
         let mut views = Vec::new();
         for (state, path) in states {
@@ -926,7 +1042,7 @@ impl Viewer {
             views.push((camera, pass, path, command));
         }
         let progress = Arc::new(AtomicUsize::new(0));
-        self.export_progress = Some((progress.clone(), views.len()));
+        self.export.progress = Some((progress.clone(), views.len()));
         self.status = None;
         self.submit(Task::Export(Export { views, progress }));
     }
@@ -944,7 +1060,7 @@ impl Viewer {
         egui::Panel::right("slices")
             .resizable(false)
             .default_size(200.0)
-            .show(ui, |ui| self.slice_views(ui));
+            .show(ui, |ui| self.slices.ui(ui, &self.loaded.field));
         egui::CentralPanel::default().show(ui, |ui| self.view(ui));
         let ctx = ui.ctx().clone();
         self.ray_probe_window(&ctx);
@@ -1122,7 +1238,7 @@ impl Viewer {
     /// Export: the current view as a PNG (at 1, 2 or 4 times the frame's side), a turntable
     /// of numbered PNGs, and the `dvrlab render` command that reproduces the PNG.
     fn export_panel(&mut self, ui: &mut egui::Ui) {
-        let size = FULL_SIZE * self.export_scale;
+        let size = FULL_SIZE * self.export.scale;
         let command = format!(
             "dvrlab render {}",
             self.state.command_line(EXPORT_PNG, size).join(" ")
@@ -1133,7 +1249,7 @@ impl Viewer {
                 .show_ui(ui, |ui| {
                     for k in [1, 2, 4] {
                         let px = FULL_SIZE * k;
-                        ui.selectable_value(&mut self.export_scale, k, format!("{px}²"));
+                        ui.selectable_value(&mut self.export.scale, k, format!("{px}²"));
                     }
                 });
             if ui.button("Save PNG").clicked() {
@@ -1144,12 +1260,14 @@ impl Viewer {
             }
         });
         ui.horizontal(|ui| {
-            ui.add(egui::Slider::new(&mut self.turntable_frames, 4..=120).text("frames"));
+            ui.add(
+                egui::Slider::new(&mut self.export.turntable_frames, 4..=120).text("frames"),
+            );
             if ui.button("Turntable").clicked() {
                 self.export_turntable(EXPORT_TURNTABLE);
             }
         });
-        if let Some((done, n)) = &self.export_progress {
+        if let Some((done, n)) = &self.export.progress {
             ui.label(format!("exporting {}/{n}…", done.load(Ordering::Relaxed)));
         }
         if let Some(status) = &self.status {
@@ -1226,94 +1344,6 @@ impl Viewer {
                     colour,
                 );
             }
-        }
-    }
-
-    /// Three orthogonal slices through the nodes with a crosshair at the other slices, and
-    /// the value under the cursor (s and data units), to relate the rendering to the data.
-    fn slice_views(&mut self, ui: &mut egui::Ui) {
-        let field = self.loaded.field.clone();
-        let dims = field.grid().dims();
-        let (lo, hi) = field.range();
-        for (index, n) in self.slice_index.iter_mut().zip(dims) {
-            *index = (*index).min(n - 1);
-        }
-        // For the slice normal to `a`: the image's right and up axes.
-        let axes = [(1, 2), (0, 2), (0, 1)];
-        for (a, name) in ["x", "y", "z"].iter().enumerate() {
-            let (r, u) = axes[a];
-            let k = self.slice_index[a];
-            let stale = self.slice_textures[a]
-                .as_ref()
-                .is_none_or(|(index, _)| *index != k);
-            if stale {
-                let mut img =
-                    egui::ColorImage::filled([dims[r], dims[u]], egui::Color32::BLACK);
-                for y in 0..dims[u] {
-                    for x in 0..dims[r] {
-                        let mut node = [0usize; 3];
-                        node[a] = k;
-                        node[r] = x;
-                        node[u] = dims[u] - 1 - y;
-                        let s = field.at(node[0], node[1], node[2]);
-                        img.pixels[y * dims[r] + x] = if s.is_nan() {
-                            egui::Color32::from_rgb(200, 0, 0)
-                        } else {
-                            egui::Color32::from_gray((s * 255.0).round() as u8)
-                        };
-                    }
-                }
-                let tex = ui.ctx().load_texture(
-                    format!("slice-{name}"),
-                    img,
-                    egui::TextureOptions::NEAREST,
-                );
-                self.slice_textures[a] = Some((k, tex));
-            }
-            ui.add(
-                egui::Slider::new(&mut self.slice_index[a], 0..=dims[a] - 1)
-                    .text(format!("{name} slice")),
-            );
-            let Some((_, tex)) = &self.slice_textures[a] else {
-                continue;
-            };
-            let side = 180.0;
-            let aspect = dims[u] as f32 / dims[r] as f32;
-            let size = if aspect > 1.0 {
-                egui::vec2(side / aspect, side)
-            } else {
-                egui::vec2(side, side * aspect)
-            };
-            let response =
-                ui.add(egui::Image::new((tex.id(), size)).sense(egui::Sense::hover()));
-            let rect = response.rect;
-            // The crosshair: where the other two slices cut this one.
-            let px = |i: usize, n: usize| (i as f32 + 0.5) / n as f32;
-            let cx = rect.left() + px(self.slice_index[r], dims[r]) * rect.width();
-            let cy = rect.bottom() - px(self.slice_index[u], dims[u]) * rect.height();
-            let stroke = egui::Stroke::new(1.0, egui::Color32::from_rgb(255, 200, 0));
-            ui.painter().line_segment(
-                [egui::pos2(cx, rect.top()), egui::pos2(cx, rect.bottom())],
-                stroke,
-            );
-            ui.painter().line_segment(
-                [egui::pos2(rect.left(), cy), egui::pos2(rect.right(), cy)],
-                stroke,
-            );
-            if let Some(pos) = response.hover_pos() {
-                let fx = ((pos.x - rect.left()) / rect.width() * dims[r] as f32) as usize;
-                let fy = ((rect.bottom() - pos.y) / rect.height() * dims[u] as f32) as usize;
-                let mut node = [0usize; 3];
-                node[a] = k;
-                node[r] = fx.min(dims[r] - 1);
-                node[u] = fy.min(dims[u] - 1);
-                let s = field.at(node[0], node[1], node[2]);
-                let value = lo + s as f64 * (hi - lo);
-                self.probe = Some(format!("node {node:?}: s = {s:.4}, value {value:.5}"));
-            }
-        }
-        if let Some(p) = &self.probe {
-            ui.small(p.clone());
         }
     }
 

@@ -381,7 +381,7 @@ fn clicking_the_view_probes_the_ray() {
 fn export_writes_pngs_commands_and_turntables() {
     let dir = tempfile::tempdir().unwrap();
     let mut v = viewer();
-    v.export_scale = 2;
+    v.export.scale = 2;
     let out = dir.path().join("view.png");
     v.export_png(out.to_str().unwrap());
     assert_eq!(v.error, None);
@@ -389,7 +389,7 @@ fn export_writes_pngs_commands_and_turntables() {
     assert_eq!(png.dimensions(), (1024, 1024));
     let command = std::fs::read_to_string(dir.path().join("view.txt")).unwrap();
     assert!(command.contains("--size 1024x1024"), "{command}");
-    v.turntable_frames = 4;
+    v.export.turntable_frames = 4;
     let tt = dir.path().join("turntable");
     v.export_turntable(tt.to_str().unwrap());
     assert_eq!(v.error, None, "{:?}", v.status);

@@ -100,8 +100,11 @@ pub(super) fn trace_composite(f: &Frame, m: &March, ray: &Ray) -> (Vec3, u64) {
         t_last,
         ..
     } = *m;
-    let start = |i: u32| m.start(i);
-    let after = |d: f32, from: u32| m.after(d, from);
+    // The march's own methods, as closures over locals: the loops below keep what they
+    // read in registers.
+    let inv_step = m.inv_step;
+    let start = |i: u32| positions.start(i);
+    let after = after!(positions, n, inv_step, start);
     let grad = |pv: Vec3, at: Located| f.grad(pv, at);
     let lookup = |s: f32| table.lookup(s);
     let mut taken = 0u64;

@@ -12,6 +12,9 @@ pub(super) struct Maxima {
 
 /// A MIP ray: a seed for the maximum, then block by block past every block (and group)
 /// that cannot beat it, and the exit point; the colour and the samples taken.
+///
+/// Long because the seed and the walk keep one running maximum, and where it lies, in
+/// registers: split in two, they went through memory and the frame was slower.
 #[inline(always)]
 pub(super) fn trace_mip(f: &Frame, m: &March, seen: &mut Maxima, x: u32) -> (Vec3, u64) {
     let Frame {
@@ -21,6 +24,8 @@ pub(super) fn trace_mip(f: &Frame, m: &March, seen: &mut Maxima, x: u32) -> (Vec
         taps,
         tops,
         lanes,
+        step_len,
+        inv_step,
         ..
     } = *f;
     let March {
@@ -32,10 +37,88 @@ pub(super) fn trace_mip(f: &Frame, m: &March, seen: &mut Maxima, x: u32) -> (Vec
         t_last,
         ..
     } = *m;
-    let start = |i: u32| m.start(i);
-    let after = |d: f32, from: u32| m.after(d, from);
+    // The march's own methods, as closures over locals (see above).
+    let start = |i: u32| positions.start(i);
+    let after = after!(positions, n, inv_step, start);
+    let mut taken = 0u64;
+    // A seed for the maximum: the four samples nearest where the ray to the left
+    // (or, first in its row of the tile, the ray above) found its maximum —
+    // neighbouring rays mostly peak in the same feature — or, where there is no
+    // such ray, probes once per block's length and the samples around the block
+    // with the largest max. The order of a maximum does not matter, and every
+    // seed value is one of the ray's own samples, so the front-to-back pass that
+    // follows still finds exactly the ray's maximum — it just skips more blocks
+    // (those not above the seed).
+    // (At most n: probes past the ray are never taken, and i + 3·stride stays
+    // far below 2²⁴.)
+    let stride = ((BLOCK as f32 / (dir_v.length() * step_len)).max(1.0) as u32).min(n);
+    // The largest of the first `count` lanes of four located samples (f32::max
+    // ignores a NaN sample, and so does this).
+    let lanes_max = |at: &Located4, count: u32| {
+        let s = taps.at_lanes(at);
+        let valid = Vec4::new(0.0, 1.0, 2.0, 3.0).cmplt(Vec4::splat(count as f32)) & s.cmpeq(s);
+        Vec4::select(valid, s, Vec4::NEG_INFINITY).max_element()
+    };
     let column = (x % crate::render::TILE) as usize;
-    let (mut max, mut arg, mut taken) = seed(f, m, seen, column);
+    let mut max = f32::NEG_INFINITY;
+    // Where `max` was found: sample `arg` or one of the three after it.
+    let mut arg = None;
+    let neighbour = column.checked_sub(1).or(Some(column));
+    if let Some(p) = neighbour.and_then(|c| seen.at[c]).filter(|_| lanes) {
+        // The sample nearest p's projection on the ray, and its neighbours.
+        let t = (p - entry_v).dot(dir_v) / dir_v.length_squared();
+        let j = ((t * inv_step + 1.0 - positions.offset).max(0.0) as u32)
+            .saturating_sub(1)
+            .min(n - 1);
+        let m = lanes_max(&taps.locate4(positions.four(j)), n - j);
+        taken += u64::from((n - j).min(4));
+        if m > max {
+            (max, arg) = (m, Some(j));
+        }
+    }
+    // Probes four at a time, the first largest kept (as one at a time would).
+    let mut best = (f32::NEG_INFINITY, 0u32);
+    let mut j = if arg.is_none() { 0 } else { n };
+    while j < n {
+        let probes = if lanes {
+            taps.locate4(positions.strided(j, stride))
+                .block
+                .map(|b| b as usize)
+        } else {
+            let one = |k: u32| taps.locate(entry_v + dir_v * start(j + k * stride));
+            [one(0).block, one(1).block, one(2).block, one(3).block]
+        };
+        for (k, &block) in probes.iter().enumerate() {
+            let probe = j + k as u32 * stride;
+            if probe >= n {
+                break;
+            }
+            let top = tops[block].0;
+            if top > best.0 {
+                best = (top, probe);
+            }
+        }
+        j += 4 * stride;
+    }
+    if best.0 > max && lanes {
+        // The samples around the best probe, four at a time.
+        let (from, to) = (best.1.saturating_sub(stride), (best.1 + stride).min(n));
+        let mut j = from;
+        while j < to {
+            let m = lanes_max(&taps.locate4(positions.four(j)), to - j);
+            if m > max {
+                (max, arg) = (m, Some(j));
+            }
+            j = (j + 4).min(to);
+        }
+        taken += u64::from(to - from);
+    } else if best.0 > max {
+        let from = best.1.saturating_sub(stride);
+        for j in from..(best.1 + stride).min(n) {
+            max = max.max(taps.sample(entry_v + dir_v * start(j)));
+            taken += 1;
+        }
+    }
     // Block by block (t_in: where the ray enters the walk's block): one that
     // cannot beat the maximum is passed — its whole group if that cannot either
     // — and the samples of one that can are taken.
@@ -62,7 +145,7 @@ pub(super) fn trace_mip(f: &Frame, m: &March, seen: &mut Maxima, x: u32) -> (Vec
                         break;
                     }
                     // Lanes past the ray's last sample, and NaN ones, left out.
-                    let m = lanes_max(&taps, &at, n - i);
+                    let m = lanes_max(&at, n - i);
                     if m > max {
                         (max, arg) = (m, Some(i));
                     }
@@ -130,104 +213,4 @@ pub(super) fn trace_mip(f: &Frame, m: &March, seen: &mut Maxima, x: u32) -> (Vec
         }
     };
     (colour, taken)
-}
-
-/// A seed for the maximum of a MIP ray, as (max, the sample at or after which it lies,
-/// samples taken): the four samples nearest where the ray to the left (or, first in its row
-/// of the tile, the ray above) found its maximum — neighbouring rays mostly peak in the same
-/// feature — or, where there is no such ray, probes once per block's length and the samples
-/// around the block with the largest max. The order of a maximum does not matter, and every
-/// seed value is one of the ray's own samples, so the front-to-back pass that follows still
-/// finds exactly the ray's maximum — it just skips more blocks (those not above the seed).
-#[inline(always)]
-fn seed(f: &Frame, m: &March, seen: &Maxima, column: usize) -> (f32, Option<u32>, u64) {
-    let Frame {
-        taps,
-        tops,
-        lanes,
-        step_len,
-        inv_step,
-        ..
-    } = *f;
-    let March {
-        entry_v,
-        dir_v,
-        n,
-        ref positions,
-        ..
-    } = *m;
-    let start = |i: u32| m.start(i);
-    let mut taken = 0u64;
-    // (At most n: probes past the ray are never taken, and i + 3·stride stays
-    // far below 2²⁴.)
-    let stride = ((BLOCK as f32 / (dir_v.length() * step_len)).max(1.0) as u32).min(n);
-    let mut max = f32::NEG_INFINITY;
-    // Where `max` was found: sample `arg` or one of the three after it.
-    let mut arg = None;
-    let neighbour = column.checked_sub(1).or(Some(column));
-    if let Some(p) = neighbour.and_then(|c| seen.at[c]).filter(|_| lanes) {
-        // The sample nearest p's projection on the ray, and its neighbours.
-        let t = (p - entry_v).dot(dir_v) / dir_v.length_squared();
-        let j = ((t * inv_step + 1.0 - positions.offset).max(0.0) as u32)
-            .saturating_sub(1)
-            .min(n - 1);
-        let m = lanes_max(&taps, &taps.locate4(positions.four(j)), n - j);
-        taken += u64::from((n - j).min(4));
-        if m > max {
-            (max, arg) = (m, Some(j));
-        }
-    }
-    // Probes four at a time, the first largest kept (as one at a time would).
-    let mut best = (f32::NEG_INFINITY, 0u32);
-    let mut j = if arg.is_none() { 0 } else { n };
-    while j < n {
-        let probes = if lanes {
-            taps.locate4(positions.strided(j, stride))
-                .block
-                .map(|b| b as usize)
-        } else {
-            let one = |k: u32| taps.locate(entry_v + dir_v * start(j + k * stride));
-            [one(0).block, one(1).block, one(2).block, one(3).block]
-        };
-        for (k, &block) in probes.iter().enumerate() {
-            let probe = j + k as u32 * stride;
-            if probe >= n {
-                break;
-            }
-            let top = tops[block].0;
-            if top > best.0 {
-                best = (top, probe);
-            }
-        }
-        j += 4 * stride;
-    }
-    if best.0 > max && lanes {
-        // The samples around the best probe, four at a time.
-        let (from, to) = (best.1.saturating_sub(stride), (best.1 + stride).min(n));
-        let mut j = from;
-        while j < to {
-            let m = lanes_max(&taps, &taps.locate4(positions.four(j)), to - j);
-            if m > max {
-                (max, arg) = (m, Some(j));
-            }
-            j = (j + 4).min(to);
-        }
-        taken += u64::from(to - from);
-    } else if best.0 > max {
-        let from = best.1.saturating_sub(stride);
-        for j in from..(best.1 + stride).min(n) {
-            max = max.max(taps.sample(entry_v + dir_v * start(j)));
-            taken += 1;
-        }
-    }
-    (max, arg, taken)
-}
-
-/// The largest of the first `count` lanes of four located samples (f32::max ignores a NaN
-/// sample, and so does this).
-#[inline(always)]
-fn lanes_max(taps: &Taps, at: &Located4, count: u32) -> f32 {
-    let s = taps.at_lanes(at);
-    let valid = Vec4::new(0.0, 1.0, 2.0, 3.0).cmplt(Vec4::splat(count as f32)) & s.cmpeq(s);
-    Vec4::select(valid, s, Vec4::NEG_INFINITY).max_element()
 }

@@ -30,6 +30,30 @@
 //! Early ray termination is the reference's. [`render`] returns `None` where a setting is
 //! outside the fast path (the caller then renders the reference way).
 
+// ANCHOR: skip
+/// A ray's `after(d, from)`: the first segment index from `from` on whose start (`start(i)`)
+/// lies at or beyond t = d, for a ray of `n` segments placed by `positions`, `inv_step` = 1/Δ. A macro,
+/// so that each mode's ray loop holds it as a closure over its own locals, which stay in
+/// registers (as a function taking them it cost the MIP walk more).
+macro_rules! after {
+    ($positions:ident, $n:ident, $inv_step:ident, $start:ident) => {
+        |d: f32, from: u32| {
+            if !d.is_finite() {
+                return $n;
+            }
+            // Jump close (never past the answer), then step to the first start at or past d.
+            let guess =
+                ((d * $inv_step + 1.0 - $positions.offset).max(0.0) as u32).saturating_sub(1);
+            let mut i = from.max(guess).min($n);
+            while i < $n && $start(i) < d {
+                i += 1;
+            }
+            i
+        }
+    };
+}
+// ANCHOR_END: skip
+
 mod composite;
 mod mip;
 mod shading;
@@ -147,33 +171,6 @@ struct March {
     t_last: f32,
 }
 
-impl March {
-    /// The start of segment `i`, in t from the entry.
-    #[inline(always)]
-    fn start(&self, i: u32) -> f32 {
-        self.positions.start(i)
-    }
-
-    // ANCHOR: skip
-    /// The first segment index from `from` on whose start lies at or beyond t = d.
-    #[inline(always)]
-    fn after(&self, d: f32, from: u32) -> u32 {
-        let n = self.n;
-        if !d.is_finite() {
-            return n;
-        }
-        // Jump close (never past the answer), then step to the first start at or past d.
-        let guess = ((d * self.inv_step + 1.0 - self.positions.offset).max(0.0) as u32)
-            .saturating_sub(1);
-        let mut i = from.max(guess).min(n);
-        while i < n && self.start(i) < d {
-            i += 1;
-        }
-        i
-    }
-    // ANCHOR_END: skip
-}
-
 impl Frame<'_> {
     /// ∇s at `pv` (voxel coordinates), located at `at`: by central differences, inside the
     /// grid from the direct taps (or the node gradients), at the faces with the reference's
@@ -282,8 +279,8 @@ impl Frame<'_> {
 }
 
 /// [`render`], with the samples each ray took, row by row (the acceleration lesson's
-/// figure). The frame's inputs are prepared once ([`Frame`]); each ray is traced by its
-/// mode's function ([`trace_mip`], [`trace_composite`]).
+/// figure). The frame's inputs are prepared once (`Frame`); each ray is traced by its
+/// mode's function (`trace_mip`, `trace_composite`).
 pub fn render_counted(
     field: &ScalarField,
     lut: &Lut,

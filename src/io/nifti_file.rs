@@ -32,6 +32,8 @@ fn voxel_type(t: NiftiType) -> Option<VoxelType> {
 }
 
 /// Loads a NIfTI-1 volume; dims beyond the third must be 1.
+///
+/// Long because it checks the header field by field before anything is allocated.
 pub(super) fn load(path: &Path, max_voxels: u64) -> Result<(Volume, SourceInfo), LoadError> {
     let io = |source| LoadError::Io {
         path: path.to_path_buf(),

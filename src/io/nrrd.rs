@@ -54,6 +54,7 @@ fn nrrd_type(name: &str) -> Option<VoxelType> {
     Some(t)
 }
 
+/// Long because it is one pass over the header's lines, one arm per field NRRD defines.
 fn parse_header(path: &Path, reader: &mut impl BufRead) -> Result<Header, LoadError> {
     let err = |line: usize, message: String| LoadError::Header {
         path: path.to_path_buf(),

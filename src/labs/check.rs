@@ -251,7 +251,7 @@ pub struct Lab {
     /// The compiled solution: the source file (from the crate root) and the anchor around
     /// the method's body.
     pub source: (&'static str, &'static str),
-    /// The field of [`Stages`] the student's implementation fills.
+    /// The field of [`crate::labs::Stages`] the student's implementation fills.
     pub stage: &'static str,
     /// The function of this module listing the lab's properties (what its tests call).
     pub checks: &'static str,

@@ -133,6 +133,9 @@ pub fn render_with(
 }
 
 /// [`render_with`], with the guard's pixels.
+///
+/// Long because it is the labs' one ray loop, with each student stage in the place the crate's
+/// own stands.
 pub fn render_lab(
     field: &ScalarField,
     lut: &Lut,

@@ -167,6 +167,8 @@ fn one_segment_diagnosis(
 }
 
 /// Lab 1's properties.
+///
+/// Long because it is a list: one check per law, in the order a student meets them.
 pub fn integral_properties() -> Vec<Property<dyn RiemannSum>> {
     vec![
         Property {

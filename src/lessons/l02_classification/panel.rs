@@ -106,6 +106,9 @@ impl TfEditor {
     /// histogram. Drag a point to move it, click elsewhere to add one, right-click to delete one;
     /// the selected point's colour below; a colour legend with ticks in data units; save and
     /// load the TF file format.
+    ///
+    /// Long because egui draws and edits in one pass: the histogram, the curve, the points and
+    /// their dragging, the legend and the file row.
     fn ui(&mut self, ui: &mut egui::Ui, view: &mut PanelView<'_>) {
         let size = egui::vec2(300.0, 120.0);
         let (rect, response) = ui.allocate_exact_size(size, egui::Sense::click_and_drag());

@@ -157,6 +157,8 @@ fn constant_threshold(t: f64) -> &'static str {
 }
 
 /// Lab 4's properties.
+///
+/// Long because it is a list: one check per law, in the order a student meets them.
 pub fn normal_properties() -> Vec<Property<dyn CentralNormal>> {
     vec![
         Property {

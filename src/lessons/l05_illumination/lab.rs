@@ -63,6 +63,8 @@ fn near(a: f32, b: f32) -> bool {
 }
 
 /// Lab 5's properties.
+///
+/// Long because it is a list: one check per law, in the order a student meets them.
 pub fn phong_properties() -> Vec<Property<dyn PhongShading>> {
     vec![
         Property {

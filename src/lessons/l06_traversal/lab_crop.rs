@@ -204,6 +204,8 @@ fn crop_case() -> impl Strategy<Value = (Ray, Vec3, Vec3, f32, f32)> {
 }
 
 /// Lab 6's bonus properties.
+///
+/// Long because it is a list: one check per law, in the order a student meets them.
 pub fn crop_properties() -> Vec<Property<dyn CropRay>> {
     vec![
         Property {

@@ -220,6 +220,8 @@ fn custom_tf(state: &ViewState, points: &[(f32, [f32; 4])]) -> ViewState {
 
 /// The figures of demo `name` (empty for an unknown name). Figures on the GPU are included
 /// whether or not an adapter opens; [`Session::render`] says when one cannot be drawn.
+///
+/// Long because it is the demos' list, one figure per entry.
 pub fn figures(name: &str) -> Vec<Figure> {
     let figure = |file: &str, panels: Vec<Panel>, reference: Panel| Figure::Panels {
         file: file.into(),
