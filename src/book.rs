@@ -61,7 +61,7 @@ pub fn labs_table() -> String {
             "| {} | `{}`: {} | [{title}]({}) |\n",
             lab.label(),
             lab.method,
-            lab.title.to_lowercase(),
+            lab.title,
             lab.chapter
         );
     }

@@ -271,3 +271,21 @@ fn chapters_follow_the_lecture_and_end_with_try_it() {
         assert!(linked.contains(&p), "{p} is not in SUMMARY.md");
     }
 }
+
+/// No page holds a control character: a formula's `\alpha` or `\frac` written through a
+/// string that read its escapes becomes a bell or a form feed, which KaTeX cannot parse and
+/// leaves as raw text.
+#[test]
+fn no_page_holds_a_control_character() {
+    for (page, text) in pages() {
+        let bad: Vec<(usize, char)> = text
+            .char_indices()
+            .filter(|(_, c)| c.is_control() && *c != '\n')
+            .collect();
+        assert!(
+            bad.is_empty(),
+            "{}: control characters at {bad:?}",
+            page.display()
+        );
+    }
+}

@@ -6,8 +6,8 @@
 //! ([`Reference`] is the crate's).
 //!
 //! A check does not stop at "wrong": where it fails it says what it saw, labelled *yours*
-//! and *expected*, and names the typical mistake that produces what it saw (`tests/labs.rs`
-//! feeds each lab's typical mistakes and holds every diagnosis to naming its mistake).
+//! and *expected*, and names the typical mistake that produces what it saw (each lesson's
+//! `lab.rs` feeds its lab's typical mistakes and holds every diagnosis to naming its own).
 //! [`LABS`] lists the labs; `dvrlab lab export DIR` writes a standalone student crate per lab
 //! ([`export`]), `dvrlab lab grade DIR` marks a student's export ([`grade`]), and
 //! [`render_with`] draws a volume with any student's stages swapped in (the lab's

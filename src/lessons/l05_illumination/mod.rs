@@ -242,8 +242,8 @@ impl Light {
 }
 
 /// Valid Phong coefficients: I_a, I_p, k_d, k_s in [0, 1], n in [1, 100), either sidedness
-/// (a proptest strategy, shared by this stage's tests, the lab's checks and
-/// `tests/properties.rs`).
+/// (a proptest strategy, shared by this stage's tests, the lab's checks and the lesson's
+/// properties).
 pub fn phong() -> impl Strategy<Value = Phong> {
     (
         0.0f32..=1.0,

@@ -11,7 +11,7 @@ proptest! {
 
     /// The shaded colour lies in [0,1]. (The laws of the terms themselves — bounded, no
     /// light from behind, the mirror-direction peak, independence of vector lengths — are lab
-    /// 5's checks, run on the crate's implementation in tests/labs.rs.)
+    /// 5's checks, run on the crate's implementation in `tests/labs.rs`.)
     #[test]
     fn shaded_colour_is_bounded(p in phong(), n in direction(), l in direction(), v in direction(), rgb in prop::array::uniform3(0.0f32..=1.0)) {
         let c = p.shade(Vec3::from_array(rgb), n, l, v);
