@@ -52,14 +52,7 @@ fn main() -> anyhow::Result<()> {
         );
     }
     println!("\ncentre pixel under each mode:");
-    for mode in [
-        Mode::Composite,
-        Mode::Mip,
-        Mode::Minip,
-        Mode::Average,
-        Mode::Additive,
-        Mode::Threshold { iso: 0.5 },
-    ] {
+    for mode in Mode::SHOWN {
         let (img, _) = draw(&RenderSettings {
             mode,
             ..RenderSettings::default()

@@ -29,15 +29,7 @@ pub fn draw() -> Vec<Result<image::RgbImage, Unavailable>> {
 
 /// Marschner–Lobb 41³ under each traversal mode.
 fn modes(spectrum: &TransferFunction) -> image::RgbImage {
-    let modes = [
-        Mode::Composite,
-        Mode::Mip,
-        Mode::Minip,
-        Mode::Average,
-        Mode::Additive,
-        Mode::Threshold { iso: 0.5 },
-    ];
-    let panels = modes
+    let panels = Mode::SHOWN
         .iter()
         .map(|&mode| {
             let settings = match mode {

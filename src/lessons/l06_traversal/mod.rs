@@ -145,6 +145,17 @@ pub enum Mode {
 }
 
 impl Mode {
+    /// The modes lesson 6 shows side by side (its figure, its program): one of each kind,
+    /// the threshold at s = 0.5.
+    pub const SHOWN: [Mode; 6] = [
+        Mode::Composite,
+        Mode::Mip,
+        Mode::Minip,
+        Mode::Average,
+        Mode::Additive,
+        Mode::Threshold { iso: 0.5 },
+    ];
+
     /// The `--mode` names.
     pub const NAMES: [&'static str; 8] = [
         "composite",

@@ -6,13 +6,11 @@ use crate::classification::{DEFAULT_PRESET, TransferFunction, preset};
 use crate::lesson::Unavailable;
 use crate::lessons::scenes::field_render;
 use crate::plot::{self};
-use crate::reconstruction::Filter;
 use crate::render::Classification;
 use crate::render::{RenderSettings, render};
 use crate::slicing::{SlicePlanes, Slicing};
 use crate::synthetic;
 use crate::volume::ScalarField;
-use glam::Vec3;
 
 /// Lesson 7's figures; a figure whose input cannot be had is [`Unavailable`].
 pub fn draw() -> Vec<Result<image::RgbImage, Unavailable>> {
@@ -35,10 +33,10 @@ fn slice_render(
         let settings = crate::gpu::SliceSettings {
             slicing,
             slices,
-            filter: Filter::Trilinear,
+            filter: crate::reconstruction::Filter::Trilinear,
             classification,
             order: crate::traversal::Order::FrontToBack,
-            background: Vec3::ZERO,
+            background: glam::Vec3::ZERO,
             target: crate::gpu::Target::Float,
             clip: crate::clipping::Clip::default(),
         };
