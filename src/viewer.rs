@@ -546,6 +546,143 @@ impl Default for ExportPanel {
     }
 }
 
+/// The ray probe: a pixel's samples along its ray, plotted in a window of their own.
+#[derive(Clone, Debug)]
+pub struct RayProbe {
+    /// The pixel, in full-frame pixels.
+    pub pixel: (u32, u32),
+    /// Its ray's samples, composited front to back.
+    pub samples: Vec<ProbeSample>,
+}
+
+impl RayProbe {
+    /// The ray probe: s(t), each sample's opacity α_Δ, and the accumulated colour C and opacity
+    /// A along the clicked pixel's ray, drawn over `state`'s settings. Returns whether the
+    /// window stays open.
+    fn ui(&self, ctx: &egui::Context, state: &ViewState) -> bool {
+        use egui_plot::{Legend, Line, Plot, PlotPoints};
+        let ((x, y), samples) = (self.pixel, &self.samples);
+        let mut open = true;
+        let background = state.settings.background;
+        // Bottom right, over the slice views' corner, clear of the panel and the image's centre.
+        let corner = ctx.content_rect().right_bottom() - egui::vec2(12.0, 12.0);
+        egui::Window::new("ray probe")
+            .open(&mut open)
+            .pivot(egui::Align2::RIGHT_BOTTOM)
+            .default_pos(corner)
+            .default_width(460.0)
+            .show(ctx, |ui| {
+                ui.label(format!(
+                    "pixel ({x}, {y}): {} samples, composited front to back without early termination",
+                    samples.len()
+                ));
+                if state.settings.mode != Mode::Composite {
+                    ui.small(format!(
+                        "(the view shows {}; the probe plots the composite integral)",
+                        state.settings.mode.name()
+                    ));
+                }
+                let line = |name: &str, f: fn(&ProbeSample) -> f32, colour: egui::Color32| {
+                    let points: PlotPoints = samples
+                        .iter()
+                        .filter(|p| f(p).is_finite())
+                        .map(|p| [p.t as f64, f(p) as f64])
+                        .collect();
+                    Line::new(name.to_string(), points).color(colour)
+                };
+                Plot::new("ray probe plot")
+                    .height(220.0)
+                    .legend(Legend::default())
+                    .x_axis_label("t (world units)")
+                    .show(ui, |plot| {
+                        let grey = egui::Color32::from_gray(200);
+                        plot.line(line("s(t)", |p| p.s, grey));
+                        let orange = egui::Color32::from_rgb(240, 150, 40);
+                        plot.line(line("sample α_Δ", |p| p.alpha, orange));
+                        plot.line(line("accumulated A", |p| p.opacity, egui::Color32::WHITE));
+                        let (r, g, b) = (
+                            egui::Color32::from_rgb(230, 70, 70),
+                            egui::Color32::from_rgb(70, 200, 70),
+                            egui::Color32::from_rgb(80, 120, 240),
+                        );
+                        plot.line(line("accumulated C (r)", |p| p.colour.x, r));
+                        plot.line(line("accumulated C (g)", |p| p.colour.y, g));
+                        plot.line(line("accumulated C (b)", |p| p.colour.z, b));
+                    });
+                if let Some(last) = samples.last() {
+                    let c = last.colour + (1.0 - last.opacity) * background;
+                    ui.label(format!(
+                        "C + (1 − A)·I₀ = ({:.3}, {:.3}, {:.3}), A = {:.3}",
+                        c.x, c.y, c.z, last.opacity
+                    ));
+                }
+                let dropped = samples.iter().filter(|p| p.no_normal).count();
+                if dropped > 0 {
+                    ui.small(format!(
+                        "{dropped} samples had no normal (the zero-gradient guard is off)"
+                    ));
+                }
+            });
+        open
+    }
+}
+
+impl ExportPanel {
+    /// Export: the current view as a PNG (at 1, 2 or 4 times the frame's side), a turntable
+    /// of numbered PNGs, and the `dvrlab render` command that reproduces the PNG.
+    fn ui(
+        &mut self,
+        ui: &mut egui::Ui,
+        state: &ViewState,
+        status: Option<&str>,
+    ) -> Option<ExportAsked> {
+        let mut asked = None;
+        let size = FULL_SIZE * self.scale;
+        let command = format!(
+            "dvrlab render {}",
+            state.command_line(EXPORT_PNG, size).join(" ")
+        );
+        ui.horizontal(|ui| {
+            egui::ComboBox::from_label("size")
+                .selected_text(format!("{size}²"))
+                .show_ui(ui, |ui| {
+                    for k in [1, 2, 4] {
+                        let px = FULL_SIZE * k;
+                        ui.selectable_value(&mut self.scale, k, format!("{px}²"));
+                    }
+                });
+            if ui.button("Save PNG").clicked() {
+                asked = Some(ExportAsked::Png);
+            }
+            if ui.button("Copy command").clicked() {
+                ui.ctx().copy_text(command.clone());
+            }
+        });
+        ui.horizontal(|ui| {
+            ui.add(egui::Slider::new(&mut self.turntable_frames, 4..=120).text("frames"));
+            if ui.button("Turntable").clicked() {
+                asked = Some(ExportAsked::Turntable);
+            }
+        });
+        if let Some((done, n)) = &self.progress {
+            ui.label(format!("exporting {}/{n}…", done.load(Ordering::Relaxed)));
+        }
+        if let Some(status) = status {
+            ui.small(status);
+        }
+        ui.add(egui::Label::new(egui::RichText::new(&command).monospace().small()).wrap());
+        asked
+    }
+}
+
+/// What the export panel asks for.
+enum ExportAsked {
+    /// The current view as a PNG.
+    Png,
+    /// A turntable of PNGs.
+    Turntable,
+}
+
 /// The viewer's state and its render worker.
 pub struct Viewer {
     /// What the panels edit.
@@ -575,8 +712,8 @@ pub struct Viewer {
     pub slices: SliceViews,
     /// The A/B compare mode: A's state (its camera follows the current one), or `None`.
     pub compare: Option<ViewState>,
-    /// The ray probe's pixel (in full-frame pixels) and its samples.
-    pub ray_probe: Option<((u32, u32), Vec<ProbeSample>)>,
+    /// The ray probe, once a pixel was clicked.
+    pub ray_probe: Option<RayProbe>,
     /// The export panel's settings and the export under way.
     pub export: ExportPanel,
     generation: u64,
@@ -975,8 +1112,12 @@ impl Viewer {
             self.take(r);
         }
         // The ray probe follows the state: one ray, cheap enough for every update.
-        if let Some(((x, y), _)) = self.ray_probe.take() {
-            self.ray_probe = Some(((x, y), self.probe_samples(x, y)));
+        if let Some(RayProbe { pixel: (x, y), .. }) = self.ray_probe.take() {
+            let samples = self.probe_samples(x, y);
+            self.ray_probe = Some(RayProbe {
+                pixel: (x, y),
+                samples,
+            });
         }
     }
 
@@ -993,7 +1134,11 @@ impl Viewer {
     /// Probes the ray through full-frame pixel (x, y) (what a click on the image does).
     pub fn probe_pixel(&mut self, x: u32, y: u32) {
         let (x, y) = (x.min(FULL_SIZE - 1), y.min(FULL_SIZE - 1));
-        self.ray_probe = Some(((x, y), self.probe_samples(x, y)));
+        let samples = self.probe_samples(x, y);
+        self.ray_probe = Some(RayProbe {
+            pixel: (x, y),
+            samples,
+        });
     }
 
     /// Writes the current view at `export.scale` × the full frame's side to `out`, with the
@@ -1063,7 +1208,11 @@ impl Viewer {
             .show(ui, |ui| self.slices.ui(ui, &self.loaded.field));
         egui::CentralPanel::default().show(ui, |ui| self.view(ui));
         let ctx = ui.ctx().clone();
-        self.ray_probe_window(&ctx);
+        if let Some(probe) = &self.ray_probe
+            && !probe.ui(&ctx, &self.state)
+        {
+            self.ray_probe = None;
+        }
     }
 
     /// The menu bar: File → Open… (the system's dialog), the course's data sets, the
@@ -1174,7 +1323,11 @@ impl Viewer {
         ui.separator();
         self.compare_panel(ui);
         ui.separator();
-        self.export_panel(ui);
+        match self.export.ui(ui, &self.state, self.status.as_deref()) {
+            Some(ExportAsked::Png) => self.export_png(EXPORT_PNG),
+            Some(ExportAsked::Turntable) => self.export_turntable(EXPORT_TURNTABLE),
+            None => {}
+        }
         ui.separator();
         let mut demo = None;
         for (lesson, panel) in LESSONS.iter().zip(&mut self.panels) {
@@ -1233,47 +1386,6 @@ impl Viewer {
             self.compare = Some(self.state.clone());
             self.state = a;
         }
-    }
-
-    /// Export: the current view as a PNG (at 1, 2 or 4 times the frame's side), a turntable
-    /// of numbered PNGs, and the `dvrlab render` command that reproduces the PNG.
-    fn export_panel(&mut self, ui: &mut egui::Ui) {
-        let size = FULL_SIZE * self.export.scale;
-        let command = format!(
-            "dvrlab render {}",
-            self.state.command_line(EXPORT_PNG, size).join(" ")
-        );
-        ui.horizontal(|ui| {
-            egui::ComboBox::from_label("size")
-                .selected_text(format!("{size}²"))
-                .show_ui(ui, |ui| {
-                    for k in [1, 2, 4] {
-                        let px = FULL_SIZE * k;
-                        ui.selectable_value(&mut self.export.scale, k, format!("{px}²"));
-                    }
-                });
-            if ui.button("Save PNG").clicked() {
-                self.export_png(EXPORT_PNG);
-            }
-            if ui.button("Copy command").clicked() {
-                ui.ctx().copy_text(command.clone());
-            }
-        });
-        ui.horizontal(|ui| {
-            ui.add(
-                egui::Slider::new(&mut self.export.turntable_frames, 4..=120).text("frames"),
-            );
-            if ui.button("Turntable").clicked() {
-                self.export_turntable(EXPORT_TURNTABLE);
-            }
-        });
-        if let Some((done, n)) = &self.export.progress {
-            ui.label(format!("exporting {}/{n}…", done.load(Ordering::Relaxed)));
-        }
-        if let Some(status) = &self.status {
-            ui.small(status.clone());
-        }
-        ui.add(egui::Label::new(egui::RichText::new(&command).monospace().small()).wrap());
     }
 
     /// Loads demo `name`'s A/B preset: its first figure's artifact panel as A and remedy
@@ -1456,7 +1568,7 @@ impl Viewer {
             let y = to_px((pos.y - rect.top()) / rect.height());
             self.probe_pixel(x as u32, y as u32);
         }
-        if let Some(((x, y), _)) = &self.ray_probe {
+        if let Some(RayProbe { pixel: (x, y), .. }) = &self.ray_probe {
             let scale = rect.width() / FULL_SIZE as f32;
             let p = rect.min + egui::vec2((*x as f32 + 0.5) * scale, (*y as f32 + 0.5) * scale);
             let stroke = egui::Stroke::new(1.5, egui::Color32::from_rgb(255, 200, 0));
@@ -1467,79 +1579,6 @@ impl Viewer {
             if scroll != 0.0 {
                 self.state.zoom = (self.state.zoom * (1.0 + scroll * 0.002)).clamp(1.0, 8.0);
             }
-        }
-    }
-
-    /// The ray probe: s(t), each sample's opacity α_Δ, and the accumulated colour C and opacity
-    /// A along the clicked pixel's ray.
-    fn ray_probe_window(&mut self, ctx: &egui::Context) {
-        use egui_plot::{Legend, Line, Plot, PlotPoints};
-        let Some(((x, y), samples)) = &self.ray_probe else {
-            return;
-        };
-        let mut open = true;
-        let background = self.state.settings.background;
-        // Bottom right, over the slice views' corner, clear of the panel and the image's centre.
-        let corner = ctx.content_rect().right_bottom() - egui::vec2(12.0, 12.0);
-        egui::Window::new("ray probe")
-            .open(&mut open)
-            .pivot(egui::Align2::RIGHT_BOTTOM)
-            .default_pos(corner)
-            .default_width(460.0)
-            .show(ctx, |ui| {
-                ui.label(format!(
-                    "pixel ({x}, {y}): {} samples, composited front to back without early termination",
-                    samples.len()
-                ));
-                if self.state.settings.mode != Mode::Composite {
-                    ui.small(format!(
-                        "(the view shows {}; the probe plots the composite integral)",
-                        self.state.settings.mode.name()
-                    ));
-                }
-                let line = |name: &str, f: fn(&ProbeSample) -> f32, colour: egui::Color32| {
-                    let points: PlotPoints = samples
-                        .iter()
-                        .filter(|p| f(p).is_finite())
-                        .map(|p| [p.t as f64, f(p) as f64])
-                        .collect();
-                    Line::new(name.to_string(), points).color(colour)
-                };
-                Plot::new("ray probe plot")
-                    .height(220.0)
-                    .legend(Legend::default())
-                    .x_axis_label("t (world units)")
-                    .show(ui, |plot| {
-                        let grey = egui::Color32::from_gray(200);
-                        plot.line(line("s(t)", |p| p.s, grey));
-                        let orange = egui::Color32::from_rgb(240, 150, 40);
-                        plot.line(line("sample α_Δ", |p| p.alpha, orange));
-                        plot.line(line("accumulated A", |p| p.opacity, egui::Color32::WHITE));
-                        let (r, g, b) = (
-                            egui::Color32::from_rgb(230, 70, 70),
-                            egui::Color32::from_rgb(70, 200, 70),
-                            egui::Color32::from_rgb(80, 120, 240),
-                        );
-                        plot.line(line("accumulated C (r)", |p| p.colour.x, r));
-                        plot.line(line("accumulated C (g)", |p| p.colour.y, g));
-                        plot.line(line("accumulated C (b)", |p| p.colour.z, b));
-                    });
-                if let Some(last) = samples.last() {
-                    let c = last.colour + (1.0 - last.opacity) * background;
-                    ui.label(format!(
-                        "C + (1 − A)·I₀ = ({:.3}, {:.3}, {:.3}), A = {:.3}",
-                        c.x, c.y, c.z, last.opacity
-                    ));
-                }
-                let dropped = samples.iter().filter(|p| p.no_normal).count();
-                if dropped > 0 {
-                    ui.small(format!(
-                        "{dropped} samples had no normal (the zero-gradient guard is off)"
-                    ));
-                }
-            });
-        if !open {
-            self.ray_probe = None;
         }
     }
 }

@@ -358,7 +358,10 @@ fn clicking_the_view_probes_the_ray() {
     h.run();
     h.get_by_label("rendered view").click();
     h.run();
-    let ((x, y), samples) = h.state().ray_probe.clone().expect("a probe");
+    let dvrlab::viewer::RayProbe {
+        pixel: (x, y),
+        samples,
+    } = h.state().ray_probe.clone().expect("a probe");
     assert!(samples.len() > 10, "{} samples", samples.len());
     assert!(h.query_by_label("ray probe").is_some(), "no probe window");
     let last = samples.last().unwrap();
