@@ -129,6 +129,18 @@ impl ViewState {
         }
     }
 
+    /// A right-drag by (`dx`, `dy`) image widths/heights on a window/level TF: right moves
+    /// the level (the window's centre) up by dx, down narrows the window by a factor e^dy.
+    /// Another TF first becomes the window/level TF of its full range.
+    pub fn drag_window(&mut self, dx: f32, dy: f32) {
+        let w = self.tf.window_of().unwrap_or(Window::FULL);
+        let (c, wd) = (Window::CENTRES, Window::WIDTHS);
+        self.set_window(Window {
+            centre: (w.centre + dx).clamp(*c.start(), *c.end()),
+            width: (w.width * (-dy).exp()).clamp(*wd.start(), *wd.end()),
+        });
+    }
+
     /// The camera for an image of `size`².
     pub fn camera(&self, field: &ScalarField, size: u32) -> Camera {
         let g = field.grid();

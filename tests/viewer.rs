@@ -343,7 +343,7 @@ fn compare_mode_shows_the_difference_and_psnr() {
     assert!(lit > 500, "{lit} difference pixels");
     v.swap_ab();
     assert_eq!(v.state.settings.step, 0.5);
-    assert_eq!(v.compare.as_ref().unwrap().settings.step, 8.0);
+    assert_eq!(v.compare.a.as_ref().unwrap().settings.step, 8.0);
     let mut h = harness(v);
     h.run();
     assert!(h.query_by_label_contains("PSNR of B against A").is_some());
@@ -555,7 +555,7 @@ fn demo_presets_load_into_the_compare_mode() {
     use dvrlab::render::Classification;
     let mut v = Viewer::new("marschner-lobb:41", false, None).unwrap();
     v.load_demo("classification");
-    let a = v.compare.clone().expect("A is set");
+    let a = v.compare.a.clone().expect("A is set");
     assert_eq!(a.settings.classification, Classification::Post);
     assert_eq!(
         v.state.settings.classification,
@@ -579,7 +579,7 @@ fn demo_presets_load_into_the_compare_mode() {
     v.load_demo("jitter");
     assert_eq!(v.state.volume_spec, "sphere:64");
     assert_eq!(v.state.settings.jitter, Some(1));
-    assert_eq!(v.compare.as_ref().unwrap().settings.jitter, None);
+    assert_eq!(v.compare.a.as_ref().unwrap().settings.jitter, None);
 }
 
 /// A student's stages swap into the viewer's frames: with the crate's own trilinear as the
@@ -705,5 +705,27 @@ fn the_fast_path_toggle() {
         v.state
             .command_line("x.png", 64)
             .contains(&"--reference".to_string())
+    );
+}
+
+/// A volume opened while the state quantizes is drawn from its own quantized copy, not the
+/// previous volume's (the caches a frame is made from are dropped with the volume).
+#[test]
+fn a_new_volume_is_quantized_afresh() {
+    let quantized = |spec: &str| {
+        let mut v = Viewer::new(spec, false, None).unwrap();
+        v.state.quantize = Some(3);
+        v.update_frames();
+        v
+    };
+    let mut v = quantized("marschner-lobb:21");
+    v.open("sphere:24");
+    v.update_frames();
+    let fresh = quantized("sphere:24");
+    let image = |v: &Viewer| v.frame.as_ref().expect("a frame").image.pixels.clone();
+    assert_eq!(v.state.volume_spec, "sphere:24");
+    assert!(
+        image(&v) == image(&fresh),
+        "the frame after opening sphere:24 differs from a fresh viewer's on it"
     );
 }

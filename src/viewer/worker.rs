@@ -1,0 +1,414 @@
+//! The render worker, off the UI thread: what a frame is drawn from ([`Pass`]), the tasks
+//! it takes and the replies it sends, and the link the viewer holds to it.
+
+use super::compare::Compare;
+use super::{Loaded, ViewState};
+use crate::camera::Camera;
+use crate::preintegration::Classifier;
+#[cfg(feature = "gpu")]
+use crate::render::Classification;
+use crate::render::{Image, RaySampling, RenderSettings, RenderStats, render_sampled};
+use crate::slicing::Slicing;
+use crate::view::FrameSource;
+use crate::volume::ScalarField;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::mpsc::{Receiver, Sender, channel};
+use std::time::Instant;
+
+/// One image of a frame: its volume (quantized if the state asks), settings, classifier and
+/// rays per pixel and, when the GPU slicer draws it, the slicing (else why a GPU state is
+/// drawn on the CPU).
+#[derive(Clone)]
+pub(super) struct Pass {
+    pub(super) field: Arc<ScalarField>,
+    pub(super) settings: RenderSettings,
+    pub(super) tf: Arc<Classifier>,
+    pub(super) rays: RaySampling,
+    pub(super) gpu: Option<Result<Slicing, String>>,
+    /// The GPU slicer's plane count (read only where the `gpu` feature builds the slicer).
+    #[cfg_attr(not(feature = "gpu"), allow(dead_code))]
+    pub(super) slices: u32,
+    /// What draws the frame in place of the renderers, if anything.
+    pub(super) source: Option<Arc<dyn FrameSource>>,
+    /// The fast path may draw it (the acceleration lesson's toggle).
+    pub(super) fast: bool,
+}
+
+/// A frame to draw: the current state's pass and, in the A/B compare mode, A's.
+pub(super) struct Job {
+    pub(super) generation: u64,
+    pub(super) camera: Camera,
+    pub(super) coarse: bool,
+    pub(super) main: Pass,
+    pub(super) a: Option<Pass>,
+}
+
+/// Full-quality images to write: one view, or a turntable's views, each with its command.
+pub(super) struct Export {
+    pub(super) views: Vec<(Camera, Pass, PathBuf, String)>,
+    pub(super) progress: Arc<AtomicUsize>,
+}
+
+pub(super) enum Task {
+    Frame(Box<Job>),
+    Export(Export),
+    /// Destroy the worker's GPU device ([`super::Viewer::lose_gpu_device`]).
+    LoseGpu,
+}
+
+/// What comes back to the UI thread.
+pub(super) enum Reply {
+    Frame(Box<Frame>),
+    Exported(Result<String, String>),
+    Loaded(String, Result<Loaded, String>),
+    Picked(Option<PathBuf>),
+}
+
+/// A finished frame.
+pub struct Frame {
+    pub(super) generation: u64,
+    /// The image.
+    pub image: Image,
+    /// What it took (the GPU counts no samples).
+    pub stats: RenderStats,
+    /// Milliseconds.
+    pub ms: f64,
+    /// Whether it was a coarse frame.
+    pub coarse: bool,
+    /// Which renderer drew it: "CPU", the GPU adapter and slice count, or why the GPU state
+    /// was drawn on the CPU.
+    pub renderer: String,
+    /// The A/B compare mode's A and difference.
+    pub compare: Option<Compare>,
+}
+
+/// The render worker: the CPU renderer, and the GPU slicer opened on first use.
+#[derive(Default)]
+pub(super) struct Worker {
+    #[cfg(feature = "gpu")]
+    gpu: GpuSlot,
+    /// The min–max blocks of the last volume the fast path drew.
+    blocks: Option<(Arc<ScalarField>, Arc<crate::fast::Blocks>)>,
+}
+
+/// The GPU device and the slicers of the last two (volume, LUT, classification) uploads.
+#[cfg(feature = "gpu")]
+#[derive(Default)]
+struct GpuSlot {
+    /// Opened on first use. Leaked, so that the cached slicers can borrow it for the worker's
+    /// life (one device per viewer).
+    gpu: Option<Result<&'static crate::gpu::Gpu, String>>,
+    slicers: Vec<(
+        Arc<ScalarField>,
+        Arc<Classifier>,
+        Classification,
+        crate::gpu::SliceRenderer<'static>,
+    )>,
+}
+
+#[cfg(feature = "gpu")]
+impl GpuSlot {
+    fn draw(
+        &mut self,
+        camera: &Camera,
+        pass: &Pass,
+        slicing: Slicing,
+    ) -> Result<(Image, String), String> {
+        let field = &pass.field;
+        use crate::gpu::{Gpu, SliceRenderer, SliceSettings, Target};
+        let gpu = *self
+            .gpu
+            .get_or_insert_with(|| {
+                Gpu::new()
+                    .map(|g| &*Box::leak(Box::new(g)))
+                    .map_err(|e| e.to_string())
+            })
+            .as_ref()
+            .map_err(|e| e.clone())?;
+        let s = &pass.settings;
+        let index = self.slicers.iter().position(|(f, l, c, _)| {
+            Arc::ptr_eq(f, field) && Arc::ptr_eq(l, &pass.tf) && *c == s.classification
+        });
+        let index = match index {
+            Some(i) => i,
+            None => {
+                let slicer = match &pass.tf.table {
+                    Some(table) => SliceRenderer::preintegrated(gpu, field, table),
+                    None => SliceRenderer::new(gpu, field, &pass.tf.lut, s.classification),
+                }
+                .map_err(|e| self.failed(gpu, e))?;
+                if self.slicers.len() == 2 {
+                    self.slicers.remove(0);
+                }
+                self.slicers
+                    .push((field.clone(), pass.tf.clone(), s.classification, slicer));
+                self.slicers.len() - 1
+            }
+        };
+        let settings = SliceSettings {
+            slicing,
+            slices: pass.slices,
+            filter: s.filter,
+            classification: s.classification,
+            order: s.order,
+            background: s.background,
+            target: Target::Float,
+            clip: s.clip,
+        };
+        match self.slicers[index]
+            .3
+            .render(&pass.rays.ray_camera(camera), &settings)
+        {
+            Ok((image, count)) => Ok((
+                pass.rays.resolve(&image, camera.width, camera.height),
+                format!("GPU: {count} slices on {}", gpu.info),
+            )),
+            Err(e) => Err(self.failed(gpu, e)),
+        }
+    }
+
+    /// After a GPU error: drop the slicers so the next frame uploads anew, and where the
+    /// device is lost, the device too, so the next frame opens a new one. The message for
+    /// the frame drawn on the CPU instead.
+    fn failed(&mut self, gpu: &crate::gpu::Gpu, e: crate::gpu::GpuError) -> String {
+        self.slicers.clear();
+        if gpu.lost().is_some() {
+            self.gpu = None;
+            format!("{e}; a new device opens on the next frame")
+        } else {
+            e.to_string()
+        }
+    }
+
+    /// Destroys the device, if one is open.
+    fn lose(&mut self) {
+        if let Some(Ok(gpu)) = &self.gpu {
+            gpu.lose_device();
+        }
+    }
+}
+
+impl Worker {
+    /// Draws one pass: on the GPU if it asks for it and that works, else on the CPU.
+    fn draw(&mut self, camera: &Camera, pass: &Pass) -> (Image, RenderStats, String) {
+        if let Some(source) = &pass.source {
+            let (image, note) = source.draw(&pass.field, &pass.tf.lut, camera, &pass.settings);
+            let rays = camera.width as u64 * camera.height as u64;
+            return (image, RenderStats { rays, samples: 0 }, note);
+        }
+        let mut renderer = "CPU".to_string();
+        match &pass.gpu {
+            #[cfg(feature = "gpu")]
+            Some(Ok(slicing)) => match self.gpu.draw(camera, pass, *slicing) {
+                Ok((image, note)) => {
+                    let rays = camera.width as u64 * camera.height as u64;
+                    return (image, RenderStats { rays, samples: 0 }, note);
+                }
+                Err(e) => renderer = format!("CPU (the GPU failed: {e})"),
+            },
+            Some(Err(why)) => renderer = format!("CPU ({why})"),
+            _ => {}
+        }
+        // The fast path where it draws the same image (the acceleration lesson).
+        if pass.fast
+            && pass.rays == RaySampling::PerPixel
+            && pass.tf.table.is_none()
+            && crate::fast::supports(&pass.settings)
+        {
+            let blocks = match &self.blocks {
+                Some((f, b)) if Arc::ptr_eq(f, &pass.field) => b.clone(),
+                _ => {
+                    let b = Arc::new(crate::fast::Blocks::new(&pass.field));
+                    self.blocks = Some((pass.field.clone(), b.clone()));
+                    b
+                }
+            };
+            if let Some((image, stats)) =
+                crate::fast::render(&pass.field, &pass.tf.lut, &blocks, camera, &pass.settings)
+            {
+                return (image, stats, format!("{renderer}, fast path"));
+            }
+        }
+        let (image, stats) = render_sampled(
+            &pass.field,
+            pass.tf.as_ref(),
+            camera,
+            &pass.settings,
+            pass.rays,
+            &|_| {},
+        );
+        (image, stats, renderer)
+    }
+
+    /// Runs one task, handing each reply to `reply`.
+    pub(super) fn run(&mut self, task: Task, reply: &mut dyn FnMut(Reply)) {
+        match task {
+            Task::Frame(job) => {
+                let start = Instant::now();
+                let (image, stats, renderer) = self.draw(&job.camera, &job.main);
+                let ms = start.elapsed().as_secs_f64() * 1e3;
+                let compare = job.a.map(|a| {
+                    let (a, _, _) = self.draw(&job.camera, &a);
+                    Compare::of(&image, a)
+                });
+                reply(Reply::Frame(Box::new(Frame {
+                    generation: job.generation,
+                    image,
+                    stats,
+                    ms,
+                    coarse: job.coarse,
+                    renderer,
+                    compare,
+                })));
+            }
+            Task::LoseGpu => {
+                #[cfg(feature = "gpu")]
+                self.gpu.lose();
+            }
+            Task::Export(export) => {
+                let n = export.views.len();
+                let mut result = Ok(());
+                for (camera, pass, path, command) in &export.views {
+                    let (image, _, _) = self.draw(camera, pass);
+                    result = image
+                        .save_png(path)
+                        .map_err(|e| format!("cannot write {}: {e}", path.display()))
+                        .and_then(|()| {
+                            let text = format!("{command}\n");
+                            std::fs::write(path.with_extension("txt"), text)
+                                .map_err(|e| format!("cannot write {}: {e}", path.display()))
+                        });
+                    if result.is_err() {
+                        break;
+                    }
+                    export.progress.fetch_add(1, Ordering::Relaxed);
+                }
+                let first = export.views.first().map(|v| v.2.display().to_string());
+                reply(Reply::Exported(result.map(|()| match n {
+                    1 => format!("wrote {} and its command (.txt)", first.unwrap_or_default()),
+                    _ => format!(
+                        "wrote {n} turntable frames from {}, each with its command (.txt)",
+                        first.unwrap_or_default()
+                    ),
+                })));
+            }
+        }
+    }
+}
+
+/// What a frame is asked for with: the current state, A's state in the A/B compare mode, and
+/// whether it is coarse (the camera moving).
+type Request = (ViewState, Option<ViewState>, bool);
+
+/// The viewer's end of the render worker: where tasks go and replies come back, and which
+/// frame is the newest asked for. Not threaded (for tests), it runs tasks inline.
+pub(super) struct WorkerLink {
+    tasks: Option<Sender<Task>>,
+    replies: Option<(Sender<Reply>, Receiver<Reply>)>,
+    /// The worker tasks run on when not threaded.
+    inline: Worker,
+    /// Asked to repaint when a reply arrives (none in tests).
+    repaint: Option<egui::Context>,
+    /// The newest frame's number: a frame older than the one shown is dropped.
+    pub(super) generation: u64,
+    /// What the newest frame was asked for with.
+    requested: Option<Request>,
+}
+
+impl WorkerLink {
+    /// A link to a worker thread it starts, or (`threaded` false) to an inline worker.
+    pub(super) fn new(threaded: bool, repaint: Option<egui::Context>) -> WorkerLink {
+        let (tasks, replies) = if threaded {
+            let (task_tx, task_rx) = channel::<Task>();
+            let (reply_tx, reply_rx) = channel::<Reply>();
+            let to_ui = reply_tx.clone();
+            let ctx = repaint.clone();
+            std::thread::spawn(move || {
+                let mut worker = Worker::default();
+                while let Ok(first) = task_rx.recv() {
+                    // Exports run in order; of the frames only the newest matters.
+                    let mut frame = None;
+                    let mut exports = Vec::new();
+                    for task in std::iter::once(first).chain(task_rx.try_iter()) {
+                        match task {
+                            Task::Frame(job) => frame = Some(job),
+                            export => exports.push(export),
+                        }
+                    }
+                    for task in exports.into_iter().chain(frame.map(Task::Frame)) {
+                        worker.run(task, &mut |r| {
+                            let _ = to_ui.send(r);
+                        });
+                        if let Some(ctx) = &ctx {
+                            ctx.request_repaint();
+                        }
+                    }
+                }
+            });
+            (Some(task_tx), Some((reply_tx, reply_rx)))
+        } else {
+            (None, None)
+        };
+        WorkerLink {
+            tasks,
+            replies,
+            inline: Worker::default(),
+            repaint,
+            generation: 0,
+            requested: None,
+        }
+    }
+
+    /// Whether tasks and loads run off the UI thread.
+    pub(super) fn threaded(&self) -> bool {
+        self.tasks.is_some()
+    }
+
+    /// Sends `task` to the worker; returns the replies of a task run inline.
+    pub(super) fn submit(&mut self, task: Task) -> Vec<Reply> {
+        let mut replies = Vec::new();
+        match &self.tasks {
+            Some(tx) => {
+                let _ = tx.send(task);
+            }
+            None => self.inline.run(task, &mut |r| replies.push(r)),
+        }
+        replies
+    }
+
+    /// The replies that came in since the last call.
+    pub(super) fn replies(&self) -> Vec<Reply> {
+        match &self.replies {
+            Some((_, rx)) => rx.try_iter().collect(),
+            None => Vec::new(),
+        }
+    }
+
+    /// Runs `job` (a load, a file dialog) on a thread of its own, its reply to come back with
+    /// the worker's; not threaded, runs it now and returns its reply.
+    pub(super) fn spawn(&self, job: impl FnOnce() -> Reply + Send + 'static) -> Option<Reply> {
+        let Some((tx, _)) = &self.replies else {
+            return Some(job());
+        };
+        let (tx, ctx) = (tx.clone(), self.repaint.clone());
+        std::thread::spawn(move || {
+            let _ = tx.send(job());
+            if let Some(ctx) = ctx {
+                ctx.request_repaint();
+            }
+        });
+        None
+    }
+
+    /// A new frame's number if `request` differs from the newest frame's, else `None`.
+    pub(super) fn ask(&mut self, request: Request) -> Option<u64> {
+        if self.requested.as_ref() == Some(&request) {
+            return None;
+        }
+        self.requested = Some(request);
+        self.generation += 1;
+        Some(self.generation)
+    }
+}
