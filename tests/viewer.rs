@@ -8,6 +8,7 @@ use dvrlab::lessons::LESSONS;
 use dvrlab::viewer::Viewer;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
+use std::path::Path;
 
 mod support;
 
@@ -284,7 +285,9 @@ fn the_tf_editor_moves_points() {
     assert_eq!(h.state().state.tf_name, "custom");
 }
 
-/// Each lesson's panel opened, as recorded on lavapipe (see `snapshot_of_the_main_window`).
+/// Each lesson's panel opened in the window, as recorded on lavapipe (see
+/// `snapshot_of_the_main_window`); each snapshot is its lesson folder's `panel.png`, beside
+/// the panel's code.
 #[test]
 fn snapshots_of_each_lesson_panel() {
     if !lavapipe_or_skip() {
@@ -307,7 +310,10 @@ fn snapshots_of_each_lesson_panel() {
                 .click();
             h.run();
         }
-        h.snapshot_options(format!("viewer-lesson{:02}", l.number), &snapshot_options());
+        let folder = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("src/lessons")
+            .join(l.folder);
+        h.snapshot_options("panel", &snapshot_options().output_path(folder));
         results.extend_harness(&mut h);
     }
     results.unwrap();
