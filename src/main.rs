@@ -322,10 +322,12 @@ struct RenderArgs {
     /// Scale opacity by min(1, ‖∇s‖·Δ₀ / G): boundaries stand out, plateaus fade (off by default).
     #[arg(long)]
     gradient_opacity: Option<f32>,
-    /// Renderer: the CPU ray caster, or GPU texture slicing with 2-D (axis-aligned stacks,
-    /// bilinear) or 3-D (view-aligned, trilinear) textures. The GPU backends composite every
-    /// slice (composite mode, no shading, no jitter, nearest or trilinear).
-    #[arg(long, default_value = "cpu", value_parser = ["cpu", "gpu-2d", "gpu-3d"])]
+    /// Renderer: the CPU ray caster, GPU texture slicing with 2-D (axis-aligned stacks,
+    /// bilinear) or 3-D (view-aligned, trilinear) textures, or GPU ray casting. The slicers
+    /// composite every slice (composite mode, no shading, no jitter, nearest or trilinear);
+    /// the GPU ray caster samples the CPU's segments (composite, absorption and the scalar
+    /// modes, jitter, early termination; nearest or trilinear, post-classification).
+    #[arg(long, default_value = "cpu", value_parser = ["cpu", "gpu-2d", "gpu-3d", "gpu-raycast"])]
     backend: String,
     /// Slices across the volume's extent along the view direction, each the centre of an
     /// equal slab (gpu-2d and axis-planes: across the chosen stack from its first data slice
@@ -536,7 +538,7 @@ fn run_render(args: &RenderArgs) -> Result<()> {
             "--slices applies to --backend gpu-2d/gpu-3d or --sampling view-planes/axis-planes"
         );
     }
-    if args.gpu_target != "float" && args.backend == "cpu" {
+    if args.gpu_target != "float" && matches!(args.backend.as_str(), "cpu" | "gpu-raycast") {
         bail!("--gpu-target applies to --backend gpu-2d/gpu-3d");
     }
     if args.slices == Some(0) {
@@ -547,6 +549,16 @@ fn run_render(args: &RenderArgs) -> Result<()> {
             SlicePlanes::count_for_step(sl, &camera, g.box_max(), settings.step_len(g.delta0()))
         })
     });
+    if args.backend == "gpu-raycast" {
+        if args.sampling != "segments" {
+            bail!("--sampling applies to --backend cpu (the GPU ray caster samples segments)");
+        }
+        if let Some(flag) = gpu_raycast_limitation(&settings) {
+            bail!("--backend gpu-raycast does not support {flag} yet");
+        }
+        let classifier = classifier(&tf, args, &settings, None)?;
+        return render_raycast(args, &field, &classifier.lut, &camera, &settings, rays);
+    }
     if args.backend != "cpu" {
         if args.sampling != "segments" {
             bail!(
@@ -612,7 +624,8 @@ fn run_render(args: &RenderArgs) -> Result<()> {
         None => render_sampled(&field, &classifier, &camera, &settings, rays, &|_| {}),
     };
     if let Some(n) = args.frames {
-        return time_frames(args, n, fast.is_some(), draw);
+        let path = if fast.is_some() { "fast" } else { "reference" };
+        return time_frames(args, n, &format!("{path} path"), draw);
     }
     let (image, stats) = match &fast {
         Some(_) => draw(),
@@ -824,7 +837,7 @@ struct RenderPlan {
 fn time_frames(
     args: &RenderArgs,
     n: usize,
-    fast: bool,
+    path: &str,
     draw: impl Fn() -> (dvrlab::render::Image, dvrlab::render::RenderStats),
 ) -> Result<()> {
     if n == 0 {
@@ -842,11 +855,10 @@ fn time_frames(
     }
     let (image, stats) = last.expect("at least one frame");
     println!(
-        "median {:.3} ms ({n} frames, {} threads, {} samples, {} path, checksum {:016x})",
+        "median {:.3} ms ({n} frames, {} threads, {} samples, {path}, checksum {:016x})",
         dvrlab::bench::median(&mut times),
         rayon::current_num_threads(),
         stats.samples,
-        if fast { "fast" } else { "reference" },
         image.checksum()
     );
     image
@@ -1090,6 +1102,80 @@ fn render_gpu(
     _: &Camera,
     _: &RenderSettings,
     _: (Slicing, u32),
+    _: RaySampling,
+) -> Result<()> {
+    bail!(
+        "--backend {}: this build has no GPU support (build with the `gpu` feature)",
+        args.backend
+    )
+}
+
+/// What `--backend gpu-raycast` does not draw in `settings`, as its flag, or `None`.
+#[cfg(feature = "gpu")]
+fn gpu_raycast_limitation(settings: &RenderSettings) -> Option<&'static str> {
+    dvrlab::gpu::raycast::limitation(settings)
+}
+
+#[cfg(not(feature = "gpu"))]
+fn gpu_raycast_limitation(_: &RenderSettings) -> Option<&'static str> {
+    None
+}
+
+/// Renders with the GPU ray caster and writes the PNG; with `--frames`, the volume is
+/// uploaded once and each frame drawn and read back.
+#[cfg(feature = "gpu")]
+fn render_raycast(
+    args: &RenderArgs,
+    field: &dvrlab::volume::ScalarField,
+    lut: &dvrlab::classification::Lut,
+    camera: &Camera,
+    settings: &RenderSettings,
+    rays: RaySampling,
+) -> Result<()> {
+    use dvrlab::gpu::{Gpu, raycast::RayCaster};
+    let gpu = Gpu::new()?;
+    let start = std::time::Instant::now();
+    let caster = RayCaster::new(&gpu, field, lut)?;
+    let ray_camera = rays.ray_camera(camera);
+    let draw = || {
+        caster
+            .render(&ray_camera, settings)
+            .map(|image| rays.resolve(&image, camera.width, camera.height))
+    };
+    if let Some(n) = args.frames {
+        draw()?; // a GPU error is reported before the timing starts
+        let rays_count = camera.width as u64 * camera.height as u64;
+        let stats = dvrlab::render::RenderStats {
+            rays: rays_count,
+            samples: 0,
+        };
+        let path = format!("gpu-raycast on {}", gpu.info);
+        return time_frames(args, n, &path, || {
+            (draw().expect("drew once already"), stats)
+        });
+    }
+    let image = draw()?;
+    let ms = start.elapsed().as_secs_f64() * 1e3;
+    image
+        .save_png(&args.out)
+        .with_context(|| format!("cannot write {}", args.out.display()))?;
+    eprintln!(
+        "wrote {} ({}×{}, ray cast on {}, {ms:.0} ms with upload)",
+        args.out.display(),
+        image.width,
+        image.height,
+        gpu.info
+    );
+    Ok(())
+}
+
+#[cfg(not(feature = "gpu"))]
+fn render_raycast(
+    args: &RenderArgs,
+    _: &dvrlab::volume::ScalarField,
+    _: &dvrlab::classification::Lut,
+    _: &Camera,
+    _: &RenderSettings,
     _: RaySampling,
 ) -> Result<()> {
     bail!(

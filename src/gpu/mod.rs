@@ -14,6 +14,8 @@ use glam::{Mat4, Vec3, Vec4};
 use std::sync::{Arc, Mutex};
 use thiserror::Error;
 
+pub mod raycast;
+
 /// The largest single texture or buffer the slicer allocates (1 GiB), whatever the device
 /// reports: software drivers report more than the host can back.
 pub const MAX_ALLOCATION: u64 = 1 << 30;
@@ -27,7 +29,7 @@ fn check_bytes(gpu: &Gpu, what: &'static str, bytes: u64) -> Result<(), GpuError
 }
 
 /// The slicing shader, compiled into the crate.
-pub const SLICING_WGSL: &str = include_str!("../shaders/slicing.wgsl");
+pub const SLICING_WGSL: &str = include_str!("../../shaders/slicing.wgsl");
 
 /// Why the GPU path could not render.
 #[derive(Debug, Error)]

@@ -1,0 +1,380 @@
+//! GPU ray casting (beyond the lecture): one compute invocation per pixel marches its ray
+//! through the volume's 3-D texture, the renderer VTK, ParaView and game engines ship
+//! (Krüger and Westermann 2003; single pass since Stegmaier et al. 2005). It draws the CPU
+//! reference's image, not an approximation of it: the same camera rays, the same segments
+//! and sample positions, the taps weighted in the shader. Shader: `shaders/raycast.wgsl`.
+
+use super::{Gpu, GpuError, check_bytes, texture, upload};
+use crate::camera::{Camera, Projection};
+use crate::classification::Lut;
+use crate::reconstruction::Filter;
+use crate::render::{Buffer, Classification, Image, RenderSettings};
+use crate::traversal::{MAX_SEGMENTS, Mode, Order, jitter_offset};
+use crate::volume::{Grid, ScalarField};
+use glam::Vec3;
+
+/// The ray-casting shader, compiled into the crate.
+pub const RAYCAST_WGSL: &str = include_str!("../../shaders/raycast.wgsl");
+
+/// The compute workgroup's side: 8×8 pixels per workgroup.
+const GROUP: u32 = 8;
+
+/// The `--backend gpu-raycast` flag that names what [`RayCaster`] does not draw in
+/// `settings`, or `None` where it draws them all.
+pub fn limitation(settings: &RenderSettings) -> Option<&'static str> {
+    let s = settings;
+    if matches!(
+        s.mode,
+        Mode::Threshold { .. } | Mode::ThresholdAccumulate { .. }
+    ) {
+        Some("--mode threshold and threshold-accumulate")
+    } else if s.shading.is_some() {
+        Some("--shading phong")
+    } else if s.gradient_opacity.is_some() {
+        Some("--gradient-opacity")
+    } else if s.classification != Classification::Post {
+        Some("--classification pre or preintegrated")
+    } else if !matches!(s.filter, Filter::Nearest | Filter::Trilinear) {
+        Some("--filter other than nearest and trilinear")
+    } else if s.buffer != Buffer::F32 {
+        Some("--buffer u8")
+    } else if s.clip != crate::clipping::Clip::default() {
+        Some("--crop, --clip-plane and --cap")
+    } else if s.planes.is_some() {
+        Some("--sampling view-planes or axis-planes")
+    } else {
+        None
+    }
+}
+
+/// A volume and its LUT uploaded for ray casting, with the compute pipeline that draws them.
+pub struct RayCaster<'g> {
+    gpu: &'g Gpu,
+    grid: Grid,
+    volume: wgpu::TextureView,
+    lut: wgpu::Buffer,
+    lut_len: u32,
+    layout: wgpu::BindGroupLayout,
+    pipeline: wgpu::ComputePipeline,
+}
+
+impl<'g> RayCaster<'g> {
+    /// Uploads `field` (s, empty voxels as −1) as an R32Float 3-D texture and `lut` as a
+    /// storage buffer. Sizes are checked against the device's limits before anything is
+    /// allocated on it.
+    pub fn new(
+        gpu: &'g Gpu,
+        field: &ScalarField,
+        lut: &Lut,
+    ) -> Result<RayCaster<'g>, GpuError> {
+        gpu.checked(|| Self::upload(gpu, field, lut))
+    }
+
+    fn upload(gpu: &'g Gpu, field: &ScalarField, lut: &Lut) -> Result<RayCaster<'g>, GpuError> {
+        let grid = *field.grid();
+        let dims = grid.dims();
+        let limits = gpu.device.limits();
+        if dims
+            .iter()
+            .any(|&d| d > limits.max_texture_dimension_3d as usize)
+        {
+            return Err(GpuError::VolumeTooLarge {
+                dims,
+                limit: limits.max_texture_dimension_3d,
+            });
+        }
+        let voxels = (dims[0] * dims[1] * dims[2]) as u64;
+        check_bytes(gpu, "the volume texture", voxels * 4)?;
+        let lut_bytes = lut.len() as u64 * 16;
+        check_bytes(gpu, "the LUT", lut_bytes)?;
+        // The volume: s, with empty voxels as −1 (a shader cannot test for NaN reliably).
+        let extent = wgpu::Extent3d {
+            width: dims[0] as u32,
+            height: dims[1] as u32,
+            depth_or_array_layers: dims[2] as u32,
+        };
+        let volume = texture(
+            gpu,
+            extent,
+            wgpu::TextureDimension::D3,
+            wgpu::TextureFormat::R32Float,
+            wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+        );
+        let s: Vec<f32> = field
+            .values()
+            .iter()
+            .map(|&s| if s.is_nan() { -1.0 } else { s })
+            .collect();
+        upload(gpu, &volume, bytemuck::cast_slice(&s), 4);
+        let entries: Vec<f32> = lut.entries().iter().flat_map(|v| v.to_array()).collect();
+        let lut_buffer = storage(gpu, "lut", bytemuck::cast_slice(&entries));
+        // The pipeline and the layout of its five bindings.
+        let module = gpu
+            .device
+            .create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some("raycast"),
+                source: wgpu::ShaderSource::Wgsl(RAYCAST_WGSL.into()),
+            });
+        let entry = |binding: u32, ty: wgpu::BindingType| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty,
+            count: None,
+        };
+        let buffer = |ty: wgpu::BufferBindingType| wgpu::BindingType::Buffer {
+            ty,
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        };
+        let read_only = wgpu::BufferBindingType::Storage { read_only: true };
+        let layout = gpu
+            .device
+            .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("raycast"),
+                entries: &[
+                    entry(0, buffer(wgpu::BufferBindingType::Uniform)),
+                    entry(
+                        1,
+                        wgpu::BindingType::Texture {
+                            sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                            view_dimension: wgpu::TextureViewDimension::D3,
+                            multisampled: false,
+                        },
+                    ),
+                    entry(2, buffer(read_only)),
+                    entry(3, buffer(read_only)),
+                    entry(
+                        4,
+                        buffer(wgpu::BufferBindingType::Storage { read_only: false }),
+                    ),
+                ],
+            });
+        let pipeline_layout =
+            gpu.device
+                .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                    label: Some("raycast"),
+                    bind_group_layouts: &[Some(&layout)],
+                    immediate_size: 0,
+                });
+        let pipeline = gpu
+            .device
+            .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some("raycast"),
+                layout: Some(&pipeline_layout),
+                module: &module,
+                entry_point: Some("main"),
+                compilation_options: Default::default(),
+                cache: None,
+            });
+        Ok(RayCaster {
+            gpu,
+            grid,
+            volume: volume.create_view(&Default::default()),
+            lut: lut_buffer,
+            lut_len: lut.len() as u32,
+            layout,
+            pipeline,
+        })
+    }
+
+    /// Draws `settings` for `camera` and reads the image back (background included), or says
+    /// which setting it does not draw ([`limitation`]).
+    pub fn render(
+        &self,
+        camera: &Camera,
+        settings: &RenderSettings,
+    ) -> Result<Image, GpuError> {
+        if let Some(flag) = limitation(settings) {
+            return Err(GpuError::Unsupported(format!(
+                "{flag} (the ray caster does not draw it yet)"
+            )));
+        }
+        self.gpu.checked(|| self.render_unchecked(camera, settings))
+    }
+
+    /// [`RayCaster::render`] without the error scopes.
+    fn render_unchecked(
+        &self,
+        camera: &Camera,
+        settings: &RenderSettings,
+    ) -> Result<Image, GpuError> {
+        let gpu = self.gpu;
+        let (w, h) = (camera.width, camera.height);
+        let max_groups = gpu.device.limits().max_compute_workgroups_per_dimension;
+        let side = w.max(h);
+        if side.div_ceil(GROUP) > max_groups {
+            return Err(GpuError::TooWide {
+                what: "the image",
+                size: side,
+                limit: max_groups * GROUP,
+            });
+        }
+        let pixels = w as u64 * h as u64;
+        check_bytes(gpu, "the image", pixels * 16)?;
+        // Each pixel's jitter offset, from the CPU's hash (a shader has no 64-bit integers).
+        let offsets: Vec<f32> = match settings.jitter {
+            Some(seed) => (0..h)
+                .flat_map(|y| (0..w).map(move |x| jitter_offset(seed, x, y)))
+                .collect(),
+            None => vec![1.0],
+        };
+        let params = self.params(camera, settings);
+        let uniforms = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("raycast params"),
+            size: (params.len() * 4) as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        gpu.queue
+            .write_buffer(&uniforms, 0, bytemuck::cast_slice(&params));
+        let offsets = storage(gpu, "jitter offsets", bytemuck::cast_slice(&offsets));
+        let image = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("raycast image"),
+            size: pixels * 16,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+            mapped_at_creation: false,
+        });
+        let readback = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("raycast readback"),
+            size: pixels * 16,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let bind_group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("raycast"),
+            layout: &self.layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: uniforms.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::TextureView(&self.volume),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: self.lut.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: offsets.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 4,
+                    resource: image.as_entire_binding(),
+                },
+            ],
+        });
+        // One invocation per pixel, then the copy to the readback buffer and its map.
+        let mut encoder = gpu.device.create_command_encoder(&Default::default());
+        {
+            let mut pass = encoder.begin_compute_pass(&Default::default());
+            pass.set_pipeline(&self.pipeline);
+            pass.set_bind_group(0, &bind_group, &[]);
+            pass.dispatch_workgroups(w.div_ceil(GROUP), h.div_ceil(GROUP), 1);
+        }
+        encoder.copy_buffer_to_buffer(&image, 0, &readback, 0, pixels * 16);
+        gpu.queue.submit([encoder.finish()]);
+        let slice = readback.slice(..);
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        gpu.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| GpuError::Readback(e.to_string()))?;
+        rx.recv()
+            .map_err(|e| GpuError::Readback(e.to_string()))?
+            .map_err(|e| GpuError::Readback(e.to_string()))?;
+        let data = slice
+            .get_mapped_range()
+            .map_err(|e| GpuError::Readback(e.to_string()))?;
+        let texels: &[[f32; 4]] = bytemuck::cast_slice(&data);
+        let pixels = texels.iter().map(|c| Vec3::new(c[0], c[1], c[2])).collect();
+        drop(data);
+        readback.unmap();
+        Ok(Image {
+            width: w,
+            height: h,
+            pixels,
+        })
+    }
+
+    /// The shader's `Params`, word by word: ten vec4s, the last two of u32.
+    fn params(&self, camera: &Camera, s: &RenderSettings) -> Vec<u32> {
+        let g = &self.grid;
+        let dims = g.dims();
+        let (hw, hh) = camera.half_extent;
+        let perspective = camera.projection == Projection::Perspective;
+        let (sr, su) = camera.columns.unwrap_or((0.0, 0.0));
+        let v4 = |v: Vec3, w: f32| [v.x, v.y, v.z, w];
+        let floats: [[f32; 4]; 8] = [
+            v4(camera.eye, f32::from(u8::from(perspective))),
+            v4(camera.right, hw),
+            v4(camera.up, hh),
+            v4(
+                camera.forward,
+                f32::from(u8::from(camera.columns.is_some())),
+            ),
+            v4(g.box_max(), g.delta0()),
+            v4(g.spacing(), s.step_len(g.delta0())),
+            v4(s.background, s.early_termination),
+            [sr, su, s.rule.offset() as f32, MAX_SEGMENTS as f32],
+        ];
+        let mode = match s.mode {
+            Mode::Composite => 0,
+            Mode::Absorption => 1,
+            Mode::Mip => 2,
+            Mode::Minip => 3,
+            Mode::Average => 4,
+            _ => 5,
+        };
+        let flags = [
+            s.opacity_correction,
+            s.filter == Filter::Trilinear,
+            s.jitter.is_some(),
+            s.order == Order::BackToFront,
+            s.scalar_colour == crate::render::ScalarColour::Tf,
+            s.rule == crate::integral::Rule::Left,
+            s.rule == crate::integral::Rule::Right,
+        ]
+        .iter()
+        .enumerate()
+        .fold(0u32, |f, (bit, &on)| f | (u32::from(on) << bit));
+        let mut words: Vec<u32> = floats.iter().flatten().map(|f| f.to_bits()).collect();
+        words.extend([dims[0] as u32, dims[1] as u32, dims[2] as u32, self.lut_len]);
+        words.extend([camera.width, camera.height, mode, flags]);
+        words
+    }
+}
+
+/// A read-only storage buffer holding `bytes`.
+fn storage(gpu: &Gpu, label: &str, bytes: &[u8]) -> wgpu::Buffer {
+    let buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(label),
+        size: bytes.len().max(16) as u64,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    gpu.queue.write_buffer(&buffer, 0, bytes);
+    buffer
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The ray-casting shader parses and validates with naga; no device needed.
+    #[test]
+    fn shader_validates() {
+        let module =
+            wgpu::naga::front::wgsl::parse_str(RAYCAST_WGSL).expect("raycast.wgsl parses");
+        wgpu::naga::valid::Validator::new(
+            wgpu::naga::valid::ValidationFlags::all(),
+            wgpu::naga::valid::Capabilities::default(),
+        )
+        .validate(&module)
+        .expect("raycast.wgsl validates");
+    }
+}

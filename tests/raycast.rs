@@ -1,0 +1,344 @@
+//! The GPU ray caster against the CPU reference (`render::render`) on whatever adapter is
+//! present (Mesa's lavapipe in CI): the same rays, segments and samples, so the images agree
+//! to rounding. Without an adapter the tests say why and skip, unless DVRLAB_REQUIRE_GPU=1
+//! (set by .ci/run), which makes a missing adapter a failure.
+#![cfg(feature = "gpu")]
+
+use dvrlab::camera::{AxisView, Camera, DEFAULT_VIEW, Projection, View};
+use dvrlab::classification::{Lut, preset};
+use dvrlab::gpu::raycast::{RayCaster, limitation};
+use dvrlab::gpu::{Gpu, GpuError};
+use dvrlab::integral::Rule;
+use dvrlab::reconstruction::Filter;
+use dvrlab::render::{Image, RenderSettings, ScalarColour, Shading, render};
+use dvrlab::synthetic::marschner_lobb_field;
+use dvrlab::traversal::{Mode, Order};
+use dvrlab::volume::ScalarField;
+use glam::Vec3;
+use std::path::Path;
+
+mod support;
+
+/// The image side: the parity size.
+const SIDE: u32 = 256;
+
+fn load(spec: &str) -> ScalarField {
+    let spec = dvrlab::io::VolumeSpec::parse(spec).unwrap();
+    let (volume, _) = dvrlab::io::load(&spec, &dvrlab::io::LoadOptions::default()).unwrap();
+    volume.normalized(None).unwrap()
+}
+
+fn engine() -> ScalarField {
+    load(
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("data/engine.nrrd")
+            .to_str()
+            .unwrap(),
+    )
+}
+
+fn head() -> ScalarField {
+    load("data:vtk_headsq.nrrd")
+}
+
+/// An orbit from the default view (perspective or orthographic), or an axis view.
+fn camera(field: &ScalarField, view: View, projection: Projection) -> Camera {
+    let g = field.grid();
+    Camera::fit(view, projection, g.box_max(), g.spacing(), SIDE, SIDE)
+}
+
+fn lut(name: &str) -> Lut {
+    preset(name).unwrap().lut(1024)
+}
+
+/// On mismatch, writes NAME-gpu.png, NAME-cpu.png and NAME-difference.png (×16) under
+/// target/raycast-parity/, for a look at where they differ.
+fn save_mismatch(name: &str, gpu: &Image, cpu: &Image) {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/raycast-parity");
+    std::fs::create_dir_all(&dir).unwrap();
+    gpu.save_png(&dir.join(format!("{name}-gpu.png"))).unwrap();
+    cpu.save_png(&dir.join(format!("{name}-cpu.png"))).unwrap();
+    let difference = gpu.difference(cpu, 16.0).unwrap();
+    difference
+        .save_png(&dir.join(format!("{name}-difference.png")))
+        .unwrap();
+}
+
+/// Draws `settings` on both sides and holds the GPU to the CPU reference. Tolerances, per
+/// channel in 1/255 (the issue's): mean ≤ 0.25 and p99 ≤ 1. Both sides compute the same
+/// rays, segment boundaries, taps, LUT lerp and 1 − (1 − α)^(Δ/Δ₀) in f32; they differ by
+/// the GPU's pow (exp2·log2, a few ulps), its normalize, and fused multiply–adds the shader
+/// compiler may form. Those change a pixel by far less than 1/255, except where a ray's
+/// segment count or a sample's cell flips on a rounding (a grazing ray, a sample on a cell
+/// face): such pixels are few, below the 99th percentile.
+fn check(
+    gpu: &Gpu,
+    name: &str,
+    field: &ScalarField,
+    lut: &Lut,
+    cam: &Camera,
+    settings: &RenderSettings,
+) {
+    let caster = RayCaster::new(gpu, field, lut).expect("uploads");
+    let on_gpu = caster.render(cam, settings).expect("draws");
+    let (on_cpu, stats) = render(field, lut, cam, settings, &|_| {});
+    assert!(stats.samples > 0, "{name}: the CPU took no samples");
+    // A test that passes on a black image is a bug in the test: the view must show something.
+    let lit = on_cpu
+        .pixels
+        .iter()
+        .filter(|p| (**p - settings.background).abs().max_element() > 8.0 / 255.0)
+        .count();
+    assert!(
+        lit > on_cpu.pixels.len() / 20,
+        "{name}: only {lit} pixels differ from the background"
+    );
+    let d = on_gpu.difference_stats(&on_cpu).expect("one size");
+    let (mean, p99) = (d.mean, d.p99);
+    eprintln!(
+        "{name}: mean {mean:.5}/255, p99 {p99:.4}/255, max {:.3}/255",
+        d.max
+    );
+    if mean > 0.25 || p99 > 1.0 {
+        save_mismatch(name, &on_gpu, &on_cpu);
+    }
+    assert!(
+        mean <= 0.25 && p99 <= 1.0,
+        "{name}: mean {mean:.4}/255, p99 {p99:.3}/255, max {:.2}/255 against the CPU (images in target/raycast-parity/)",
+        d.max
+    );
+}
+
+/// The views of every parity test: an orbit in perspective and orthographic, and an axis
+/// view.
+fn views(field: &ScalarField) -> [(&'static str, Camera); 3] {
+    [
+        (
+            "orbit-perspective",
+            camera(field, DEFAULT_VIEW, Projection::Perspective),
+        ),
+        (
+            "orbit-orthographic",
+            camera(field, DEFAULT_VIEW, Projection::Orthographic),
+        ),
+        (
+            "axis-pos-z",
+            camera(field, View::Axis(AxisView::PosZ), Projection::Orthographic),
+        ),
+    ]
+}
+
+/// Composite (front to back, early termination at its default) on Marschner–Lobb, the
+/// engine and the head, in every view.
+#[test]
+fn composite_matches_the_cpu_on_three_volumes() {
+    let Some(gpu) = support::gpu() else { return };
+    for (volume, field, tf) in [
+        ("ml", marschner_lobb_field(41), "spectrum"),
+        ("engine", engine(), "ramp"),
+        ("head", head(), "ct"),
+    ] {
+        for (view, cam) in views(&field) {
+            let settings = RenderSettings {
+                background: Vec3::new(0.1, 0.1, 0.2),
+                ..RenderSettings::default()
+            };
+            check(
+                &gpu,
+                &format!("composite-{volume}-{view}"),
+                &field,
+                &lut(tf),
+                &cam,
+                &settings,
+            );
+        }
+    }
+}
+
+/// MIP on the three volumes, in every view.
+#[test]
+fn mip_matches_the_cpu_on_three_volumes() {
+    let Some(gpu) = support::gpu() else { return };
+    for (volume, field) in [
+        ("ml", marschner_lobb_field(41)),
+        ("engine", engine()),
+        ("head", head()),
+    ] {
+        for (view, cam) in views(&field) {
+            let settings = RenderSettings {
+                mode: Mode::Mip,
+                ..RenderSettings::default()
+            };
+            check(
+                &gpu,
+                &format!("mip-{volume}-{view}"),
+                &field,
+                &lut("ramp"),
+                &cam,
+                &settings,
+            );
+        }
+    }
+}
+
+/// Every other mode and variant it draws, on Marschner–Lobb: MinIP, average, additive and
+/// absorption; back to front; the midpoint and right rules (which add MIP's boundary
+/// samples); the nearest filter; jitter; no opacity correction at a long step; early
+/// termination off; the TF's colour for a scalar mode.
+#[test]
+fn every_mode_and_variant_matches_the_cpu() {
+    let Some(gpu) = support::gpu() else { return };
+    let field = marschner_lobb_field(41);
+    let cam = camera(&field, DEFAULT_VIEW, Projection::Perspective);
+    let base = RenderSettings {
+        background: Vec3::new(0.1, 0.1, 0.2),
+        ..RenderSettings::default()
+    };
+    let cases: [(&str, RenderSettings); 12] = [
+        (
+            "minip",
+            RenderSettings {
+                mode: Mode::Minip,
+                ..base
+            },
+        ),
+        (
+            "average",
+            RenderSettings {
+                mode: Mode::Average,
+                ..base
+            },
+        ),
+        (
+            "additive",
+            RenderSettings {
+                mode: Mode::Additive,
+                ..base
+            },
+        ),
+        (
+            "absorption",
+            RenderSettings {
+                mode: Mode::Absorption,
+                background: Vec3::ONE,
+                ..base
+            },
+        ),
+        (
+            "back-to-front",
+            RenderSettings {
+                order: Order::BackToFront,
+                ..base
+            },
+        ),
+        (
+            "midpoint",
+            RenderSettings {
+                rule: Rule::Midpoint,
+                ..base
+            },
+        ),
+        (
+            "mip-right-rule",
+            RenderSettings {
+                mode: Mode::Mip,
+                rule: Rule::Right,
+                ..base
+            },
+        ),
+        (
+            "nearest",
+            RenderSettings {
+                filter: Filter::Nearest,
+                ..base
+            },
+        ),
+        (
+            "jitter",
+            RenderSettings {
+                jitter: Some(7),
+                step: 2.0,
+                ..base
+            },
+        ),
+        (
+            "no-opacity-correction",
+            RenderSettings {
+                opacity_correction: false,
+                step: 3.0,
+                ..base
+            },
+        ),
+        (
+            "no-early-termination",
+            RenderSettings {
+                early_termination: 1.0,
+                ..base
+            },
+        ),
+        (
+            "average-tf-colour",
+            RenderSettings {
+                mode: Mode::Average,
+                scalar_colour: ScalarColour::Tf,
+                ..base
+            },
+        ),
+    ];
+    for (name, settings) in cases {
+        check(&gpu, name, &field, &lut("spectrum"), &cam, &settings);
+    }
+}
+
+/// Halving the step converges on the GPU as on the CPU: the image at Δ against the image
+/// at Δ/16 shrinks as Δ does (the Riemann sum's first order), by at least a factor 1.5 per
+/// halving (first order would give 2; the factor leaves room for the plateau of rounding).
+#[test]
+fn the_gpu_image_converges_with_the_step() {
+    let Some(gpu) = support::gpu() else { return };
+    let field = marschner_lobb_field(41);
+    let cam = camera(&field, DEFAULT_VIEW, Projection::Perspective);
+    let lut = lut("spectrum");
+    let caster = RayCaster::new(&gpu, &field, &lut).unwrap();
+    let at = |step: f32| {
+        let settings = RenderSettings {
+            step,
+            early_termination: 1.0,
+            ..RenderSettings::default()
+        };
+        caster.render(&cam, &settings).unwrap()
+    };
+    let fine = at(1.0 / 16.0);
+    let errors: Vec<f64> = [2.0, 1.0, 0.5]
+        .iter()
+        .map(|&step| at(step).mse(&fine).unwrap().sqrt())
+        .collect();
+    for pair in errors.windows(2) {
+        assert!(
+            pair[0] > 1.5 * pair[1],
+            "RMS error against step 1/16 did not shrink with the step: {errors:?}"
+        );
+    }
+}
+
+/// What it does not draw is refused with the flag's name, never drawn another way.
+#[test]
+fn what_it_does_not_draw_is_named() {
+    let shaded = RenderSettings {
+        shading: Some(Shading {
+            phong: dvrlab::illumination::Phong::default(),
+            light: dvrlab::illumination::Light::Headlight,
+        }),
+        ..RenderSettings::default()
+    };
+    assert_eq!(limitation(&shaded), Some("--shading phong"));
+    assert_eq!(limitation(&RenderSettings::default()), None);
+    let Some(gpu) = support::gpu() else { return };
+    let field = marschner_lobb_field(9);
+    let caster = RayCaster::new(&gpu, &field, &lut("ramp")).unwrap();
+    let cam = camera(&field, DEFAULT_VIEW, Projection::Perspective);
+    match caster.render(&cam, &shaded) {
+        Err(GpuError::Unsupported(why)) => assert!(why.contains("--shading phong"), "{why}"),
+        other => panic!("a shaded frame was not refused: {:?}", other.map(|_| ())),
+    }
+}
