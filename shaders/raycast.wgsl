@@ -3,8 +3,10 @@
 // segments (the first ending at the pixel's jitter offset, the last shorter), one sample per
 // segment where the rule places it, the trilinear or nearest taps fetched and weighted here
 // (a texture unit's filter weights are fixed point, too coarse for parity), the LUT read as
-// `lut_lookup` reads it, opacity correction, front-to-back compositing with early ray
-// termination, or back to front; and the scalar modes (MIP, MinIP, average, additive).
+// `lut_lookup` reads it, gradient-magnitude opacity, Phong shading with the CPU's gradient
+// estimators and zero-gradient rule, opacity correction, front-to-back compositing with
+// early ray termination, or back to front; the scalar modes (MIP, MinIP, average,
+// additive) and the threshold modes with their bisection.
 
 struct Params {
     // Eye point (perspective) or image-plane centre (orthographic); w: 1 for perspective.
@@ -26,8 +28,17 @@ struct Params {
     extra: vec4<f32>,
     // Dims; w: LUT entries.
     dims: vec4<u32>,
-    // Image width and height, the mode, and the flags below.
+    // Image width and height; z and w unused.
     frame: vec4<u32>,
+    // Phong's I_a, I_p, k_d, k_s.
+    phong: vec4<f32>,
+    // Phong's n, the zero-gradient guard (s per world unit), the gradient's step h (voxels),
+    // gradient-magnitude opacity's G.
+    shading: vec4<f32>,
+    // The direction toward a directional light; w: 1 for it, 0 for the headlight.
+    light: vec4<f32>,
+    // The threshold modes' isovalue and bisection count (as a float), unused, unused.
+    threshold: vec4<f32>,
 };
 
 const MODE_COMPOSITE: u32 = 0u;
@@ -36,38 +47,49 @@ const MODE_MIP: u32 = 2u;
 const MODE_MINIP: u32 = 3u;
 const MODE_AVERAGE: u32 = 4u;
 const MODE_ADDITIVE: u32 = 5u;
+const MODE_THRESHOLD: u32 = 6u;
+const MODE_THRESHOLD_ACCUMULATE: u32 = 7u;
 
-const FLAG_OPACITY_CORRECTION: u32 = 1u;
-const FLAG_TRILINEAR: u32 = 2u;
-const FLAG_JITTER: u32 = 4u;
-const FLAG_BACK_TO_FRONT: u32 = 8u;
-const FLAG_TF_COLOUR: u32 = 16u;
-const FLAG_RULE_LEFT: u32 = 32u;
-const FLAG_RULE_RIGHT: u32 = 64u;
+// What a pipeline draws, fixed when it is created (`RayCaster` makes one per combination
+// it meets): the driver then compiles only the code a frame runs, where branches on uniform
+// values would keep every path (shading, Sobel's 54 samples, the thresholds) in the loop.
+override MODE: u32 = MODE_COMPOSITE;
+override OPACITY_CORRECTION: bool = true;
+override TRILINEAR: bool = true;
+override JITTER: bool = false;
+override BACK_TO_FRONT: bool = false;
+override TF_COLOUR: bool = false;
+override RULE_LEFT: bool = true;
+override RULE_RIGHT: bool = false;
+override SHADING: bool = false;
+override TWO_SIDED: bool = true;
+override GUARD: bool = true;
+override HIGHLIGHT_GUARDED: bool = false;
+override GRADIENT_TRILINEAR: bool = true;
+override GRADIENT_OPACITY: bool = false;
+override FORWARD_DIFFERENCES: bool = false;
+override SOBEL: bool = false;
+
+// The colour of a pixel whose ray met a zero gradient with the guard off.
+const GUARD_WARNING: vec3<f32> = vec3<f32>(1.0, 0.0, 1.0);
+
+// Set when the guard kept a sample's unshaded colour, and when a sample met a zero gradient
+// with the guard off (the pixel is then GUARD_WARNING).
+var<private> guarded: bool;
+var<private> guard_hit: bool;
 
 @group(0) @binding(0) var<uniform> params: Params;
-// s at the nodes; empty voxels are −1.
-@group(0) @binding(1) var volume: texture_3d<f32>;
+// s at the nodes, x fastest; empty voxels are −1.
+@group(0) @binding(1) var<storage, read> volume: array<f32>;
 @group(0) @binding(2) var<storage, read> lut: array<vec4<f32>>;
 // Each pixel's jitter offset u ∈ (0, 1] (one entry when there is no jitter).
 @group(0) @binding(3) var<storage, read> offsets: array<f32>;
 // The image: premultiplied colour is resolved here, so each pixel is final RGB (w unused).
 @group(0) @binding(4) var<storage, read_write> image: array<vec4<f32>>;
 
-fn flag(f: u32) -> bool {
-    return (params.frame.w & f) != 0u;
-}
-
-// `clamp_index`: x ≤ 0 → 0, else ⌊x⌋ capped at n − 1.
-fn clamp_index(x: f32, n: u32) -> u32 {
-    if x <= 0.0 {
-        return 0u;
-    }
-    return min(u32(x), n - 1u);
-}
-
-fn tap(i: u32, j: u32, k: u32) -> f32 {
-    return textureLoad(volume, vec3<i32>(i32(i), i32(j), i32(k)), 0).r;
+// `clamp_index` on each axis: x ≤ 0 → 0, else ⌊x⌋ capped at n − 1.
+fn clamp_index(x: vec3<f32>, n: vec3<u32>) -> vec3<u32> {
+    return select(min(vec3<u32>(max(x, vec3<f32>(0.0))), n - 1u), vec3<u32>(0u), x <= vec3<f32>(0.0));
 }
 
 fn lerp(a: f32, b: f32, t: f32) -> f32 {
@@ -76,42 +98,45 @@ fn lerp(a: f32, b: f32, t: f32) -> f32 {
 
 // The reconstructed s at voxel position p, or −1 where a tap is empty (the CPU's NaN).
 fn sample(p: vec3<f32>) -> f32 {
+    return reconstruct(p, TRILINEAR);
+}
+
+// s at voxel position p through the trilinear or the nearest filter; −1 where empty. The
+// volume is a flat array, x fastest (a storage buffer: a plain load per tap, where a
+// software driver's texel fetch goes through its format conversion).
+fn reconstruct(p: vec3<f32>, trilinear: bool) -> f32 {
     let n = params.dims.xyz;
-    if !flag(FLAG_TRILINEAR) {
-        let q = p + vec3<f32>(0.5);
-        return tap(clamp_index(floor(q.x), n.x), clamp_index(floor(q.y), n.y), clamp_index(floor(q.z), n.z));
+    let row = n.x;
+    let slab = n.x * n.y;
+    if !trilinear {
+        let i = clamp_index(floor(p + vec3<f32>(0.5)), n);
+        return volume[i.x + row * i.y + slab * i.z];
     }
-    // The cell: i ∈ [0, n − 2] (0 when n = 1) and the fraction in it.
-    var i0 = vec3<u32>(0u);
-    var i1 = vec3<u32>(0u);
-    var f = vec3<f32>(0.0);
-    for (var a = 0; a < 3; a++) {
-        if n[a] > 1u {
-            let i = min(clamp_index(floor(p[a]), n[a] - 1u), n[a] - 2u);
-            i0[a] = i;
-            i1[a] = i + 1u;
-            f[a] = clamp(p[a] - f32(i), 0.0, 1.0);
-        }
-    }
-    let c = array<f32, 8>(
-        tap(i0.x, i0.y, i0.z), tap(i1.x, i0.y, i0.z),
-        tap(i0.x, i1.y, i0.z), tap(i1.x, i1.y, i0.z),
-        tap(i0.x, i0.y, i1.z), tap(i1.x, i0.y, i1.z),
-        tap(i0.x, i1.y, i1.z), tap(i1.x, i1.y, i1.z),
-    );
-    for (var k = 0; k < 8; k++) {
-        if c[k] < 0.0 {
-            return -1.0;
-        }
+    // The cell: i ∈ [0, n − 2] (0 and a zero fraction where n = 1) and the fraction in it.
+    let flat = n < vec3<u32>(2u);
+    let i = select(min(clamp_index(floor(p), n - 1u), n - 2u), vec3<u32>(0u), flat);
+    let f = select(clamp(p - vec3<f32>(i), vec3<f32>(0.0), vec3<f32>(1.0)), vec3<f32>(0.0), flat);
+    let step = select(vec3<u32>(1u, row, slab), vec3<u32>(0u), flat);
+    let base = i.x + row * i.y + slab * i.z;
+    let c0 = volume[base];
+    let c1 = volume[base + step.x];
+    let c2 = volume[base + step.y];
+    let c3 = volume[base + step.x + step.y];
+    let c4 = volume[base + step.z];
+    let c5 = volume[base + step.x + step.z];
+    let c6 = volume[base + step.y + step.z];
+    let c7 = volume[base + step.x + step.y + step.z];
+    if min(min(min(c0, c1), min(c2, c3)), min(min(c4, c5), min(c6, c7))) < 0.0 {
+        return -1.0;
     }
     // The lecture's seven linear interpolations, in the CPU's order.
-    let c00 = lerp(c[0], c[1], f.x);
-    let c10 = lerp(c[2], c[3], f.x);
-    let c01 = lerp(c[4], c[5], f.x);
-    let c11 = lerp(c[6], c[7], f.x);
-    let c0 = lerp(c00, c10, f.y);
-    let c1 = lerp(c01, c11, f.y);
-    return lerp(c0, c1, f.z);
+    let c00 = lerp(c0, c1, f.x);
+    let c10 = lerp(c2, c3, f.x);
+    let c01 = lerp(c4, c5, f.x);
+    let c11 = lerp(c6, c7, f.x);
+    let c_0 = lerp(c00, c10, f.y);
+    let c_1 = lerp(c01, c11, f.y);
+    return lerp(c_0, c_1, f.z);
 }
 
 fn sample_world(p_world: vec3<f32>) -> f32 {
@@ -128,6 +153,142 @@ fn classify(s: f32) -> vec4<f32> {
     let i = min(u32(x), n - 2u);
     let t = x - f32(i);
     return lut[i] + (lut[i + 1u] - lut[i]) * t;
+}
+
+// `offsets`: along one axis of n nodes, x ± h clipped to [0, n − 1]; forward differences
+// step ahead, backward at the far face, the whole axis where it is shorter than h.
+fn difference_offsets(x_in: f32, h: f32, n: u32, forward: bool) -> vec2<f32> {
+    let top = f32(n - 1u);
+    let x = clamp(x_in, 0.0, top);
+    if forward {
+        if x + h <= top {
+            return vec2<f32>(x, x + h);
+        } else if x - h >= 0.0 {
+            return vec2<f32>(x - h, x);
+        }
+        return vec2<f32>(0.0, top);
+    }
+    return vec2<f32>(max(x - h, 0.0), min(x + h, top));
+}
+
+// A gradient component and whether both its samples were filled (the CPU's NaN otherwise).
+struct Derivative {
+    value: f32,
+    filled: bool,
+};
+
+// `difference`: one axis's difference quotient at p between the offsets lo and hi.
+fn difference(p: vec3<f32>, axis: i32, range: vec2<f32>, world_per_voxel: f32) -> Derivative {
+    var a = p;
+    var b = p;
+    a[axis] = range.x;
+    b[axis] = range.y;
+    let dx = (range.y - range.x) * world_per_voxel;
+    if dx <= 0.0 {
+        return Derivative(0.0, true);
+    }
+    let trilinear = GRADIENT_TRILINEAR;
+    let sa = reconstruct(a, trilinear);
+    let sb = reconstruct(b, trilinear);
+    return Derivative((sb - sa) / dx, sa >= 0.0 && sb >= 0.0);
+}
+
+// ∇s at voxel position p in s per world unit (`gradient::gradient`); w is 0 where a sample
+// it needs is empty, so that it has no normal.
+fn gradient(p: vec3<f32>) -> vec4<f32> {
+    let dims = params.dims.xyz;
+    let spacing = params.spacing.xyz;
+    let h = params.shading.z;
+    let forward = FORWARD_DIFFERENCES;
+    var g = vec3<f32>(0.0);
+    var filled = true;
+    for (var axis = 0; axis < 3; axis++) {
+        let range = difference_offsets(p[axis], h, dims[axis], forward);
+        if !SOBEL {
+            let d = difference(p, axis, range, spacing[axis]);
+            g[axis] = d.value;
+            filled = filled && d.filled;
+            continue;
+        }
+        // Sobel: the central difference smoothed by [1, 2, 1]/4 along each other axis.
+        let u = (axis + 1) % 3;
+        let v = (axis + 2) % 3;
+        let offsets = array<vec2<f32>, 3>(
+            vec2<f32>(-1.0, 1.0), vec2<f32>(0.0, 2.0), vec2<f32>(1.0, 1.0),
+        );
+        var sum = 0.0;
+        for (var iu = 0; iu < 3; iu++) {
+            for (var iv = 0; iv < 3; iv++) {
+                var q = p;
+                q[u] = clamp(p[u] + offsets[iu].x * h, 0.0, f32(dims[u] - 1u));
+                q[v] = clamp(p[v] + offsets[iv].x * h, 0.0, f32(dims[v] - 1u));
+                let d = difference(q, axis, range, spacing[axis]);
+                sum += offsets[iu].y * offsets[iv].y * d.value;
+                filled = filled && d.filled;
+            }
+        }
+        g[axis] = sum / 16.0;
+    }
+    return vec4<f32>(g, select(0.0, 1.0, filled));
+}
+
+// glam's `try_normalize`: v scaled by 1/‖v‖ where that is finite and positive, else zero.
+fn try_normalize(v: vec3<f32>) -> vec3<f32> {
+    let rcp = 1.0 / length(v);
+    if rcp > 0.0 && rcp < 3.0e38 {
+        return v * rcp;
+    }
+    return vec3<f32>(0.0);
+}
+
+// `phong_terms` and `Phong::shade`: rgb·(ambient + diffuse) + specular, clamped to [0, 1].
+fn phong(rgb: vec3<f32>, normal: vec3<f32>, to_light: vec3<f32>, to_eye: vec3<f32>) -> vec3<f32> {
+    let ambient = params.phong.x * params.phong.z;
+    var n = try_normalize(normal);
+    let l = try_normalize(to_light);
+    let v = try_normalize(to_eye);
+    var diffuse = 0.0;
+    var specular = 0.0;
+    if any(n != vec3<f32>(0.0)) && any(l != vec3<f32>(0.0)) && any(v != vec3<f32>(0.0)) {
+        if TWO_SIDED && dot(n, v) < 0.0 {
+            n = -n;
+        }
+        let n_dot_l = dot(n, l);
+        if n_dot_l > 0.0 {
+            // R is L mirrored about N.
+            let r = 2.0 * n_dot_l * n - l;
+            diffuse = params.phong.y * params.phong.z * n_dot_l;
+            specular = params.phong.y * params.phong.w * pow(max(dot(r, v), 0.0), params.shading.x);
+        }
+    }
+    return clamp(rgb * (ambient + diffuse) + vec3<f32>(specular), vec3<f32>(0.0), vec3<f32>(1.0));
+}
+
+// A shaded sample's colour (`Sampler::shade`), or the unshaded colour where the gradient has
+// no normal; `ok` is false where the guard is off and the sample must be dropped.
+struct Shaded {
+    rgb: vec3<f32>,
+    ok: bool,
+};
+
+fn shade(rgb: vec3<f32>, p_world: vec3<f32>, to_eye: vec3<f32>) -> Shaded {
+    if !SHADING {
+        return Shaded(rgb, true);
+    }
+    let g = gradient(p_world / params.spacing.xyz);
+    let len = length(g.xyz);
+    if g.w > 0.0 && len < 3.0e38 && len > params.shading.y {
+        var to_light = to_eye;
+        if params.light.w > 0.5 {
+            to_light = params.light.xyz;
+        }
+        return Shaded(phong(rgb, g.xyz / len, to_light, to_eye), true);
+    }
+    if GUARD {
+        guarded = true;
+        return Shaded(rgb, true);
+    }
+    return Shaded(rgb, false);
 }
 
 struct Ray {
@@ -233,17 +394,102 @@ fn segment(s: Segments, i: u32) -> vec2<f32> {
     return vec2<f32>(start, end - start);
 }
 
-// A segment's classified, opacity-corrected sample: (α_Δ·rgb, α_Δ).
-fn composite_sample(p_world: vec3<f32>, len: f32) -> vec4<f32> {
+// A segment's classified, shaded, opacity-corrected sample: (α_Δ·rgb, α_Δ); α_Δ = 0 for
+// none, and α_Δ = −1 for a sample dropped at a zero gradient with the guard off.
+fn composite_sample(p_world: vec3<f32>, len: f32, to_eye: vec3<f32>) -> vec4<f32> {
     let rgba = classify(sample_world(p_world));
     var alpha = rgba.w;
     if alpha <= 0.0 {
         return vec4<f32>(0.0);
     }
-    if flag(FLAG_OPACITY_CORRECTION) {
+    // Levoy's boundary emphasis: α scaled by the gradient's magnitude per Δ₀ over G.
+    if GRADIENT_OPACITY {
+        // (Where a sample it needs is empty the CPU's factor is NaN, which `min` drops.)
+        let g = gradient(p_world / params.spacing.xyz);
+        if g.w > 0.0 {
+            alpha *= min(length(g.xyz) * params.box_max.w / params.shading.w, 1.0);
+        }
+    }
+    let shaded = shade(rgba.xyz, p_world, to_eye);
+    if !shaded.ok {
+        return vec4<f32>(0.0, 0.0, 0.0, -1.0);
+    }
+    if OPACITY_CORRECTION {
         alpha = 1.0 - pow(1.0 - min(alpha, 1.0), len / params.box_max.w);
     }
-    return vec4<f32>(rgba.xyz * alpha, alpha);
+    return vec4<f32>(shaded.rgb * alpha, alpha);
+}
+
+// `refine_crossing`: bisection of the bracket [a, b] (distance from the entry, s) on the
+// reconstructed field, then linear interpolation inside the last bracket.
+fn refine_crossing(entry: vec3<f32>, dir: vec3<f32>, iso: f32, a_in: vec2<f32>, b_in: vec2<f32>) -> f32 {
+    let bisections = u32(params.threshold.y);
+    if bisections == 0u {
+        return b_in.x;
+    }
+    var a = a_in;
+    var b = b_in;
+    for (var k = 0u; k < bisections; k++) {
+        let m = 0.5 * (a.x + b.x);
+        let sm = sample_world(entry + dir * m);
+        if sm < 0.0 {
+            break;
+        }
+        if (a.y < iso) != (sm < iso) {
+            b = vec2<f32>(m, sm);
+        } else {
+            a = vec2<f32>(m, sm);
+        }
+    }
+    var t = 0.5;
+    if b.y != a.y {
+        t = clamp((iso - a.y) / (b.y - a.y), 0.0, 1.0);
+    }
+    return a.x + t * (b.x - a.x);
+}
+
+// The threshold modes: the first crossing of the isovalue, or every crossing composited.
+fn threshold(entry: vec3<f32>, dir: vec3<f32>, segs: Segments, rule: f32) -> vec3<f32> {
+    let iso = params.threshold.x;
+    let accumulate = MODE == MODE_THRESHOLD_ACCUMULATE;
+    var rgba = vec4<f32>(1.0);
+    if TF_COLOUR {
+        rgba = classify(iso);
+    }
+    var acc_c = vec3<f32>(0.0);
+    var acc_a = 0.0;
+    var prev = vec2<f32>(0.0);
+    var has_prev = false;
+    for (var i = 0u; i < segs.count; i++) {
+        let seg = segment(segs, i);
+        let p = entry + dir * (seg.x + rule * seg.y);
+        let d = length(p - entry);
+        let s = sample_world(p);
+        if s < 0.0 {
+            has_prev = false;
+            continue;
+        }
+        if has_prev && (prev.y < iso) != (s < iso) {
+            let d_hit = refine_crossing(entry, dir, iso, prev, vec2<f32>(d, s));
+            let shaded = shade(rgba.xyz, entry + dir * d_hit, -dir);
+            if !shaded.ok {
+                guard_hit = true;
+            }
+            var alpha = 1.0;
+            if accumulate {
+                alpha = rgba.w;
+            }
+            let t = 1.0 - acc_a;
+            acc_c += t * shaded.rgb * alpha;
+            acc_a += t * alpha;
+            if !accumulate || acc_a >= params.background.w {
+                break;
+            }
+        }
+        prev = vec2<f32>(d, s);
+        has_prev = true;
+    }
+    return acc_c + (1.0 - acc_a) * params.background.xyz;
 }
 
 fn march(ray: Ray, t_entry: f32, t_exit: f32, offset: f32) -> vec3<f32> {
@@ -252,16 +498,22 @@ fn march(ray: Ray, t_entry: f32, t_exit: f32, offset: f32) -> vec3<f32> {
     let entry = clamp(ray.origin + ray.dir * t_entry, vec3<f32>(0.0), params.box_max.xyz);
     let rule = params.extra.z;
     let n = segs.count;
-    let mode = params.frame.z;
+    let mode = MODE;
+    let to_eye = -ray.dir;
+    if mode == MODE_THRESHOLD || mode == MODE_THRESHOLD_ACCUMULATE {
+        return threshold(entry, ray.dir, segs, rule);
+    }
     if mode == MODE_COMPOSITE || mode == MODE_ABSORPTION {
         // Absorption multiplies transmittances, which commute: always front to back.
-        if mode == MODE_COMPOSITE && flag(FLAG_BACK_TO_FRONT) {
+        if mode == MODE_COMPOSITE && BACK_TO_FRONT {
             var c_dst = background;
             for (var k = 0u; k < n; k++) {
                 let i = n - 1u - k;
                 let seg = segment(segs, i);
-                let c = composite_sample(entry + ray.dir * (seg.x + rule * seg.y), seg.y);
-                if c.w > 0.0 {
+                let c = composite_sample(entry + ray.dir * (seg.x + rule * seg.y), seg.y, to_eye);
+                if c.w < 0.0 {
+                    guard_hit = true;
+                } else if c.w > 0.0 {
                     c_dst = c.xyz + (1.0 - c.w) * c_dst;
                 }
             }
@@ -271,8 +523,10 @@ fn march(ray: Ray, t_entry: f32, t_exit: f32, offset: f32) -> vec3<f32> {
         var acc_a = 0.0;
         for (var i = 0u; i < n; i++) {
             let seg = segment(segs, i);
-            let c = composite_sample(entry + ray.dir * (seg.x + rule * seg.y), seg.y);
-            if c.w > 0.0 {
+            let c = composite_sample(entry + ray.dir * (seg.x + rule * seg.y), seg.y, to_eye);
+            if c.w < 0.0 {
+                guard_hit = true;
+            } else if c.w > 0.0 {
                 let t = 1.0 - acc_a;
                 acc_c += t * c.xyz;
                 acc_a += t * c.w;
@@ -295,12 +549,12 @@ fn march(ray: Ray, t_entry: f32, t_exit: f32, offset: f32) -> vec3<f32> {
     var weight = 0.0;
     for (var k = 0u; k < n; k++) {
         var i = k;
-        if flag(FLAG_BACK_TO_FRONT) {
+        if BACK_TO_FRONT {
             i = n - 1u - k;
         }
         let seg = segment(segs, i);
         let s = sample_world(entry + ray.dir * (seg.x + rule * seg.y));
-        if !flag(FLAG_RULE_LEFT) {
+        if !RULE_LEFT {
             let b = sample_world(entry + ray.dir * seg.x);
             if b >= 0.0 {
                 max_s = max(max_s, b);
@@ -308,7 +562,7 @@ fn march(ray: Ray, t_entry: f32, t_exit: f32, offset: f32) -> vec3<f32> {
                 seen = true;
             }
         }
-        if i + 1u == n && !flag(FLAG_RULE_RIGHT) {
+        if i + 1u == n && !RULE_RIGHT {
             let e = sample_world(entry + ray.dir * segs.length);
             if e >= 0.0 {
                 max_s = max(max_s, e);
@@ -336,7 +590,7 @@ fn march(ray: Ray, t_entry: f32, t_exit: f32, offset: f32) -> vec3<f32> {
     } else if mode == MODE_ADDITIVE {
         v = sum / max(length(params.box_max.xyz), 1.17549435e-38);
     }
-    if flag(FLAG_TF_COLOUR) {
+    if TF_COLOUR {
         return classify(v).xyz;
     }
     return vec3<f32>(clamp(v, 0.0, 1.0));
@@ -354,10 +608,16 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     var colour = params.background.xyz;
     if t.x <= t.y {
         var offset = 1.0;
-        if flag(FLAG_JITTER) {
+        if JITTER {
             offset = offsets[id.y * w + id.x];
         }
         colour = march(ray, t.x, t.y, offset);
+    }
+    // `guard_pixel`: where the guard was off and needed, or where it acted and is shown.
+    if guard_hit {
+        colour = GUARD_WARNING;
+    } else if guarded && HIGHLIGHT_GUARDED {
+        colour = colour + (GUARD_WARNING - colour) * 0.5;
     }
     image[id.y * w + id.x] = vec4<f32>(colour, 1.0);
 }

@@ -89,32 +89,11 @@ pub const BRICK: usize = 4;
 pub(crate) const BRICK_NODES: usize = BRICK + 1;
 
 impl Blocks {
-    /// The block grid of `field`: block b along an axis covers cells [b·8, b·8 + 8), i.e. nodes
-    /// b·8 to b·8 + 8 (clamped to the grid).
+    /// The block grid of `field` ([`ranges`]) and its bricked copy.
     pub fn new(field: &ScalarField) -> Blocks {
         let dims = field.grid().dims();
         let cells = dims.map(|n| n.saturating_sub(1).max(1));
-        let counts = cells.map(|c| c.div_ceil(BLOCK));
-        let mut range = vec![(f32::INFINITY, f32::NEG_INFINITY); counts.iter().product()];
-        for (bk, plane) in range.chunks_mut(counts[0] * counts[1]).enumerate() {
-            for (bj, row) in plane.chunks_mut(counts[0]).enumerate() {
-                for (bi, r) in row.iter_mut().enumerate() {
-                    let span = |b: usize, n: usize| {
-                        (b * BLOCK).min(n - 1)..=((b + 1) * BLOCK).min(n - 1)
-                    };
-                    for k in span(bk, dims[2]) {
-                        for j in span(bj, dims[1]) {
-                            for i in span(bi, dims[0]) {
-                                let s = field.at(i, j, k);
-                                if !s.is_nan() {
-                                    *r = (r.0.min(s), r.1.max(s));
-                                }
-                            }
-                        }
-                    }
-                }
-            }
-        }
+        let (counts, range) = ranges(field);
         // The bricked copy: brick (bx, by, bz), local node (u, v, w) ∈ [0, BRICK]³ holds node
         // (bx·BRICK + u, …), clamped to the grid.
         let brick_counts = cells.map(|c| c.div_ceil(BRICK));
@@ -158,20 +137,7 @@ impl Blocks {
         if let Some(v) = self.visibility.get().filter(|v| v.seen == seen) {
             return v;
         }
-        // A block is visible if an entry of its s-range, or the next (which the last
-        // interval interpolates toward), has α > 0: a count of such entries up to each one
-        // answers that in two lookups.
-        let n = entries.len();
-        let mut upto = vec![0u32; n + 1];
-        for (k, &v) in seen.iter().enumerate() {
-            upto[k + 1] = upto[k] + u32::from(v);
-        }
-        let entry = |s: f32| (s.clamp(0.0, 1.0) * (n - 1) as f32) as usize;
-        let visible: Vec<bool> = self
-            .range
-            .par_iter()
-            .map(|&(lo, hi)| lo <= hi && upto[(entry(hi) + 2).min(n)] > upto[entry(lo)])
-            .collect();
+        let visible = visible(&self.range, lut);
         let clear = clearance(&visible, self.counts);
         let v = std::sync::Arc::new(Visibility {
             seen,
@@ -253,6 +219,53 @@ impl Blocks {
             .map(|(n, &(_, hi))| (hi, max[group(n)]))
             .collect()
     }
+}
+
+/// The min–max block grid of `field`: the blocks per axis and, per block (x fastest), the min
+/// and max of s over its nodes. Block b along an axis covers cells [b·B, b·B + B), i.e.
+/// nodes b·B to b·B + B clamped to the grid (B = [`BLOCK`]); NaN nodes are ignored, so an
+/// all-NaN block has min > max.
+pub fn ranges(field: &ScalarField) -> ([usize; 3], Vec<(f32, f32)>) {
+    let dims = field.grid().dims();
+    let cells = dims.map(|n| n.saturating_sub(1).max(1));
+    let counts = cells.map(|c| c.div_ceil(BLOCK));
+    let mut range = vec![(f32::INFINITY, f32::NEG_INFINITY); counts.iter().product()];
+    for (bk, plane) in range.chunks_mut(counts[0] * counts[1]).enumerate() {
+        for (bj, row) in plane.chunks_mut(counts[0]).enumerate() {
+            for (bi, r) in row.iter_mut().enumerate() {
+                let span =
+                    |b: usize, n: usize| (b * BLOCK).min(n - 1)..=((b + 1) * BLOCK).min(n - 1);
+                for k in span(bk, dims[2]) {
+                    for j in span(bj, dims[1]) {
+                        for i in span(bi, dims[0]) {
+                            let s = field.at(i, j, k);
+                            if !s.is_nan() {
+                                *r = (r.0.min(s), r.1.max(s));
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+    (counts, range)
+}
+
+/// Per block of `range` ([`ranges`]), whether `lut` may show any of it: whether an entry of
+/// its s-range, or the next (which the last interval interpolates toward), has α > 0. A
+/// count of such entries up to each one answers that in two lookups.
+pub fn visible(range: &[(f32, f32)], lut: &Lut) -> Vec<bool> {
+    let entries = lut.entries();
+    let n = entries.len();
+    let mut upto = vec![0u32; n + 1];
+    for (k, v) in entries.iter().enumerate() {
+        upto[k + 1] = upto[k] + u32::from(v.w > 0.0);
+    }
+    let entry = |s: f32| (s.clamp(0.0, 1.0) * (n - 1) as f32) as usize;
+    range
+        .par_iter()
+        .map(|&(lo, hi)| lo <= hi && upto[(entry(hi) + 2).min(n)] > upto[entry(lo)])
+        .collect()
 }
 
 /// Blocks per group edge of MIP's second skipping level (32³ voxels).

@@ -8,6 +8,8 @@ use dvrlab::camera::{AxisView, Camera, DEFAULT_VIEW, Projection, View};
 use dvrlab::classification::{Lut, preset};
 use dvrlab::gpu::raycast::{RayCaster, limitation};
 use dvrlab::gpu::{Gpu, GpuError};
+use dvrlab::gradient::{Estimator, GradientSettings};
+use dvrlab::illumination::{Light, Phong};
 use dvrlab::integral::Rule;
 use dvrlab::reconstruction::Filter;
 use dvrlab::render::{Image, RenderSettings, ScalarColour, Shading, render};
@@ -79,9 +81,15 @@ fn check(
     cam: &Camera,
     settings: &RenderSettings,
 ) {
+    let start = std::time::Instant::now();
     let caster = RayCaster::new(gpu, field, lut).expect("uploads");
     let on_gpu = caster.render(cam, settings).expect("draws");
+    let gpu_s = start.elapsed().as_secs_f64();
     let (on_cpu, stats) = render(field, lut, cam, settings, &|_| {});
+    eprintln!(
+        "{name}: gpu {gpu_s:.2} s, cpu {:.2} s",
+        start.elapsed().as_secs_f64() - gpu_s
+    );
     assert!(stats.samples > 0, "{name}: the CPU took no samples");
     // A test that passes on a black image is a bug in the test: the view must show something.
     let lit = on_cpu
@@ -321,24 +329,164 @@ fn the_gpu_image_converges_with_the_step() {
     }
 }
 
+/// Phong under a headlight (central differences, the guard on), on the three volumes in
+/// every view.
+#[test]
+fn phong_matches_the_cpu_on_three_volumes() {
+    let Some(gpu) = support::gpu() else { return };
+    for (volume, field, tf) in [
+        ("ml", marschner_lobb_field(41), "spectrum"),
+        ("engine", engine(), "ramp"),
+        ("head", head(), "ct"),
+    ] {
+        for (view, cam) in views(&field) {
+            check(
+                &gpu,
+                &format!("phong-{volume}-{view}"),
+                &field,
+                &lut(tf),
+                &cam,
+                &shaded(Light::Headlight),
+            );
+        }
+    }
+}
+
+fn shaded(light: Light) -> RenderSettings {
+    RenderSettings {
+        shading: Some(Shading {
+            phong: Phong::default(),
+            light,
+        }),
+        background: Vec3::new(0.1, 0.1, 0.2),
+        ..RenderSettings::default()
+    }
+}
+
+/// A sphere whose inside is a plateau (s = 0.8 exactly, a zero gradient) inside a linear
+/// fall-off: the shaded samples there need the zero-gradient guard.
+fn plateau() -> ScalarField {
+    ScalarField::from_fn([24, 24, 24], Vec3::ONE, |i, j, k| {
+        let r = (Vec3::new(i as f32, j as f32, k as f32) - Vec3::splat(11.5)).length();
+        (0.8 - (r - 6.0).max(0.0) * 0.1).max(0.0)
+    })
+    .expect("a valid grid")
+}
+
+/// Shading's variants: a directional light, one-sided lighting, forward and Sobel
+/// differences, a wider gradient step, gradient-magnitude opacity; the zero-gradient guard
+/// on, shown, and off (the sample dropped and the pixel magenta); the threshold modes,
+/// shaded, with their bisection.
+#[test]
+fn shading_variants_and_thresholds_match_the_cpu() {
+    let Some(gpu) = support::gpu() else { return };
+    let field = marschner_lobb_field(41);
+    let cam = camera(&field, DEFAULT_VIEW, Projection::Perspective);
+    let base = shaded(Light::Headlight);
+    let directional = shaded(Light::Directional(Vec3::new(1.0, -0.5, 2.0)));
+    let one_sided = RenderSettings {
+        shading: Some(Shading {
+            phong: Phong {
+                two_sided: false,
+                ..Phong::default()
+            },
+            light: Light::Headlight,
+        }),
+        ..base
+    };
+    let with = |estimator: Estimator, h: f32| RenderSettings {
+        gradient: GradientSettings {
+            estimator,
+            h,
+            ..GradientSettings::default()
+        },
+        ..base
+    };
+    let cases: [(&str, RenderSettings); 9] = [
+        ("directional", directional),
+        ("one-sided", one_sided),
+        ("forward", with(Estimator::Forward, 1.0)),
+        ("sobel", with(Estimator::Sobel, 1.0)),
+        ("wide-step", with(Estimator::Central, 2.5)),
+        (
+            "gradient-opacity",
+            RenderSettings {
+                gradient_opacity: Some(0.05),
+                shading: None,
+                ..base
+            },
+        ),
+        (
+            "threshold",
+            RenderSettings {
+                mode: Mode::Threshold { iso: 0.5 },
+                ..base
+            },
+        ),
+        (
+            "threshold-accumulate",
+            RenderSettings {
+                mode: Mode::ThresholdAccumulate { iso: 0.5 },
+                scalar_colour: ScalarColour::Tf,
+                ..base
+            },
+        ),
+        (
+            "threshold-unrefined",
+            RenderSettings {
+                mode: Mode::Threshold { iso: 0.5 },
+                bisections: 0,
+                ..base
+            },
+        ),
+    ];
+    for (name, settings) in cases {
+        check(&gpu, name, &field, &lut("spectrum"), &cam, &settings);
+    }
+    let field = plateau();
+    let cam = camera(&field, DEFAULT_VIEW, Projection::Perspective);
+    for (name, settings) in [
+        ("guard-on", base),
+        (
+            "guard-shown",
+            RenderSettings {
+                highlight_guarded: true,
+                ..base
+            },
+        ),
+        (
+            "guard-off",
+            RenderSettings {
+                gradient_guard: false,
+                ..base
+            },
+        ),
+    ] {
+        check(&gpu, name, &field, &lut("ramp"), &cam, &settings);
+    }
+}
+
 /// What it does not draw is refused with the flag's name, never drawn another way.
 #[test]
 fn what_it_does_not_draw_is_named() {
-    let shaded = RenderSettings {
-        shading: Some(Shading {
-            phong: dvrlab::illumination::Phong::default(),
-            light: dvrlab::illumination::Light::Headlight,
-        }),
+    let pre = RenderSettings {
+        classification: dvrlab::render::Classification::Pre,
         ..RenderSettings::default()
     };
-    assert_eq!(limitation(&shaded), Some("--shading phong"));
+    assert_eq!(
+        limitation(&pre),
+        Some("--classification pre or preintegrated")
+    );
     assert_eq!(limitation(&RenderSettings::default()), None);
     let Some(gpu) = support::gpu() else { return };
     let field = marschner_lobb_field(9);
     let caster = RayCaster::new(&gpu, &field, &lut("ramp")).unwrap();
     let cam = camera(&field, DEFAULT_VIEW, Projection::Perspective);
-    match caster.render(&cam, &shaded) {
-        Err(GpuError::Unsupported(why)) => assert!(why.contains("--shading phong"), "{why}"),
-        other => panic!("a shaded frame was not refused: {:?}", other.map(|_| ())),
+    match caster.render(&cam, &pre) {
+        Err(GpuError::Unsupported(why)) => assert!(why.contains("--classification"), "{why}"),
+        other => panic!(
+            "a pre-classified frame was not refused: {:?}",
+            other.map(|_| ())
+        ),
     }
 }

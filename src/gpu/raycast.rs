@@ -1,17 +1,22 @@
 //! GPU ray casting (beyond the lecture): one compute invocation per pixel marches its ray
-//! through the volume's 3-D texture, the renderer VTK, ParaView and game engines ship
+//! through the volume, the renderer VTK, ParaView and game engines ship
 //! (Krüger and Westermann 2003; single pass since Stegmaier et al. 2005). It draws the CPU
 //! reference's image, not an approximation of it: the same camera rays, the same segments
 //! and sample positions, the taps weighted in the shader. Shader: `shaders/raycast.wgsl`.
 
-use super::{Gpu, GpuError, check_bytes, texture, upload};
+use super::{Gpu, GpuError, check_bytes};
 use crate::camera::{Camera, Projection};
 use crate::classification::Lut;
+use crate::gradient::Estimator;
+use crate::illumination::Light;
+use crate::integral::Rule;
 use crate::reconstruction::Filter;
+use crate::render::ScalarColour;
 use crate::render::{Buffer, Classification, Image, RenderSettings};
 use crate::traversal::{MAX_SEGMENTS, Mode, Order, jitter_offset};
 use crate::volume::{Grid, ScalarField};
 use glam::Vec3;
+use std::sync::Mutex;
 
 /// The ray-casting shader, compiled into the crate.
 pub const RAYCAST_WGSL: &str = include_str!("../../shaders/raycast.wgsl");
@@ -23,19 +28,13 @@ const GROUP: u32 = 8;
 /// `settings`, or `None` where it draws them all.
 pub fn limitation(settings: &RenderSettings) -> Option<&'static str> {
     let s = settings;
-    if matches!(
-        s.mode,
-        Mode::Threshold { .. } | Mode::ThresholdAccumulate { .. }
-    ) {
-        Some("--mode threshold and threshold-accumulate")
-    } else if s.shading.is_some() {
-        Some("--shading phong")
-    } else if s.gradient_opacity.is_some() {
-        Some("--gradient-opacity")
-    } else if s.classification != Classification::Post {
+    let gradients = s.shading.is_some() || s.gradient_opacity.is_some();
+    if s.classification != Classification::Post {
         Some("--classification pre or preintegrated")
     } else if !matches!(s.filter, Filter::Nearest | Filter::Trilinear) {
         Some("--filter other than nearest and trilinear")
+    } else if gradients && !matches!(s.gradient.filter, Filter::Nearest | Filter::Trilinear) {
+        Some("a gradient filter other than nearest and trilinear")
     } else if s.buffer != Buffer::F32 {
         Some("--buffer u8")
     } else if s.clip != crate::clipping::Clip::default() {
@@ -51,16 +50,76 @@ pub fn limitation(settings: &RenderSettings) -> Option<&'static str> {
 pub struct RayCaster<'g> {
     gpu: &'g Gpu,
     grid: Grid,
-    volume: wgpu::TextureView,
+    /// The field's zero-gradient guard ([`crate::gradient::zero_gradient`]).
+    zero_gradient: f32,
+    volume: wgpu::Buffer,
     lut: wgpu::Buffer,
     lut_len: u32,
     layout: wgpu::BindGroupLayout,
-    pipeline: wgpu::ComputePipeline,
+    module: wgpu::ShaderModule,
+    pipeline_layout: wgpu::PipelineLayout,
+    /// The pipelines made so far, one per [`Variant`] drawn.
+    pipelines: Mutex<Vec<(Variant, wgpu::ComputePipeline)>>,
+}
+
+/// What a pipeline is specialised for: the shader's override constants, fixed at creation so
+/// that the driver compiles only the code a frame runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Variant {
+    mode: u32,
+    flags: [(&'static str, bool); 15],
+}
+
+impl Variant {
+    fn of(s: &RenderSettings) -> Variant {
+        let mode = match s.mode {
+            Mode::Composite => 0,
+            Mode::Absorption => 1,
+            Mode::Mip => 2,
+            Mode::Minip => 3,
+            Mode::Average => 4,
+            Mode::Additive => 5,
+            Mode::Threshold { .. } => 6,
+            Mode::ThresholdAccumulate { .. } => 7,
+        };
+        let phong = s.shading.map(|sh| sh.phong).unwrap_or_default();
+        let estimator = s.gradient.estimator;
+        Variant {
+            mode,
+            flags: [
+                ("OPACITY_CORRECTION", s.opacity_correction),
+                ("TRILINEAR", s.filter == Filter::Trilinear),
+                ("JITTER", s.jitter.is_some()),
+                ("BACK_TO_FRONT", s.order == Order::BackToFront),
+                ("TF_COLOUR", s.scalar_colour == ScalarColour::Tf),
+                ("RULE_LEFT", s.rule == Rule::Left),
+                ("RULE_RIGHT", s.rule == Rule::Right),
+                ("SHADING", s.shading.is_some()),
+                ("TWO_SIDED", phong.two_sided),
+                ("GUARD", s.gradient_guard),
+                ("HIGHLIGHT_GUARDED", s.highlight_guarded),
+                ("GRADIENT_TRILINEAR", s.gradient.filter == Filter::Trilinear),
+                ("GRADIENT_OPACITY", s.gradient_opacity.is_some()),
+                ("FORWARD_DIFFERENCES", estimator == Estimator::Forward),
+                ("SOBEL", estimator == Estimator::Sobel),
+            ],
+        }
+    }
+
+    /// The override constants' values, as the pipeline descriptor takes them.
+    fn constants(&self) -> Vec<(&'static str, f64)> {
+        std::iter::once(("MODE", f64::from(self.mode)))
+            .chain(
+                self.flags
+                    .iter()
+                    .map(|&(name, on)| (name, f64::from(u8::from(on)))),
+            )
+            .collect()
+    }
 }
 
 impl<'g> RayCaster<'g> {
-    /// Uploads `field` (s, empty voxels as −1) as an R32Float 3-D texture and `lut` as a
-    /// storage buffer. Sizes are checked against the device's limits before anything is
+    /// Uploads `field` (s, empty voxels as −1, x fastest) and `lut` as storage buffers. Sizes are checked against the device's limits before anything is
     /// allocated on it.
     pub fn new(
         gpu: &'g Gpu,
@@ -74,41 +133,28 @@ impl<'g> RayCaster<'g> {
         let grid = *field.grid();
         let dims = grid.dims();
         let limits = gpu.device.limits();
-        if dims
-            .iter()
-            .any(|&d| d > limits.max_texture_dimension_3d as usize)
-        {
-            return Err(GpuError::VolumeTooLarge {
-                dims,
-                limit: limits.max_texture_dimension_3d,
+        let voxels = (dims[0] * dims[1] * dims[2]) as u64;
+        let binding = limits.max_storage_buffer_binding_size;
+        if voxels * 4 > binding {
+            return Err(GpuError::TooManyBytes {
+                what: "the volume buffer",
+                bytes: voxels * 4,
+                limit: binding,
             });
         }
-        let voxels = (dims[0] * dims[1] * dims[2]) as u64;
-        check_bytes(gpu, "the volume texture", voxels * 4)?;
+        check_bytes(gpu, "the volume buffer", voxels * 4)?;
         let lut_bytes = lut.len() as u64 * 16;
         check_bytes(gpu, "the LUT", lut_bytes)?;
         // The volume: s, with empty voxels as −1 (a shader cannot test for NaN reliably).
-        let extent = wgpu::Extent3d {
-            width: dims[0] as u32,
-            height: dims[1] as u32,
-            depth_or_array_layers: dims[2] as u32,
-        };
-        let volume = texture(
-            gpu,
-            extent,
-            wgpu::TextureDimension::D3,
-            wgpu::TextureFormat::R32Float,
-            wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-        );
         let s: Vec<f32> = field
             .values()
             .iter()
             .map(|&s| if s.is_nan() { -1.0 } else { s })
             .collect();
-        upload(gpu, &volume, bytemuck::cast_slice(&s), 4);
+        let volume = storage(gpu, "volume", bytemuck::cast_slice(&s));
         let entries: Vec<f32> = lut.entries().iter().flat_map(|v| v.to_array()).collect();
         let lut_buffer = storage(gpu, "lut", bytemuck::cast_slice(&entries));
-        // The pipeline and the layout of its five bindings.
+        // The shader and the layout of its five bindings (pipelines are made per variant).
         let module = gpu
             .device
             .create_shader_module(wgpu::ShaderModuleDescriptor {
@@ -133,14 +179,7 @@ impl<'g> RayCaster<'g> {
                 label: Some("raycast"),
                 entries: &[
                     entry(0, buffer(wgpu::BufferBindingType::Uniform)),
-                    entry(
-                        1,
-                        wgpu::BindingType::Texture {
-                            sample_type: wgpu::TextureSampleType::Float { filterable: false },
-                            view_dimension: wgpu::TextureViewDimension::D3,
-                            multisampled: false,
-                        },
-                    ),
+                    entry(1, buffer(read_only)),
                     entry(2, buffer(read_only)),
                     entry(3, buffer(read_only)),
                     entry(
@@ -156,24 +195,17 @@ impl<'g> RayCaster<'g> {
                     bind_group_layouts: &[Some(&layout)],
                     immediate_size: 0,
                 });
-        let pipeline = gpu
-            .device
-            .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some("raycast"),
-                layout: Some(&pipeline_layout),
-                module: &module,
-                entry_point: Some("main"),
-                compilation_options: Default::default(),
-                cache: None,
-            });
         Ok(RayCaster {
             gpu,
             grid,
-            volume: volume.create_view(&Default::default()),
+            zero_gradient: crate::gradient::zero_gradient(field),
+            volume,
             lut: lut_buffer,
             lut_len: lut.len() as u32,
             layout,
-            pipeline,
+            module,
+            pipeline_layout,
+            pipelines: Mutex::new(Vec::new()),
         })
     }
 
@@ -250,7 +282,7 @@ impl<'g> RayCaster<'g> {
                 },
                 wgpu::BindGroupEntry {
                     binding: 1,
-                    resource: wgpu::BindingResource::TextureView(&self.volume),
+                    resource: self.volume.as_entire_binding(),
                 },
                 wgpu::BindGroupEntry {
                     binding: 2,
@@ -267,10 +299,11 @@ impl<'g> RayCaster<'g> {
             ],
         });
         // One invocation per pixel, then the copy to the readback buffer and its map.
+        let pipeline = self.pipeline(Variant::of(settings));
         let mut encoder = gpu.device.create_command_encoder(&Default::default());
         {
             let mut pass = encoder.begin_compute_pass(&Default::default());
-            pass.set_pipeline(&self.pipeline);
+            pass.set_pipeline(&pipeline);
             pass.set_bind_group(0, &bind_group, &[]);
             pass.dispatch_workgroups(w.div_ceil(GROUP), h.div_ceil(GROUP), 1);
         }
@@ -301,7 +334,32 @@ impl<'g> RayCaster<'g> {
         })
     }
 
-    /// The shader's `Params`, word by word: ten vec4s, the last two of u32.
+    /// The pipeline of `variant`, made on first use.
+    fn pipeline(&self, variant: Variant) -> wgpu::ComputePipeline {
+        let mut pipelines = self.pipelines.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some((_, p)) = pipelines.iter().find(|(v, _)| *v == variant) {
+            return p.clone();
+        }
+        let constants = variant.constants();
+        let pipeline =
+            self.gpu
+                .device
+                .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some("raycast"),
+                    layout: Some(&self.pipeline_layout),
+                    module: &self.module,
+                    entry_point: Some("main"),
+                    compilation_options: wgpu::PipelineCompilationOptions {
+                        constants: &constants,
+                        ..Default::default()
+                    },
+                    cache: None,
+                });
+        pipelines.push((variant, pipeline.clone()));
+        pipeline
+    }
+
+    /// The shader's `Params`, word by word: fourteen vec4s, the ninth and tenth of u32.
     fn params(&self, camera: &Camera, s: &RenderSettings) -> Vec<u32> {
         let g = &self.grid;
         let dims = g.dims();
@@ -322,29 +380,30 @@ impl<'g> RayCaster<'g> {
             v4(s.background, s.early_termination),
             [sr, su, s.rule.offset() as f32, MAX_SEGMENTS as f32],
         ];
-        let mode = match s.mode {
-            Mode::Composite => 0,
-            Mode::Absorption => 1,
-            Mode::Mip => 2,
-            Mode::Minip => 3,
-            Mode::Average => 4,
-            _ => 5,
+        let iso = match s.mode {
+            Mode::Threshold { iso } | Mode::ThresholdAccumulate { iso } => iso,
+            _ => 0.0,
         };
-        let flags = [
-            s.opacity_correction,
-            s.filter == Filter::Trilinear,
-            s.jitter.is_some(),
-            s.order == Order::BackToFront,
-            s.scalar_colour == crate::render::ScalarColour::Tf,
-            s.rule == crate::integral::Rule::Left,
-            s.rule == crate::integral::Rule::Right,
-        ]
-        .iter()
-        .enumerate()
-        .fold(0u32, |f, (bit, &on)| f | (u32::from(on) << bit));
+        let phong = s.shading.map(|sh| sh.phong).unwrap_or_default();
+        let light = match s.shading.map(|sh| sh.light) {
+            Some(Light::Directional(d)) => [d.x, d.y, d.z, 1.0],
+            _ => [0.0; 4],
+        };
         let mut words: Vec<u32> = floats.iter().flatten().map(|f| f.to_bits()).collect();
         words.extend([dims[0] as u32, dims[1] as u32, dims[2] as u32, self.lut_len]);
-        words.extend([camera.width, camera.height, mode, flags]);
+        words.extend([camera.width, camera.height, 0, 0]);
+        let zero_gradient = self.zero_gradient;
+        let g_ref = s.gradient_opacity.unwrap_or(1.0);
+        let shading = [phong.n, zero_gradient, s.gradient.h, g_ref];
+        let threshold = [iso, s.bisections as f32, 0.0, 0.0];
+        for v in [
+            [phong.i_a, phong.i_p, phong.k_d, phong.k_s],
+            shading,
+            light,
+            threshold,
+        ] {
+            words.extend(v.map(f32::to_bits));
+        }
         words
     }
 }
