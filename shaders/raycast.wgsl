@@ -39,6 +39,8 @@ struct Params {
     light: vec4<f32>,
     // The threshold modes' isovalue and bisection count (as a float), unused, unused.
     threshold: vec4<f32>,
+    // Blocks of BLOCK³ cells per axis; w unused.
+    blocks: vec4<u32>,
 };
 
 const MODE_COMPOSITE: u32 = 0u;
@@ -69,6 +71,12 @@ override GRADIENT_TRILINEAR: bool = true;
 override GRADIENT_OPACITY: bool = false;
 override FORWARD_DIFFERENCES: bool = false;
 override SOBEL: bool = false;
+// Empty-space skipping (composite and absorption): samples in blocks the TF cannot show
+// are not taken, and front to back the ray leaps over them.
+override SKIP: bool = true;
+
+// Cells per block edge of the min–max grid (`blocks::BLOCK`).
+const BLOCK: u32 = 4u;
 
 // The colour of a pixel whose ray met a zero gradient with the guard off.
 const GUARD_WARNING: vec3<f32> = vec3<f32>(1.0, 0.0, 1.0);
@@ -84,6 +92,9 @@ var<private> guard_hit: bool;
 @group(0) @binding(2) var<storage, read> lut: array<vec4<f32>>;
 // Each pixel's jitter offset u ∈ (0, 1] (one entry when there is no jitter).
 @group(0) @binding(3) var<storage, read> offsets: array<f32>;
+// Per block of BLOCK³ cells (x fastest), its chessboard distance in blocks to the nearest
+// block the TF may show: 0 for one it may show (`blocks::clearance`).
+@group(0) @binding(5) var<storage, read> clearance: array<u32>;
 // The image: premultiplied colour is resolved here, so each pixel is final RGB (w unused).
 @group(0) @binding(4) var<storage, read_write> image: array<vec4<f32>>;
 
@@ -492,6 +503,58 @@ fn threshold(entry: vec3<f32>, dir: vec3<f32>, segs: Segments, rule: f32) -> vec
     return acc_c + (1.0 - acc_a) * params.background.xyz;
 }
 
+// The block a sample at voxel position v reads its taps from: its cell's (trilinear) or its
+// node's (nearest; a block holds the nodes on its far faces too).
+fn block_of(v: vec3<f32>) -> vec3<u32> {
+    let n = params.dims.xyz;
+    var cell = clamp_index(floor(v + vec3<f32>(0.5)), n);
+    if TRILINEAR {
+        let flat = n < vec3<u32>(2u);
+        cell = select(min(clamp_index(floor(v), n - 1u), n - 2u), vec3<u32>(0u), flat);
+    }
+    return min(cell / BLOCK, params.blocks.xyz - 1u);
+}
+
+// The clearance of the block holding the sample at world point p (0: it may be seen).
+fn clearance_at(p: vec3<f32>) -> vec2<u32> {
+    let b = block_of(p / params.spacing.xyz);
+    let nb = params.blocks.xyz;
+    return vec2<u32>(clearance[b.x + nb.x * (b.y + nb.y * b.z)], 0u);
+}
+
+// The first segment after `i` whose sample may lie outside the cube of blocks within
+// clearance c − 1 of the block holding world point p, every block of which the TF cannot
+// show. The exit is taken early by a margin far above rounding, so a sample is never
+// skipped that lies outside the cube: at worst one inside is looked at again.
+fn leap(entry: vec3<f32>, dir: vec3<f32>, p: vec3<f32>, c: u32, segs: Segments, i: u32, rule: f32) -> u32 {
+    let spacing = params.spacing.xyz;
+    let b = vec3<i32>(block_of(p / spacing));
+    let reach = i32(c) - 1;
+    let nb = vec3<i32>(params.blocks.xyz);
+    // The cube in voxel coordinates (nearest: the nodes' cells shifted by half a voxel).
+    var lo = vec3<f32>(max(b - vec3<i32>(reach), vec3<i32>(0)) * i32(BLOCK));
+    var hi = vec3<f32>(min(b + vec3<i32>(reach + 1), nb) * i32(BLOCK));
+    if !TRILINEAR {
+        lo -= vec3<f32>(0.5);
+        hi -= vec3<f32>(0.5);
+    }
+    // Where the ray, from the entry, leaves the cube (voxel coordinates: world / spacing).
+    let e = entry / spacing;
+    let d = dir / spacing;
+    var t_out = 3.0e38;
+    for (var a = 0; a < 3; a++) {
+        if d[a] > 0.0 {
+            t_out = min(t_out, (hi[a] - e[a]) / d[a]);
+        } else if d[a] < 0.0 {
+            t_out = min(t_out, (lo[a] - e[a]) / d[a]);
+        }
+    }
+    let margin = 1e-3 * params.box_max.w + 4e-6 * length(params.box_max.xyz);
+    // Segment j ≥ 1 samples at (j − 1 + u + rule)·Δ (the last one no later).
+    let x = (t_out - margin) / segs.step_len + 1.0 - segs.offset - rule;
+    return u32(clamp(floor(x), f32(i + 1u), f32(segs.count)));
+}
+
 fn march(ray: Ray, t_entry: f32, t_exit: f32, offset: f32) -> vec3<f32> {
     let background = params.background.xyz;
     let segs = segments(t_exit - t_entry, params.spacing.w, offset);
@@ -510,7 +573,11 @@ fn march(ray: Ray, t_entry: f32, t_exit: f32, offset: f32) -> vec3<f32> {
             for (var k = 0u; k < n; k++) {
                 let i = n - 1u - k;
                 let seg = segment(segs, i);
-                let c = composite_sample(entry + ray.dir * (seg.x + rule * seg.y), seg.y, to_eye);
+                let p = entry + ray.dir * (seg.x + rule * seg.y);
+                if SKIP && clearance_at(p).x > 0u {
+                    continue;
+                }
+                let c = composite_sample(p, seg.y, to_eye);
                 if c.w < 0.0 {
                     guard_hit = true;
                 } else if c.w > 0.0 {
@@ -521,9 +588,18 @@ fn march(ray: Ray, t_entry: f32, t_exit: f32, offset: f32) -> vec3<f32> {
         }
         var acc_c = vec3<f32>(0.0);
         var acc_a = 0.0;
-        for (var i = 0u; i < n; i++) {
+        var i = 0u;
+        while i < n {
             let seg = segment(segs, i);
-            let c = composite_sample(entry + ray.dir * (seg.x + rule * seg.y), seg.y, to_eye);
+            let p = entry + ray.dir * (seg.x + rule * seg.y);
+            if SKIP {
+                let c = clearance_at(p).x;
+                if c > 0u {
+                    i = leap(entry, ray.dir, p, c, segs, i, rule);
+                    continue;
+                }
+            }
+            let c = composite_sample(p, seg.y, to_eye);
             if c.w < 0.0 {
                 guard_hit = true;
             } else if c.w > 0.0 {
@@ -534,6 +610,7 @@ fn march(ray: Ray, t_entry: f32, t_exit: f32, offset: f32) -> vec3<f32> {
             if acc_a >= params.background.w {
                 break;
             }
+            i++;
         }
         if mode == MODE_ABSORPTION {
             return background * (1.0 - acc_a);

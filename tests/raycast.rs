@@ -12,7 +12,7 @@ use dvrlab::gradient::{Estimator, GradientSettings};
 use dvrlab::illumination::{Light, Phong};
 use dvrlab::integral::Rule;
 use dvrlab::reconstruction::Filter;
-use dvrlab::render::{Image, RenderSettings, ScalarColour, Shading, render};
+use dvrlab::render::{GUARD_WARNING, Image, RenderSettings, ScalarColour, Shading, render};
 use dvrlab::synthetic::marschner_lobb_field;
 use dvrlab::traversal::{Mode, Order};
 use dvrlab::volume::ScalarField;
@@ -363,12 +363,13 @@ fn shaded(light: Light) -> RenderSettings {
     }
 }
 
-/// A sphere whose inside is a plateau (s = 0.8 exactly, a zero gradient) inside a linear
-/// fall-off: the shaded samples there need the zero-gradient guard.
+/// A sphere whose inside is a plateau (s = 0.4 exactly, a zero gradient; α = 0.25 under the
+/// ramp TF, so rays reach it) inside a linear fall-off: the shaded samples there need the
+/// zero-gradient guard.
 fn plateau() -> ScalarField {
     ScalarField::from_fn([24, 24, 24], Vec3::ONE, |i, j, k| {
         let r = (Vec3::new(i as f32, j as f32, k as f32) - Vec3::splat(11.5)).length();
-        (0.8 - (r - 6.0).max(0.0) * 0.1).max(0.0)
+        (0.4 - (r - 6.0).max(0.0) * 0.1).max(0.0)
     })
     .expect("a valid grid")
 }
@@ -445,6 +446,14 @@ fn shading_variants_and_thresholds_match_the_cpu() {
     }
     let field = plateau();
     let cam = camera(&field, DEFAULT_VIEW, Projection::Perspective);
+    // The plateau needs the guard: with it off, the CPU paints pixels magenta.
+    let off = RenderSettings {
+        gradient_guard: false,
+        ..base
+    };
+    let (image, _) = render(&field, &lut("ramp"), &cam, &off, &|_| {});
+    let magenta = image.pixels.iter().filter(|p| **p == GUARD_WARNING).count();
+    assert!(magenta > 100, "only {magenta} pixels met a zero gradient");
     for (name, settings) in [
         ("guard-on", base),
         (
@@ -463,6 +472,83 @@ fn shading_variants_and_thresholds_match_the_cpu() {
         ),
     ] {
         check(&gpu, name, &field, &lut("ramp"), &cam, &settings);
+    }
+}
+
+/// Empty-space skipping never changes the image: with it on and off, the GPU draws the
+/// same bits (a skipped sample is one the TF makes transparent, which composites to
+/// nothing), front to back and back to front, shaded, jittered, through either filter and
+/// in absorption, on Marschner–Lobb and the engine, whose air the ramp TF hides.
+#[test]
+fn skipping_empty_space_changes_no_pixel() {
+    let Some(gpu) = support::gpu() else { return };
+    let base = RenderSettings {
+        background: Vec3::new(0.1, 0.1, 0.2),
+        ..RenderSettings::default()
+    };
+    let cases: [(&str, RenderSettings); 6] = [
+        ("composite", base),
+        (
+            "back-to-front",
+            RenderSettings {
+                order: Order::BackToFront,
+                ..base
+            },
+        ),
+        ("phong", shaded(Light::Headlight)),
+        (
+            "jitter-nearest",
+            RenderSettings {
+                jitter: Some(3),
+                filter: Filter::Nearest,
+                ..base
+            },
+        ),
+        (
+            "absorption",
+            RenderSettings {
+                mode: Mode::Absorption,
+                background: Vec3::ONE,
+                ..base
+            },
+        ),
+        (
+            "midpoint-fine",
+            RenderSettings {
+                rule: Rule::Midpoint,
+                step: 0.2,
+                ..base
+            },
+        ),
+    ];
+    for (volume, field) in [("ml", marschner_lobb_field(41)), ("engine", engine())] {
+        let ramp = lut("ramp");
+        let (counts, range) = dvrlab::blocks::ranges(&field);
+        let hidden = dvrlab::blocks::visible(&range, &ramp)
+            .iter()
+            .filter(|v| !**v)
+            .count();
+        assert!(
+            hidden * 10 > counts.iter().product::<usize>(),
+            "{volume}: the ramp TF hides only {hidden} blocks, too few to test skipping"
+        );
+        let skipping = RayCaster::new(&gpu, &field, &ramp).unwrap();
+        let every = RayCaster::new(&gpu, &field, &ramp)
+            .unwrap()
+            .without_skipping();
+        for (view, cam) in views(&field) {
+            for (name, settings) in &cases {
+                let a = skipping.render(&cam, settings).unwrap();
+                let b = every.render(&cam, settings).unwrap();
+                let differ = a
+                    .pixels
+                    .iter()
+                    .zip(&b.pixels)
+                    .filter(|(p, q)| p != q)
+                    .count();
+                assert_eq!(differ, 0, "{volume} {view} {name}: {differ} pixels changed");
+            }
+        }
     }
 }
 

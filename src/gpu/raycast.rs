@@ -2,9 +2,12 @@
 //! through the volume, the renderer VTK, ParaView and game engines ship
 //! (Krüger and Westermann 2003; single pass since Stegmaier et al. 2005). It draws the CPU
 //! reference's image, not an approximation of it: the same camera rays, the same segments
-//! and sample positions, the taps weighted in the shader. Shader: `shaders/raycast.wgsl`.
+//! and sample positions, the taps weighted in the shader. Rays leap over the min–max blocks
+//! the transfer function cannot show ([`crate::blocks`], rebuilt with the ray caster when the
+//! TF or the volume changes), which changes no pixel. Shader: `shaders/raycast.wgsl`.
 
 use super::{Gpu, GpuError, check_bytes};
+use crate::blocks;
 use crate::camera::{Camera, Projection};
 use crate::classification::Lut;
 use crate::gradient::Estimator;
@@ -21,7 +24,8 @@ use std::sync::Mutex;
 /// The ray-casting shader, compiled into the crate.
 pub const RAYCAST_WGSL: &str = include_str!("../../shaders/raycast.wgsl");
 
-/// The compute workgroup's side: 8×8 pixels per workgroup.
+/// The compute workgroup's side: 8×8 pixels per workgroup (on lavapipe, narrower or wider
+/// groups are slower).
 const GROUP: u32 = 8;
 
 /// The `--backend gpu-raycast` flag that names what [`RayCaster`] does not draw in
@@ -58,6 +62,12 @@ pub struct RayCaster<'g> {
     layout: wgpu::BindGroupLayout,
     module: wgpu::ShaderModule,
     pipeline_layout: wgpu::PipelineLayout,
+    /// Blocks of [`blocks::BLOCK`]³ cells per axis, and each one's clearance under the LUT
+    /// ([`blocks::clearance`]).
+    block_counts: [usize; 3],
+    clearance: wgpu::Buffer,
+    /// Whether rays skip the blocks the LUT cannot show (composite and absorption).
+    skipping: bool,
     /// The pipelines made so far, one per [`Variant`] drawn.
     pipelines: Mutex<Vec<(Variant, wgpu::ComputePipeline)>>,
 }
@@ -67,11 +77,11 @@ pub struct RayCaster<'g> {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 struct Variant {
     mode: u32,
-    flags: [(&'static str, bool); 15],
+    flags: [(&'static str, bool); 16],
 }
 
 impl Variant {
-    fn of(s: &RenderSettings) -> Variant {
+    fn of(s: &RenderSettings, skipping: bool) -> Variant {
         let mode = match s.mode {
             Mode::Composite => 0,
             Mode::Absorption => 1,
@@ -102,6 +112,7 @@ impl Variant {
                 ("GRADIENT_OPACITY", s.gradient_opacity.is_some()),
                 ("FORWARD_DIFFERENCES", estimator == Estimator::Forward),
                 ("SOBEL", estimator == Estimator::Sobel),
+                ("SKIP", skipping),
             ],
         }
     }
@@ -152,6 +163,13 @@ impl<'g> RayCaster<'g> {
             .map(|&s| if s.is_nan() { -1.0 } else { s })
             .collect();
         let volume = storage(gpu, "volume", bytemuck::cast_slice(&s));
+        // The min–max blocks and their clearances under the LUT, for empty-space skipping.
+        let (block_counts, range) = blocks::ranges(field);
+        let clear: Vec<u32> = blocks::clearance(&blocks::visible(&range, lut), block_counts)
+            .into_iter()
+            .map(u32::from)
+            .collect();
+        let clearance = storage(gpu, "clearance", bytemuck::cast_slice(&clear));
         let entries: Vec<f32> = lut.entries().iter().flat_map(|v| v.to_array()).collect();
         let lut_buffer = storage(gpu, "lut", bytemuck::cast_slice(&entries));
         // The shader and the layout of its five bindings (pipelines are made per variant).
@@ -186,6 +204,7 @@ impl<'g> RayCaster<'g> {
                         4,
                         buffer(wgpu::BufferBindingType::Storage { read_only: false }),
                     ),
+                    entry(5, buffer(read_only)),
                 ],
             });
         let pipeline_layout =
@@ -205,8 +224,18 @@ impl<'g> RayCaster<'g> {
             layout,
             module,
             pipeline_layout,
+            block_counts,
+            clearance,
+            skipping: true,
             pipelines: Mutex::new(Vec::new()),
         })
+    }
+
+    /// This ray caster with empty-space skipping off: every segment is sampled (the image
+    /// is the same; the skipping test compares the two).
+    pub fn without_skipping(mut self) -> RayCaster<'g> {
+        self.skipping = false;
+        self
     }
 
     /// Draws `settings` for `camera` and reads the image back (background included), or says
@@ -296,10 +325,14 @@ impl<'g> RayCaster<'g> {
                     binding: 4,
                     resource: image.as_entire_binding(),
                 },
+                wgpu::BindGroupEntry {
+                    binding: 5,
+                    resource: self.clearance.as_entire_binding(),
+                },
             ],
         });
         // One invocation per pixel, then the copy to the readback buffer and its map.
-        let pipeline = self.pipeline(Variant::of(settings));
+        let pipeline = self.pipeline(Variant::of(settings, self.skipping));
         let mut encoder = gpu.device.create_command_encoder(&Default::default());
         {
             let mut pass = encoder.begin_compute_pass(&Default::default());
@@ -359,7 +392,7 @@ impl<'g> RayCaster<'g> {
         pipeline
     }
 
-    /// The shader's `Params`, word by word: fourteen vec4s, the ninth and tenth of u32.
+    /// The shader's `Params`, word by word: fifteen vec4s, the ninth, tenth and last of u32.
     fn params(&self, camera: &Camera, s: &RenderSettings) -> Vec<u32> {
         let g = &self.grid;
         let dims = g.dims();
@@ -404,6 +437,8 @@ impl<'g> RayCaster<'g> {
         ] {
             words.extend(v.map(f32::to_bits));
         }
+        words.extend(self.block_counts.map(|n| n as u32));
+        words.push(0);
         words
     }
 }
