@@ -1,11 +1,14 @@
 #!/usr/bin/env bash
-# dvrlab's CPU renderer against VTK's vtkFixedPointVolumeRayCastMapper on the same work, in one
+# dvrlab's CPU renderer against VTK's vtkFixedPointVolumeRayCastMapper, and dvrlab's GPU ray
+# caster (--backend gpu-raycast, on lavapipe without a GPU) against VTK's
+# vtkGPUVolumeRayCastMapper (on llvmpipe), on the same work, in one
 # run: Marschner–Lobb 256³ (float) and data/engine.nrrd, 512×512, a perspective view
 # from the (1,1,1) diagonal fitted as VTK's ResetCamera fits it (30°), a step of half a voxel,
 # the ramp TF; composite, Phong-shaded composite and MIP. VTK comes from PyPI into a virtual
 # environment (target/vtk-venv) and renders offscreen with EGL on Mesa. Prints both tools'
 # median ms per frame, the ratio, and the PSNR of dvrlab's image against VTK's (the images are
-# in target/peer/). A benchmark, not a test: FRAMES (default 5) and THREADS (default 2).
+# in target/peer/). A benchmark, not a test: FRAMES (default 5), THREADS (default 2), SIDES
+# (default "cpu gpu").
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 frames="${FRAMES:-5}"
@@ -19,28 +22,44 @@ cargo build --release --quiet
 dvrlab=target/release/dvrlab
 out=target/peer
 mkdir -p "$out"
-printf "%-22s %-10s %10s %10s %7s %10s  %s\n" volume mode "dvrlab ms" "VTK ms" ratio "PSNR" "dvrlab samples"
+printf "%-22s %-10s %-6s %10s %10s %7s %10s  %s\n" volume mode side "dvrlab ms" "VTK ms" ratio "PSNR" "dvrlab samples"
+# One row: $1 the volume, $2 its name, $3 the mode, $4 cpu or gpu.
+row() {
+  local vol="$1" name="$2" mode="$3" side="$4" flags=() backend=() mapper=fixed-point
+  case "$mode" in
+    composite) ;;
+    phong) flags=(--shading phong) ;;
+    mip) flags=(--mode mip) ;;
+  esac
+  if [ "$side" = gpu ]; then
+    backend=(--backend gpu-raycast)
+    mapper=gpu
+  fi
+  local ours theirs d v psnr samples
+  ours="$(RAYON_NUM_THREADS="$threads" LP_NUM_THREADS="$threads" "$dvrlab" render --volume "$vol" \
+    --tf ramp --azimuth 45 --elevation 35.26439 --size 512x512 --step 0.5 --frames "$frames" \
+    --quiet --out "$out/$name-$mode-$side-dvrlab.png" "${flags[@]}" "${backend[@]}")"
+  theirs="$(LP_NUM_THREADS="$threads" "$venv/bin/python" tests/peer/vtk_peer.py \
+    --raw "$out/$name.raw" --dims "$dims" --spacing "$spacing" --mode "$mode" \
+    --frames "$frames" --threads "$threads" --mapper "$mapper" \
+    --out "$out/$name-$mode-$side-vtk.png")"
+  d="$(grep -o 'median [0-9.]*' <<<"$ours" | cut -d' ' -f2)"
+  v="$(grep -o 'median [0-9.]*' <<<"$theirs" | cut -d' ' -f2)"
+  psnr="$("$dvrlab" compare "$out/$name-$mode-$side-dvrlab.png" "$out/$name-$mode-$side-vtk.png" | cut -d, -f1)"
+  samples="$(grep -o '[0-9]* samples' <<<"$ours")"
+  printf "%-22s %-10s %-6s %10.1f %10.1f %7.2f %10s  %s\n" "$name" "$mode" "$side" "$d" "$v" \
+    "$(awk -v a="$d" -v b="$v" 'BEGIN { print a / b }')" "${psnr#PSNR }" "$samples"
+}
+sides="${SIDES:-cpu gpu}"
 for vol in marschner-lobb:256 data/engine.nrrd; do
   name="$(basename "$vol" .nrrd | tr ':' '-')"
   read -r _ dims _ spacing < <("$dvrlab" volume --volume "$vol" --out "$out/$name.raw")
-  for mode in composite phong mip; do
-    case "$mode" in
-      composite) flags=() ;;
-      phong) flags=(--shading phong) ;;
-      mip) flags=(--mode mip) ;;
-    esac
-    ours="$(RAYON_NUM_THREADS="$threads" "$dvrlab" render --volume "$vol" --tf ramp \
-      --azimuth 45 --elevation 35.26439 --size 512x512 --step 0.5 --frames "$frames" --quiet \
-      --out "$out/$name-$mode-dvrlab.png" "${flags[@]}")"
-    theirs="$("$venv/bin/python" tests/peer/vtk_fixed_point.py --raw "$out/$name.raw" \
-      --dims "$dims" --spacing "$spacing" --mode "$mode" --frames "$frames" \
-      --threads "$threads" --out "$out/$name-$mode-vtk.png")"
-    d="$(grep -o 'median [0-9.]*' <<<"$ours" | cut -d' ' -f2)"
-    v="$(grep -o 'median [0-9.]*' <<<"$theirs" | cut -d' ' -f2)"
-    psnr="$("$dvrlab" compare "$out/$name-$mode-dvrlab.png" "$out/$name-$mode-vtk.png" | cut -d, -f1)"
-    samples="$(grep -o '[0-9]* samples' <<<"$ours")"
-    printf "%-22s %-10s %10.1f %10.1f %7.2f %10s  %s\n" "$name" "$mode" "$d" "$v" \
-      "$(awk -v a="$d" -v b="$v" 'BEGIN { print a / b }')" "${psnr#PSNR }" "$samples"
+  for side in $sides; do
+    for mode in composite phong mip; do
+      row "$vol" "$name" "$mode" "$side"
+    done
   done
 done
 echo "ratio = dvrlab ms / VTK ms (the target is at most 0.5); $threads threads; images in $out/"
+echo "cpu: the CPU renderers; gpu: dvrlab's GPU ray caster and VTK's GPU mapper (the adapter"
+echo "both use: Mesa's lavapipe and llvmpipe where there is no GPU)"

@@ -1,11 +1,13 @@
 #!/usr/bin/env python3
-"""VTK's vtkFixedPointVolumeRayCastMapper on the same work as `dvrlab render`: a raw float32
+"""VTK's vtkFixedPointVolumeRayCastMapper (or, with --mapper gpu, vtkGPUVolumeRayCastMapper
+on Mesa's llvmpipe) on the same work as `dvrlab render`: a raw float32
 volume of s in [0, 1] (written by `dvrlab volume`), a 512x512 offscreen window (EGL on
 Mesa), the camera on the (1,1,1) diagonal with VTK's ResetCamera (30 degree view angle,
 the bounding sphere fitted), a sample distance of half a voxel with automatic adjustment
 off, the ramp TF (opacity 0 at s = 0.3 rising to 1 at 0.7, grey colour s), opacity unit
 distance one voxel, and a fixed thread count. Renders one warm-up frame and N timed ones,
-prints `median <ms> ms`, and saves the last frame as a PNG."""
+prints `median <ms> ms`, and saves the last frame as a PNG. The GPU mapper's frames are
+timed to completion (WaitForCompletion), not to submission."""
 import argparse
 import os
 import statistics
@@ -23,6 +25,7 @@ p.add_argument("--frames", type=int, default=5)
 p.add_argument("--threads", type=int, default=2)
 p.add_argument("--size", type=int, default=512)
 p.add_argument("--out", required=True)
+p.add_argument("--mapper", choices=["fixed-point", "gpu"], default="fixed-point")
 a = p.parse_args()
 dims = [int(v) for v in a.dims.split(",")]
 spacing = [float(v) for v in a.spacing.split(",")]
@@ -60,16 +63,24 @@ if a.mode == "phong":
     prop.SetSpecular(0.28)
     prop.SetSpecularPower(20)
 
-mapper = vtk.vtkFixedPointVolumeRayCastMapper()
-mapper.SetInputConnection(reader.GetOutputPort())
-mapper.SetNumberOfThreads(a.threads)
-mapper.SetSampleDistance(0.5 * min(spacing))
-mapper.SetInteractiveSampleDistance(0.5 * min(spacing))
-mapper.AutoAdjustSampleDistancesOff()
-mapper.SetImageSampleDistance(1.0)
-mapper.SetMinimumImageSampleDistance(1.0)
-mapper.SetMaximumImageSampleDistance(1.0)
-mapper.LockSampleDistanceToInputSpacingOff()
+if a.mapper == "gpu":
+    mapper = vtk.vtkGPUVolumeRayCastMapper()
+    mapper.SetInputConnection(reader.GetOutputPort())
+    mapper.SetSampleDistance(0.5 * min(spacing))
+    mapper.AutoAdjustSampleDistancesOff()
+    mapper.SetImageSampleDistance(1.0)
+    mapper.LockSampleDistanceToInputSpacingOff()
+else:
+    mapper = vtk.vtkFixedPointVolumeRayCastMapper()
+    mapper.SetInputConnection(reader.GetOutputPort())
+    mapper.SetNumberOfThreads(a.threads)
+    mapper.SetSampleDistance(0.5 * min(spacing))
+    mapper.SetInteractiveSampleDistance(0.5 * min(spacing))
+    mapper.AutoAdjustSampleDistancesOff()
+    mapper.SetImageSampleDistance(1.0)
+    mapper.SetMinimumImageSampleDistance(1.0)
+    mapper.SetMaximumImageSampleDistance(1.0)
+    mapper.LockSampleDistanceToInputSpacingOff()
 if a.mode == "mip":
     mapper.SetBlendModeToMaximumIntensity()
 else:
@@ -100,6 +111,8 @@ for i in range(a.frames + 1):
     volume.Modified()  # no cached image: every frame casts its rays again
     t = time.perf_counter()
     win.Render()
+    if a.mapper == "gpu":
+        win.WaitForCompletion()
     times.append((time.perf_counter() - t) * 1e3)
 times = times[1:]
 grab = vtk.vtkWindowToImageFilter()
@@ -110,4 +123,4 @@ png = vtk.vtkPNGWriter()
 png.SetFileName(a.out)
 png.SetInputConnection(grab.GetOutputPort())
 png.Write()
-print(f"median {statistics.median(times):.3f} ms ({a.frames} frames, {a.threads} threads, VTK {vtk.vtkVersion.GetVTKVersion()})")
+print(f"median {statistics.median(times):.3f} ms ({a.frames} frames, {a.threads} threads, {a.mapper} mapper, VTK {vtk.vtkVersion.GetVTKVersion()})")
