@@ -1,4 +1,5 @@
-//! `dvrlab bench`: frame times of the CPU ray caster on fixed workloads, reported as medians
+//! `dvrlab bench`: frame times of the CPU ray caster, the GPU slicer and the GPU ray caster
+//! on fixed workloads, reported as medians
 //! (issue "Performance"; book chapter "Acceleration").
 
 use crate::camera::Camera;
@@ -16,9 +17,10 @@ pub struct BenchRow {
     pub workload: String,
     /// Median milliseconds per frame.
     pub median_ms: f64,
-    /// Samples taken per second at the median frame time (slices per second for GPU rows).
+    /// Samples taken per second at the median frame time (slices per second for the slicer,
+    /// rays per second for the GPU ray caster).
     pub samples_per_s: f64,
-    /// What `samples_per_s` counts: "samples" or "slices".
+    /// What `samples_per_s` counts: "samples", "slices" or "rays".
     pub unit: &'static str,
     /// Where it ran: "cpu", or the GPU adapter's name, driver and backend.
     pub device: String,
@@ -45,13 +47,8 @@ pub fn median(values: &mut [f64]) -> f64 {
 /// The benchmark's rows: composite, Phong-shaded composite and MIP.
 pub const WORKLOADS: [&str; 3] = ["composite", "composite + phong", "mip"];
 
-/// Renders Marschner–Lobb n³ at `size`², step 0.5, default TF and view, for each of
-/// [`WORKLOADS`]: one warm-up frame, then `frames` timed frames (the median is reported).
-pub fn marschner_lobb(n: usize, size: u32, frames: usize) -> Vec<BenchRow> {
-    let field = synthetic::marschner_lobb_field(n);
-    let tf = preset(DEFAULT_PRESET).expect("default preset").lut(1024);
-    let g = field.grid();
-    let cam = Camera::default_view(g, size, size);
+/// The settings of [`WORKLOADS`], in order: step 0.5, the default TF's LUT, a headlight.
+fn workloads() -> [RenderSettings; 3] {
     let base = RenderSettings::default();
     let shaded = RenderSettings {
         shading: Some(Shading {
@@ -64,9 +61,19 @@ pub fn marschner_lobb(n: usize, size: u32, frames: usize) -> Vec<BenchRow> {
         mode: Mode::Mip,
         ..base
     };
+    [base, shaded, mip]
+}
+
+/// Renders Marschner–Lobb n³ at `size`², step 0.5, default TF and view, for each of
+/// [`WORKLOADS`]: one warm-up frame, then `frames` timed frames (the median is reported).
+pub fn marschner_lobb(n: usize, size: u32, frames: usize) -> Vec<BenchRow> {
+    let field = synthetic::marschner_lobb_field(n);
+    let tf = preset(DEFAULT_PRESET).expect("default preset").lut(1024);
+    let g = field.grid();
+    let cam = Camera::default_view(g, size, size);
     WORKLOADS
         .iter()
-        .zip([base, shaded, mip])
+        .zip(workloads())
         .map(|(name, settings)| {
             let mut stats = render(&field, &tf, &cam, &settings, &|_| {}).1;
             let mut times = Vec::with_capacity(frames);
@@ -137,6 +144,45 @@ pub fn gpu_slicing(
         },
         threads: rayon::current_num_threads(),
     })
+}
+
+/// The GPU ray caster on the same workloads as [`marschner_lobb`] ([`WORKLOADS`]): the
+/// volume is uploaded once (with its pipelines made in the warm-up frame), then each timed
+/// frame casts every ray and reads the image back. Counts rays (the GPU counts no samples).
+#[cfg(feature = "gpu")]
+pub fn gpu_raycasting(
+    n: usize,
+    size: u32,
+    frames: usize,
+) -> Result<Vec<BenchRow>, crate::gpu::GpuError> {
+    use crate::gpu::{Gpu, raycast::RayCaster};
+    let field = synthetic::marschner_lobb_field(n);
+    let lut = preset(DEFAULT_PRESET).expect("default preset").lut(1024);
+    let cam = Camera::default_view(field.grid(), size, size);
+    let gpu = Gpu::new()?;
+    let caster = RayCaster::new(&gpu, &field, &lut)?;
+    let rays = size as u64 * size as u64;
+    let mut rows = Vec::new();
+    for (name, settings) in WORKLOADS.iter().zip(workloads()) {
+        caster.render(&cam, &settings)?;
+        let mut times = Vec::with_capacity(frames);
+        for _ in 0..frames.max(1) {
+            let t = Instant::now();
+            caster.render(&cam, &settings)?;
+            times.push(t.elapsed().as_secs_f64() * 1e3);
+        }
+        let median_ms = median(&mut times);
+        rows.push(BenchRow {
+            workload: format!("marschner-lobb:{n} {size}x{size} gpu-raycast {name}"),
+            median_ms,
+            samples_per_s: rays as f64 / (median_ms / 1e3),
+            unit: "rays",
+            device: gpu.info.clone(),
+            stats: RenderStats { rays, samples: 0 },
+            threads: rayon::current_num_threads(),
+        });
+    }
+    Ok(rows)
 }
 
 /// `dvrlab demo all` at the demos' panel size, written into a scratch folder under the

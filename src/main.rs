@@ -108,8 +108,9 @@ enum Command {
         load: LoadArgs,
     },
     /// Time Marschner–Lobb N³ at 512×512, step 0.5: the CPU ray caster in composite,
-    /// Phong-shaded composite and MIP, and GPU 3-D slicing where an adapter exists (median ms
-    /// per frame, samples or slices per second).
+    /// Phong-shaded composite and MIP, and where an adapter exists GPU 3-D slicing and the
+    /// GPU ray caster on the same three (median ms per frame; samples, slices or rays per
+    /// second).
     Bench {
         /// Marschner–Lobb resolution.
         #[arg(long, default_value_t = 256)]
@@ -1342,7 +1343,7 @@ fn run(cli: Cli) -> Result<()> {
                 rayon::current_num_threads()
             );
             println!(
-                "{:<52} {:>10} {:>12} {:>12}",
+                "{:<60} {:>10} {:>12} {:>12}",
                 "workload", "median ms", "count", "per second"
             );
             #[cfg_attr(not(feature = "gpu"), allow(unused_mut))]
@@ -1352,12 +1353,17 @@ fn run(cli: Cli) -> Result<()> {
                 Ok(row) => rows.push(row),
                 Err(e) => eprintln!("gpu-3d row skipped: {e}"),
             }
+            #[cfg(feature = "gpu")]
+            match dvrlab::bench::gpu_raycasting(n, size, frames) {
+                Ok(more) => rows.extend(more),
+                Err(e) => eprintln!("gpu-raycast rows skipped: {e}"),
+            }
             if demos {
                 rows.push(dvrlab::bench::demos_all(frames)?);
             }
             for row in &rows {
                 println!(
-                    "{:<52} {:>10.1} {:>12} {:>10.3e} {}/s",
+                    "{:<60} {:>10.1} {:>12} {:>10.3e} {}/s",
                     row.workload, row.median_ms, row.stats.samples, row.samples_per_s, row.unit
                 );
             }
