@@ -41,6 +41,11 @@ struct Params {
     threshold: vec4<f32>,
     // Blocks of BLOCK³ cells per axis; w unused.
     blocks: vec4<u32>,
+    // The crop box's corners in world units (w unused).
+    crop_lo: vec4<f32>,
+    crop_hi: vec4<f32>,
+    // The clipping plane: the kept half-space N·x ≤ D as (N, D).
+    plane: vec4<f32>,
 };
 
 const MODE_COMPOSITE: u32 = 0u;
@@ -74,6 +79,10 @@ override SOBEL: bool = false;
 // Empty-space skipping (composite and absorption): samples in blocks the TF cannot show
 // are not taken, and front to back the ray leaps over them.
 override SKIP: bool = true;
+// Clipping (`clipping::Clip`): the crop box, the plane, and the cap on the plane's cut.
+override CROP: bool = false;
+override PLANE: bool = false;
+override CAP: bool = false;
 
 // Cells per block edge of the min–max grid (`blocks::BLOCK`).
 const BLOCK: u32 = 4u;
@@ -343,12 +352,11 @@ fn camera_ray(px: u32, py: u32) -> Ray {
     return Ray(params.eye.xyz + right * (u * hw) + up * (v * hh), forward);
 }
 
-// `slab_interval` over [0, ∞): the part of the ray inside the box, or t0 > t1 for none.
-fn box_interval(ray: Ray) -> vec2<f32> {
-    let lo = vec3<f32>(0.0);
-    let hi = params.box_max.xyz;
-    var t0 = 0.0;
-    var t1 = 3.0e38;
+// `slab_interval`: the part of the ray's [t0, t1] inside the box [lo, hi], or t0 > t1 for
+// none.
+fn slab_interval(ray: Ray, lo: vec3<f32>, hi: vec3<f32>, t_from: f32, t_to: f32) -> vec2<f32> {
+    var t0 = t_from;
+    var t1 = t_to;
     for (var a = 0; a < 3; a++) {
         let o = ray.origin[a];
         let d = ray.dir[a];
@@ -555,7 +563,7 @@ fn leap(entry: vec3<f32>, dir: vec3<f32>, p: vec3<f32>, c: u32, segs: Segments, 
     return u32(clamp(floor(x), f32(i + 1u), f32(segs.count)));
 }
 
-fn march(ray: Ray, t_entry: f32, t_exit: f32, offset: f32) -> vec3<f32> {
+fn march(ray: Ray, t_entry: f32, t_exit: f32, offset: f32, through_plane: bool) -> vec3<f32> {
     let background = params.background.xyz;
     let segs = segments(t_exit - t_entry, params.spacing.w, offset);
     let entry = clamp(ray.origin + ray.dir * t_entry, vec3<f32>(0.0), params.box_max.xyz);
@@ -563,6 +571,14 @@ fn march(ray: Ray, t_entry: f32, t_exit: f32, offset: f32) -> vec3<f32> {
     let n = segs.count;
     let mode = MODE;
     let to_eye = -ray.dir;
+    // The cap: a ray entering through the clipping plane meets the cut face first, painted
+    // opaque with the TF's colour of s there wherever the TF is not transparent.
+    if CAP && through_plane && mode == MODE_COMPOSITE {
+        let rgba = classify(sample_world(entry));
+        if rgba.w > 0.0 {
+            return rgba.xyz;
+        }
+    }
     if mode == MODE_THRESHOLD || mode == MODE_THRESHOLD_ACCUMULATE {
         return threshold(entry, ray.dir, segs, rule);
     }
@@ -681,14 +697,37 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     let ray = camera_ray(id.x, id.y);
-    let t = box_interval(ray);
+    var t = slab_interval(ray, vec3<f32>(0.0), params.box_max.xyz, 0.0, 3.0e38);
+    // Clipping cuts the interval analytically (`Clip::interval`): the crop box is one more
+    // slab test; the plane cuts the line at t* = (D − N·o)/(N·d), keeping N·x ≤ D.
+    if CROP && t.x <= t.y {
+        t = slab_interval(ray, params.crop_lo.xyz, params.crop_hi.xyz, t.x, t.y);
+    }
+    var through_plane = false;
+    if PLANE && t.x <= t.y {
+        let n_dot_d = dot(params.plane.xyz, ray.dir);
+        let n_dot_o = dot(params.plane.xyz, ray.origin);
+        if n_dot_d == 0.0 {
+            if n_dot_o > params.plane.w {
+                t = vec2<f32>(1.0, 0.0);
+            }
+        } else {
+            let t_star = (params.plane.w - n_dot_o) / n_dot_d;
+            if n_dot_d > 0.0 {
+                t.y = min(t.y, t_star);
+            } else if t_star > t.x {
+                t.x = t_star;
+                through_plane = true;
+            }
+        }
+    }
     var colour = params.background.xyz;
     if t.x <= t.y {
         var offset = 1.0;
         if JITTER {
             offset = offsets[id.y * w + id.x];
         }
-        colour = march(ray, t.x, t.y, offset);
+        colour = march(ray, t.x, t.y, offset, through_plane);
     }
     // `guard_pixel`: where the guard was off and needed, or where it acted and is shown.
     if guard_hit {

@@ -475,6 +475,109 @@ fn shading_variants_and_thresholds_match_the_cpu() {
     }
 }
 
+/// Clipping as the CPU clips: a crop box, a plane (the far half kept, and the near half),
+/// the plane's cut capped, and a crop with a plane under Phong, on Marschner–Lobb
+/// and the engine.
+#[test]
+fn clipping_matches_the_cpu() {
+    use dvrlab::clipping::{Clip, ClipPlane, CropBox};
+    let Some(gpu) = support::gpu() else { return };
+    for (volume, field, tf) in [
+        ("ml", marschner_lobb_field(41), "spectrum"),
+        ("engine", engine(), "ramp"),
+    ] {
+        let g = *field.grid();
+        let [nx, ny, nz] = g.dims();
+        let crop = CropBox::new([nx / 5, 0, ny / 4], [nx - 1, ny * 3 / 4, nz - 1], g.dims())
+            .expect("a valid crop");
+        // A plane through `at` keeping the side N points away from: `cut` faces the eye, so
+        // rays enter through it (and its cap shows); `near` keeps the half toward the eye.
+        let cam = camera(&field, DEFAULT_VIEW, Projection::Perspective);
+        let plane = |n: Vec3, at: Vec3| ClipPlane::new(n, n.dot(at)).expect("a plane");
+        let to_eye = cam.eye - 0.5 * g.box_max();
+        let cut = plane(to_eye, 0.5 * g.box_max());
+        let near = plane(-to_eye, 0.4 * g.box_max());
+        let base = RenderSettings {
+            background: Vec3::new(0.1, 0.1, 0.2),
+            ..RenderSettings::default()
+        };
+        let cases = [
+            (
+                "crop",
+                Clip {
+                    crop: Some(crop),
+                    ..Clip::default()
+                },
+                base,
+            ),
+            (
+                "plane",
+                Clip {
+                    plane: Some(cut),
+                    ..Clip::default()
+                },
+                base,
+            ),
+            (
+                "plane-near-half",
+                Clip {
+                    plane: Some(near),
+                    ..Clip::default()
+                },
+                base,
+            ),
+            (
+                "plane-capped",
+                Clip {
+                    plane: Some(cut),
+                    cap: true,
+                    ..Clip::default()
+                },
+                base,
+            ),
+            (
+                "crop-plane-phong",
+                Clip {
+                    crop: Some(crop),
+                    plane: Some(cut),
+                    cap: false,
+                },
+                shaded(Light::Headlight),
+            ),
+        ];
+        // The cap must show in this view, or its case would test nothing.
+        let draw = |clip: Clip| {
+            render(
+                &field,
+                &lut(tf),
+                &cam,
+                &RenderSettings { clip, ..base },
+                &|_| {},
+            )
+            .0
+        };
+        let (open, capped) = (draw(cases[1].1), draw(cases[3].1));
+        let shown = open
+            .pixels
+            .iter()
+            .zip(&capped.pixels)
+            .filter(|(a, b)| a != b)
+            .count();
+        assert!(shown > 500, "{volume}: the cap changes only {shown} pixels");
+        for (name, clip, settings) in cases {
+            let settings = RenderSettings { clip, ..settings };
+            check(
+                &gpu,
+                &format!("{name}-{volume}"),
+                &field,
+                &lut(tf),
+                &cam,
+                &settings,
+            );
+        }
+    }
+}
+
 /// Empty-space skipping never changes the image: with it on and off, the GPU draws the
 /// same bits (a skipped sample is one the TF makes transparent, which composites to
 /// nothing), front to back and back to front, shaded, jittered, through either filter and
@@ -559,6 +662,14 @@ fn what_it_does_not_draw_is_named() {
         classification: dvrlab::render::Classification::Pre,
         ..RenderSettings::default()
     };
+    let cubic = RenderSettings {
+        filter: Filter::CatmullRom,
+        ..RenderSettings::default()
+    };
+    assert_eq!(
+        limitation(&cubic),
+        Some("--filter other than nearest and trilinear")
+    );
     assert_eq!(
         limitation(&pre),
         Some("--classification pre or preintegrated")

@@ -41,8 +41,6 @@ pub fn limitation(settings: &RenderSettings) -> Option<&'static str> {
         Some("a gradient filter other than nearest and trilinear")
     } else if s.buffer != Buffer::F32 {
         Some("--buffer u8")
-    } else if s.clip != crate::clipping::Clip::default() {
-        Some("--crop, --clip-plane and --cap")
     } else if s.planes.is_some() {
         Some("--sampling view-planes or axis-planes")
     } else {
@@ -77,7 +75,7 @@ pub struct RayCaster<'g> {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 struct Variant {
     mode: u32,
-    flags: [(&'static str, bool); 16],
+    flags: [(&'static str, bool); 19],
 }
 
 impl Variant {
@@ -113,6 +111,9 @@ impl Variant {
                 ("FORWARD_DIFFERENCES", estimator == Estimator::Forward),
                 ("SOBEL", estimator == Estimator::Sobel),
                 ("SKIP", skipping),
+                ("CROP", s.clip.crop.is_some()),
+                ("PLANE", s.clip.plane.is_some()),
+                ("CAP", s.clip.cap && s.clip.plane.is_some()),
             ],
         }
     }
@@ -392,7 +393,8 @@ impl<'g> RayCaster<'g> {
         pipeline
     }
 
-    /// The shader's `Params`, word by word: fifteen vec4s, the ninth, tenth and last of u32.
+    /// The shader's `Params`, word by word: eighteen vec4s, the ninth, tenth and fifteenth of
+    /// u32.
     fn params(&self, camera: &Camera, s: &RenderSettings) -> Vec<u32> {
         let g = &self.grid;
         let dims = g.dims();
@@ -439,6 +441,17 @@ impl<'g> RayCaster<'g> {
         }
         words.extend(self.block_counts.map(|n| n as u32));
         words.push(0);
+        let (lo, hi) = s
+            .clip
+            .crop
+            .map_or((Vec3::ZERO, g.box_max()), |c| c.world(g));
+        let plane = s
+            .clip
+            .plane
+            .map_or([0.0; 4], |p| [p.normal.x, p.normal.y, p.normal.z, p.d]);
+        for v in [v4(lo, 0.0), v4(hi, 0.0), plane] {
+            words.extend(v.map(f32::to_bits));
+        }
         words
     }
 }
