@@ -1082,15 +1082,21 @@ fn render_gpu(
     let (image, count) = renderer.render(&rays.ray_camera(camera), &slice_settings)?;
     let image = rays.resolve(&image, camera.width, camera.height);
     let ms = start.elapsed().as_secs_f64() * 1e3;
+    let what = format!("{count} slices on {}, {ms:.0} ms with upload", gpu.info);
+    save_gpu_image(args, &image, &what)
+}
+
+/// Writes a GPU backend's image to `--out` and says so, with `what` drew it.
+#[cfg(feature = "gpu")]
+fn save_gpu_image(args: &RenderArgs, image: &dvrlab::render::Image, what: &str) -> Result<()> {
     image
         .save_png(&args.out)
         .with_context(|| format!("cannot write {}", args.out.display()))?;
     eprintln!(
-        "wrote {} ({}×{}, {count} slices on {}, {ms:.0} ms with upload)",
+        "wrote {} ({}×{}, {what})",
         args.out.display(),
         image.width,
-        image.height,
-        gpu.info
+        image.height
     );
     Ok(())
 }
@@ -1157,17 +1163,8 @@ fn render_raycast(
     }
     let image = draw()?;
     let ms = start.elapsed().as_secs_f64() * 1e3;
-    image
-        .save_png(&args.out)
-        .with_context(|| format!("cannot write {}", args.out.display()))?;
-    eprintln!(
-        "wrote {} ({}×{}, ray cast on {}, {ms:.0} ms with upload)",
-        args.out.display(),
-        image.width,
-        image.height,
-        gpu.info
-    );
-    Ok(())
+    let what = format!("ray cast on {}, {ms:.0} ms with upload", gpu.info);
+    save_gpu_image(args, &image, &what)
 }
 
 #[cfg(not(feature = "gpu"))]

@@ -136,57 +136,41 @@ fn views(field: &ScalarField) -> [(&'static str, Camera); 3] {
     ]
 }
 
-/// Composite (front to back, early termination at its default) on Marschner–Lobb, the
-/// engine and the head, in every view.
-#[test]
-fn composite_matches_the_cpu_on_three_volumes() {
-    let Some(gpu) = support::gpu() else { return };
+/// `settings` on Marschner–Lobb, the engine and the head (each with its TF), in every view.
+fn on_three_volumes(gpu: &Gpu, name: &str, settings: &RenderSettings) {
     for (volume, field, tf) in [
         ("ml", marschner_lobb_field(41), "spectrum"),
         ("engine", engine(), "ramp"),
         ("head", head(), "ct"),
     ] {
         for (view, cam) in views(&field) {
-            let settings = RenderSettings {
-                background: Vec3::new(0.1, 0.1, 0.2),
-                ..RenderSettings::default()
-            };
-            check(
-                &gpu,
-                &format!("composite-{volume}-{view}"),
-                &field,
-                &lut(tf),
-                &cam,
-                &settings,
-            );
+            let name = format!("{name}-{volume}-{view}");
+            check(gpu, &name, &field, &lut(tf), &cam, settings);
         }
     }
+}
+
+/// Composite (front to back, early termination at its default) on the three volumes in
+/// every view.
+#[test]
+fn composite_matches_the_cpu_on_three_volumes() {
+    let Some(gpu) = support::gpu() else { return };
+    let settings = RenderSettings {
+        background: Vec3::new(0.1, 0.1, 0.2),
+        ..RenderSettings::default()
+    };
+    on_three_volumes(&gpu, "composite", &settings);
 }
 
 /// MIP on the three volumes, in every view.
 #[test]
 fn mip_matches_the_cpu_on_three_volumes() {
     let Some(gpu) = support::gpu() else { return };
-    for (volume, field) in [
-        ("ml", marschner_lobb_field(41)),
-        ("engine", engine()),
-        ("head", head()),
-    ] {
-        for (view, cam) in views(&field) {
-            let settings = RenderSettings {
-                mode: Mode::Mip,
-                ..RenderSettings::default()
-            };
-            check(
-                &gpu,
-                &format!("mip-{volume}-{view}"),
-                &field,
-                &lut("ramp"),
-                &cam,
-                &settings,
-            );
-        }
-    }
+    let settings = RenderSettings {
+        mode: Mode::Mip,
+        ..RenderSettings::default()
+    };
+    on_three_volumes(&gpu, "mip", &settings);
 }
 
 /// Every other mode and variant it draws, on Marschner–Lobb: MinIP, average, additive and
@@ -334,22 +318,7 @@ fn the_gpu_image_converges_with_the_step() {
 #[test]
 fn phong_matches_the_cpu_on_three_volumes() {
     let Some(gpu) = support::gpu() else { return };
-    for (volume, field, tf) in [
-        ("ml", marschner_lobb_field(41), "spectrum"),
-        ("engine", engine(), "ramp"),
-        ("head", head(), "ct"),
-    ] {
-        for (view, cam) in views(&field) {
-            check(
-                &gpu,
-                &format!("phong-{volume}-{view}"),
-                &field,
-                &lut(tf),
-                &cam,
-                &shaded(Light::Headlight),
-            );
-        }
-    }
+    on_three_volumes(&gpu, "phong", &shaded(Light::Headlight));
 }
 
 fn shaded(light: Light) -> RenderSettings {

@@ -886,19 +886,7 @@ impl<'g> SliceRenderer<'g> {
         );
         gpu.queue.submit([encoder.finish()]);
         let slice = readback.slice(..);
-        let (tx, rx) = std::sync::mpsc::channel();
-        slice.map_async(wgpu::MapMode::Read, move |r| {
-            let _ = tx.send(r);
-        });
-        gpu.device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| GpuError::Readback(e.to_string()))?;
-        rx.recv()
-            .map_err(|e| GpuError::Readback(e.to_string()))?
-            .map_err(|e| GpuError::Readback(e.to_string()))?;
-        let data = slice
-            .get_mapped_range()
-            .map_err(|e| GpuError::Readback(e.to_string()))?;
+        let data = map_read(gpu, &slice)?;
         let mut pixels = Vec::with_capacity((w * h) as usize);
         for y in 0..h {
             let row =
@@ -928,6 +916,27 @@ impl<'g> SliceRenderer<'g> {
             planes.count,
         ))
     }
+}
+
+/// Maps `slice` for reading once the queue's work is done, waits for it, and returns its
+/// bytes; a failed map is [`GpuError::Readback`].
+fn map_read<'a>(
+    gpu: &Gpu,
+    slice: &wgpu::BufferSlice<'a>,
+) -> Result<wgpu::BufferView, GpuError> {
+    let (tx, rx) = std::sync::mpsc::channel();
+    slice.map_async(wgpu::MapMode::Read, move |r| {
+        let _ = tx.send(r);
+    });
+    gpu.device
+        .poll(wgpu::PollType::wait_indefinitely())
+        .map_err(|e| GpuError::Readback(e.to_string()))?;
+    rx.recv()
+        .map_err(|e| GpuError::Readback(e.to_string()))?
+        .map_err(|e| GpuError::Readback(e.to_string()))?;
+    slice
+        .get_mapped_range()
+        .map_err(|e| GpuError::Readback(e.to_string()))
 }
 
 fn bind(

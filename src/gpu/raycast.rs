@@ -344,19 +344,7 @@ impl<'g> RayCaster<'g> {
         encoder.copy_buffer_to_buffer(&image, 0, &readback, 0, pixels * 16);
         gpu.queue.submit([encoder.finish()]);
         let slice = readback.slice(..);
-        let (tx, rx) = std::sync::mpsc::channel();
-        slice.map_async(wgpu::MapMode::Read, move |r| {
-            let _ = tx.send(r);
-        });
-        gpu.device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| GpuError::Readback(e.to_string()))?;
-        rx.recv()
-            .map_err(|e| GpuError::Readback(e.to_string()))?
-            .map_err(|e| GpuError::Readback(e.to_string()))?;
-        let data = slice
-            .get_mapped_range()
-            .map_err(|e| GpuError::Readback(e.to_string()))?;
+        let data = super::map_read(gpu, &slice)?;
         let texels: &[[f32; 4]] = bytemuck::cast_slice(&data);
         let pixels = texels.iter().map(|c| Vec3::new(c[0], c[1], c[2])).collect();
         drop(data);
