@@ -862,6 +862,24 @@ fn slicing_flags_are_checked() {
         1,
         "--sampling applies to",
     );
+    // What the GPU ray caster does not draw is refused with its flag, before any GPU opens.
+    for (extra, needle) in [
+        (
+            &["--classification", "pre"][..],
+            "does not support --classification pre",
+        ),
+        (&["--filter", "b-spline"], "does not support --filter"),
+        (&["--buffer", "u8"], "does not support --buffer u8"),
+        (
+            &["--sampling", "view-planes"],
+            "--sampling applies to --backend cpu",
+        ),
+        (&["--gpu-target", "8bit"], "--gpu-target applies to"),
+    ] {
+        let mut args = vec!["render", "--backend", "gpu-raycast"];
+        args.extend_from_slice(extra);
+        fails_with(&args, 1, needle);
+    }
     fails_with(
         &["render", "--backend", "gpu-2d", "--mode", "mip"],
         1,
@@ -902,9 +920,46 @@ fn gpu_backends_render_from_the_command_line() {
             "--classification",
             "pre",
         ],
+        &["--backend", "gpu-raycast"],
+        &[
+            "--backend",
+            "gpu-raycast",
+            "--shading",
+            "phong",
+            "--crop",
+            "2,18,0,20,0,20",
+        ],
+        &[
+            "--backend",
+            "gpu-raycast",
+            "--mode",
+            "threshold",
+            "--iso",
+            "0.5",
+        ],
     ] {
         renders_lit(d.path(), "16x16", extra);
     }
+    // --frames times the ray caster as it times the CPU: upload once, then each frame.
+    let out = render_to(
+        d.path(),
+        "marschner-lobb:21",
+        &[
+            "--size",
+            "16x16",
+            "--backend",
+            "gpu-raycast",
+            "--frames",
+            "2",
+        ],
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success()
+            && stdout.starts_with("median ")
+            && stdout.contains("gpu-raycast on"),
+        "{stdout}"
+    );
     fails_with(
         &["render", "--backend", "gpu-3d", "--gradient-opacity", "0.1"],
         1,
