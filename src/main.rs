@@ -551,14 +551,7 @@ fn run_render(args: &RenderArgs) -> Result<()> {
         })
     });
     if args.backend == "gpu-raycast" {
-        if args.sampling != "segments" {
-            bail!("--sampling applies to --backend cpu (the GPU ray caster samples segments)");
-        }
-        if let Some(flag) = gpu_raycast_limitation(&settings) {
-            bail!("--backend gpu-raycast does not support {flag} yet");
-        }
-        let classifier = classifier(&tf, args, &settings, None)?;
-        return render_raycast(args, &field, &classifier.lut, &camera, &settings, rays);
+        return raycast(args, &tf, &field, &camera, &settings, rays);
     }
     if args.backend != "cpu" {
         if args.sampling != "segments" {
@@ -1117,15 +1110,24 @@ fn render_gpu(
     )
 }
 
-/// What `--backend gpu-raycast` does not draw in `settings`, as its flag, or `None`.
-#[cfg(feature = "gpu")]
-fn gpu_raycast_limitation(settings: &RenderSettings) -> Option<&'static str> {
-    dvrlab::gpu::raycast::limitation(settings)
-}
-
-#[cfg(not(feature = "gpu"))]
-fn gpu_raycast_limitation(_: &RenderSettings) -> Option<&'static str> {
-    None
+/// `--backend gpu-raycast`: what it does not draw is refused, naming the flag (in every
+/// build), then [`render_raycast`] draws.
+fn raycast(
+    args: &RenderArgs,
+    tf: &TransferFunction,
+    field: &dvrlab::volume::ScalarField,
+    camera: &Camera,
+    settings: &RenderSettings,
+    rays: RaySampling,
+) -> Result<()> {
+    if args.sampling != "segments" {
+        bail!("--sampling applies to --backend cpu (the GPU ray caster samples segments)");
+    }
+    if let Some(flag) = settings.raycaster_limitation() {
+        bail!("--backend gpu-raycast does not support {flag} yet");
+    }
+    let classifier = classifier(tf, args, settings, None)?;
+    render_raycast(args, field, &classifier.lut, camera, settings, rays)
 }
 
 /// Renders with the GPU ray caster and writes the PNG; with `--frames`, the volume is

@@ -217,6 +217,28 @@ impl RenderSettings {
             None
         }
     }
+
+    /// The flag that names what the GPU ray caster (`--backend gpu-raycast`,
+    /// `gpu::raycast`) does not draw in these settings, or `None` where it draws them all.
+    /// It is here, beside [`RenderSettings::slicer_limitation`], so that a build without
+    /// the GPU refuses the same flags with the same words.
+    pub fn raycaster_limitation(&self) -> Option<&'static str> {
+        let cubic = |f: Filter| !matches!(f, Filter::Nearest | Filter::Trilinear);
+        let gradients = self.shading.is_some() || self.gradient_opacity.is_some();
+        if self.classification != Classification::Post {
+            Some("--classification pre or preintegrated")
+        } else if cubic(self.filter) {
+            Some("--filter other than nearest and trilinear")
+        } else if gradients && cubic(self.gradient.filter) {
+            Some("a gradient filter other than nearest and trilinear")
+        } else if self.buffer != Buffer::F32 {
+            Some("--buffer u8")
+        } else if self.planes.is_some() {
+            Some("--sampling view-planes or axis-planes")
+        } else {
+            None
+        }
+    }
 }
 
 /// A linear-RGB image; row 0 is the top.

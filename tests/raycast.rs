@@ -6,7 +6,7 @@
 
 use dvrlab::camera::{AxisView, Camera, DEFAULT_VIEW, Projection, View};
 use dvrlab::classification::{Lut, preset};
-use dvrlab::gpu::raycast::{RayCaster, limitation};
+use dvrlab::gpu::raycast::RayCaster;
 use dvrlab::gpu::{Gpu, GpuError};
 use dvrlab::gradient::{Estimator, GradientSettings};
 use dvrlab::illumination::{Light, Phong};
@@ -636,14 +636,14 @@ fn what_it_does_not_draw_is_named() {
         ..RenderSettings::default()
     };
     assert_eq!(
-        limitation(&cubic),
+        cubic.raycaster_limitation(),
         Some("--filter other than nearest and trilinear")
     );
     assert_eq!(
-        limitation(&pre),
+        pre.raycaster_limitation(),
         Some("--classification pre or preintegrated")
     );
-    assert_eq!(limitation(&RenderSettings::default()), None);
+    assert_eq!(RenderSettings::default().raycaster_limitation(), None);
     let Some(gpu) = support::gpu() else { return };
     let field = marschner_lobb_field(9);
     let caster = RayCaster::new(&gpu, &field, &lut("ramp")).unwrap();

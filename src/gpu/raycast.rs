@@ -15,7 +15,7 @@ use crate::illumination::Light;
 use crate::integral::Rule;
 use crate::reconstruction::Filter;
 use crate::render::ScalarColour;
-use crate::render::{Buffer, Classification, Image, RenderSettings};
+use crate::render::{Image, RenderSettings};
 use crate::traversal::{MAX_SEGMENTS, Mode, Order, jitter_offset};
 use crate::volume::{Grid, ScalarField};
 use glam::Vec3;
@@ -27,26 +27,6 @@ pub const RAYCAST_WGSL: &str = include_str!("../../shaders/raycast.wgsl");
 /// The compute workgroup's side: 8×8 pixels per workgroup (on lavapipe, narrower or wider
 /// groups are slower).
 const GROUP: u32 = 8;
-
-/// The `--backend gpu-raycast` flag that names what [`RayCaster`] does not draw in
-/// `settings`, or `None` where it draws them all.
-pub fn limitation(settings: &RenderSettings) -> Option<&'static str> {
-    let s = settings;
-    let gradients = s.shading.is_some() || s.gradient_opacity.is_some();
-    if s.classification != Classification::Post {
-        Some("--classification pre or preintegrated")
-    } else if !matches!(s.filter, Filter::Nearest | Filter::Trilinear) {
-        Some("--filter other than nearest and trilinear")
-    } else if gradients && !matches!(s.gradient.filter, Filter::Nearest | Filter::Trilinear) {
-        Some("a gradient filter other than nearest and trilinear")
-    } else if s.buffer != Buffer::F32 {
-        Some("--buffer u8")
-    } else if s.planes.is_some() {
-        Some("--sampling view-planes or axis-planes")
-    } else {
-        None
-    }
-}
 
 /// A volume and its LUT uploaded for ray casting, with the compute pipeline that draws them.
 pub struct RayCaster<'g> {
@@ -240,13 +220,13 @@ impl<'g> RayCaster<'g> {
     }
 
     /// Draws `settings` for `camera` and reads the image back (background included), or says
-    /// which setting it does not draw ([`limitation`]).
+    /// which setting it does not draw ([`RenderSettings::raycaster_limitation`]).
     pub fn render(
         &self,
         camera: &Camera,
         settings: &RenderSettings,
     ) -> Result<Image, GpuError> {
-        if let Some(flag) = limitation(settings) {
+        if let Some(flag) = settings.raycaster_limitation() {
             return Err(GpuError::Unsupported(format!(
                 "{flag} (the ray caster does not draw it yet)"
             )));
