@@ -136,6 +136,14 @@ fn views(field: &ScalarField) -> [(&'static str, Camera); 3] {
     ]
 }
 
+/// The defaults over a blue-grey background (so that a pixel's background term shows).
+fn base() -> RenderSettings {
+    RenderSettings {
+        background: Vec3::new(0.1, 0.1, 0.2),
+        ..RenderSettings::default()
+    }
+}
+
 /// `settings` on Marschner–Lobb, the engine and the head (each with its TF), in every view.
 fn on_three_volumes(gpu: &Gpu, name: &str, settings: &RenderSettings) {
     for (volume, field, tf) in [
@@ -155,11 +163,7 @@ fn on_three_volumes(gpu: &Gpu, name: &str, settings: &RenderSettings) {
 #[test]
 fn composite_matches_the_cpu_on_three_volumes() {
     let Some(gpu) = support::gpu() else { return };
-    let settings = RenderSettings {
-        background: Vec3::new(0.1, 0.1, 0.2),
-        ..RenderSettings::default()
-    };
-    on_three_volumes(&gpu, "composite", &settings);
+    on_three_volumes(&gpu, "composite", &base());
 }
 
 /// MIP on the three volumes, in every view.
@@ -173,20 +177,13 @@ fn mip_matches_the_cpu_on_three_volumes() {
     on_three_volumes(&gpu, "mip", &settings);
 }
 
-/// Every other mode and variant it draws, on Marschner–Lobb: MinIP, average, additive and
-/// absorption; back to front; the midpoint and right rules (which add MIP's boundary
-/// samples); the nearest filter; jitter; no opacity correction at a long step; early
-/// termination off; the TF's colour for a scalar mode.
-#[test]
-fn every_mode_and_variant_matches_the_cpu() {
-    let Some(gpu) = support::gpu() else { return };
-    let field = marschner_lobb_field(41);
-    let cam = camera(&field, DEFAULT_VIEW, Projection::Perspective);
-    let base = RenderSettings {
-        background: Vec3::new(0.1, 0.1, 0.2),
-        ..RenderSettings::default()
-    };
-    let cases: [(&str, RenderSettings); 12] = [
+/// Every mode and variant beyond the default composite, over [`base`]: MinIP, average,
+/// additive and absorption; back to front; the midpoint rule (at two steps) and the right
+/// rule (which add MIP's boundary samples); the nearest filter; jitter; no opacity
+/// correction at a long step; early termination off; the TF's colour for a scalar mode.
+fn variants() -> [(&'static str, RenderSettings); 13] {
+    let base = base();
+    [
         (
             "minip",
             RenderSettings {
@@ -227,6 +224,14 @@ fn every_mode_and_variant_matches_the_cpu() {
             "midpoint",
             RenderSettings {
                 rule: Rule::Midpoint,
+                ..base
+            },
+        ),
+        (
+            "midpoint-fine",
+            RenderSettings {
+                rule: Rule::Midpoint,
+                step: 0.2,
                 ..base
             },
         ),
@@ -276,8 +281,16 @@ fn every_mode_and_variant_matches_the_cpu() {
                 ..base
             },
         ),
-    ];
-    for (name, settings) in cases {
+    ]
+}
+
+/// Every other mode and variant it draws ([`variants`]), on Marschner–Lobb.
+#[test]
+fn every_mode_and_variant_matches_the_cpu() {
+    let Some(gpu) = support::gpu() else { return };
+    let field = marschner_lobb_field(41);
+    let cam = camera(&field, DEFAULT_VIEW, Projection::Perspective);
+    for (name, settings) in variants() {
         check(&gpu, name, &field, &lut("spectrum"), &cam, &settings);
     }
 }
@@ -327,8 +340,7 @@ fn shaded(light: Light) -> RenderSettings {
             phong: Phong::default(),
             light,
         }),
-        background: Vec3::new(0.1, 0.1, 0.2),
-        ..RenderSettings::default()
+        ..base()
     }
 }
 
@@ -466,10 +478,7 @@ fn clipping_matches_the_cpu() {
         let to_eye = cam.eye - 0.5 * g.box_max();
         let cut = plane(to_eye, 0.5 * g.box_max());
         let near = plane(-to_eye, 0.4 * g.box_max());
-        let base = RenderSettings {
-            background: Vec3::new(0.1, 0.1, 0.2),
-            ..RenderSettings::default()
-        };
+        let base = base();
         let cases = [
             (
                 "crop",
@@ -549,50 +558,13 @@ fn clipping_matches_the_cpu() {
 
 /// Empty-space skipping never changes the image: with it on and off, the GPU draws the
 /// same bits (a skipped sample is one the TF makes transparent, which composites to
-/// nothing), front to back and back to front, shaded, jittered, through either filter and
-/// in absorption, on Marschner–Lobb and the engine, whose air the ramp TF hides.
+/// nothing) for composite, Phong and every variant, on Marschner–Lobb and the engine, whose
+/// air the ramp TF hides.
 #[test]
 fn skipping_empty_space_changes_no_pixel() {
     let Some(gpu) = support::gpu() else { return };
-    let base = RenderSettings {
-        background: Vec3::new(0.1, 0.1, 0.2),
-        ..RenderSettings::default()
-    };
-    let cases: [(&str, RenderSettings); 6] = [
-        ("composite", base),
-        (
-            "back-to-front",
-            RenderSettings {
-                order: Order::BackToFront,
-                ..base
-            },
-        ),
-        ("phong", shaded(Light::Headlight)),
-        (
-            "jitter-nearest",
-            RenderSettings {
-                jitter: Some(3),
-                filter: Filter::Nearest,
-                ..base
-            },
-        ),
-        (
-            "absorption",
-            RenderSettings {
-                mode: Mode::Absorption,
-                background: Vec3::ONE,
-                ..base
-            },
-        ),
-        (
-            "midpoint-fine",
-            RenderSettings {
-                rule: Rule::Midpoint,
-                step: 0.2,
-                ..base
-            },
-        ),
-    ];
+    let mut cases = vec![("composite", base()), ("phong", shaded(Light::Headlight))];
+    cases.extend(variants());
     for (volume, field) in [("ml", marschner_lobb_field(41)), ("engine", engine())] {
         let ramp = lut("ramp");
         let (counts, range) = dvrlab::blocks::ranges(&field);
