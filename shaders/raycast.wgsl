@@ -291,11 +291,11 @@ struct Shaded {
     ok: bool,
 };
 
-fn shade(rgb: vec3<f32>, p_world: vec3<f32>, to_eye: vec3<f32>) -> Shaded {
+// `g` is the sample's [`gradient`] (unread without shading).
+fn shade(rgb: vec3<f32>, g: vec4<f32>, to_eye: vec3<f32>) -> Shaded {
     if !SHADING {
         return Shaded(rgb, true);
     }
-    let g = gradient(p_world / params.spacing.xyz);
     let len = length(g.xyz);
     if g.w > 0.0 && len < 3.0e38 && len > params.shading.y {
         var to_light = to_eye;
@@ -421,15 +421,17 @@ fn composite_sample(p_world: vec3<f32>, len: f32, to_eye: vec3<f32>) -> vec4<f32
     if alpha <= 0.0 {
         return vec4<f32>(0.0);
     }
-    // Levoy's boundary emphasis: α scaled by the gradient's magnitude per Δ₀ over G.
-    if GRADIENT_OPACITY {
-        // (Where a sample it needs is empty the CPU's factor is NaN, which `min` drops.)
-        let g = gradient(p_world / params.spacing.xyz);
-        if g.w > 0.0 {
-            alpha *= min(length(g.xyz) * params.box_max.w / params.shading.w, 1.0);
-        }
+    // The gradient, once, for shading and for Levoy's boundary emphasis: α scaled by the
+    // gradient's magnitude per Δ₀ over G (where a sample it needs is empty the CPU's factor
+    // is NaN, which `min` drops).
+    var g = vec4<f32>(0.0);
+    if SHADING || GRADIENT_OPACITY {
+        g = gradient(p_world / params.spacing.xyz);
     }
-    let shaded = shade(rgba.xyz, p_world, to_eye);
+    if GRADIENT_OPACITY && g.w > 0.0 {
+        alpha *= min(length(g.xyz) * params.box_max.w / params.shading.w, 1.0);
+    }
+    let shaded = shade(rgba.xyz, g, to_eye);
     if !shaded.ok {
         return vec4<f32>(0.0, 0.0, 0.0, -1.0);
     }
@@ -490,7 +492,11 @@ fn threshold(entry: vec3<f32>, dir: vec3<f32>, segs: Segments, rule: f32) -> vec
         }
         if has_prev && (prev.y < iso) != (s < iso) {
             let d_hit = refine_crossing(entry, dir, iso, prev, vec2<f32>(d, s));
-            let shaded = shade(rgba.xyz, entry + dir * d_hit, -dir);
+            var g = vec4<f32>(0.0);
+            if SHADING {
+                g = gradient((entry + dir * d_hit) / params.spacing.xyz);
+            }
+            let shaded = shade(rgba.xyz, g, -dir);
             if !shaded.ok {
                 guard_hit = true;
             }
@@ -524,10 +530,10 @@ fn block_of(v: vec3<f32>) -> vec3<u32> {
 }
 
 // The clearance of the block holding the sample at world point p (0: it may be seen).
-fn clearance_at(p: vec3<f32>) -> vec2<u32> {
+fn clearance_at(p: vec3<f32>) -> u32 {
     let b = block_of(p / params.spacing.xyz);
     let nb = params.blocks.xyz;
-    return vec2<u32>(clearance[b.x + nb.x * (b.y + nb.y * b.z)], 0u);
+    return clearance[b.x + nb.x * (b.y + nb.y * b.z)];
 }
 
 // The first segment after `i` whose sample may lie outside the cube of blocks within
@@ -590,7 +596,7 @@ fn march(ray: Ray, t_entry: f32, t_exit: f32, offset: f32, through_plane: bool) 
                 let i = n - 1u - k;
                 let seg = segment(segs, i);
                 let p = entry + ray.dir * (seg.x + rule * seg.y);
-                if SKIP && clearance_at(p).x > 0u {
+                if SKIP && clearance_at(p) > 0u {
                     continue;
                 }
                 let c = composite_sample(p, seg.y, to_eye);
@@ -609,7 +615,7 @@ fn march(ray: Ray, t_entry: f32, t_exit: f32, offset: f32, through_plane: bool) 
             let seg = segment(segs, i);
             let p = entry + ray.dir * (seg.x + rule * seg.y);
             if SKIP {
-                let c = clearance_at(p).x;
+                let c = clearance_at(p);
                 if c > 0u {
                     i = leap(entry, ray.dir, p, c, segs, i, rule);
                     continue;

@@ -356,9 +356,9 @@ fn plateau() -> ScalarField {
 }
 
 /// Shading's variants: a directional light, one-sided lighting, forward and Sobel
-/// differences, a wider gradient step, gradient-magnitude opacity; the zero-gradient guard
-/// on, shown, and off (the sample dropped and the pixel magenta); the threshold modes,
-/// shaded, with their bisection.
+/// differences, a wider gradient step, gradient-magnitude opacity unshaded and shaded; the
+/// zero-gradient guard on, shown, and off (the sample dropped and the pixel magenta); the
+/// threshold modes, shaded, with their bisection.
 #[test]
 fn shading_variants_and_thresholds_match_the_cpu() {
     let Some(gpu) = support::gpu() else { return };
@@ -384,7 +384,7 @@ fn shading_variants_and_thresholds_match_the_cpu() {
         },
         ..base
     };
-    let cases: [(&str, RenderSettings); 9] = [
+    let cases: [(&str, RenderSettings); 10] = [
         ("directional", directional),
         ("one-sided", one_sided),
         ("forward", with(Estimator::Forward, 1.0)),
@@ -395,6 +395,13 @@ fn shading_variants_and_thresholds_match_the_cpu() {
             RenderSettings {
                 gradient_opacity: Some(0.05),
                 shading: None,
+                ..base
+            },
+        ),
+        (
+            "gradient-opacity-phong",
+            RenderSettings {
+                gradient_opacity: Some(0.05),
                 ..base
             },
         ),
