@@ -536,6 +536,7 @@ fn clearance_at(p: vec3<f32>) -> u32 {
     return clearance[b.x + nb.x * (b.y + nb.y * b.z)];
 }
 
+// ANCHOR: leap
 // The first segment after `i` whose sample may lie outside the cube of blocks within
 // clearance c − 1 of the block holding world point p, every block of which the TF cannot
 // show. The exit is taken early by a margin far above rounding, so a sample is never
@@ -568,6 +569,7 @@ fn leap(entry: vec3<f32>, dir: vec3<f32>, p: vec3<f32>, c: u32, segs: Segments, 
     let x = (t_out - margin) / segs.step_len + 1.0 - segs.offset - rule;
     return u32(clamp(floor(x), f32(i + 1u), f32(segs.count)));
 }
+// ANCHOR_END: leap
 
 fn march(ray: Ray, t_entry: f32, t_exit: f32, offset: f32, through_plane: bool) -> vec3<f32> {
     let background = params.background.xyz;
@@ -695,6 +697,7 @@ fn march(ray: Ray, t_entry: f32, t_exit: f32, offset: f32, through_plane: bool) 
     return vec3<f32>(clamp(v, 0.0, 1.0));
 }
 
+// ANCHOR: entry
 @compute @workgroup_size(8, 8, 1)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let w = params.frame.x;
@@ -743,3 +746,4 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     image[id.y * w + id.x] = vec4<f32>(colour, 1.0);
 }
+// ANCHOR_END: entry

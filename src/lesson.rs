@@ -46,6 +46,9 @@ pub enum Stage {
     /// The same images faster: empty-space skipping, a corrected lookup table, bricks and
     /// precomputed gradients (`fast`).
     Acceleration,
+    /// GPU ray casting, beyond the lecture: the reference's rays in a compute shader, with
+    /// early termination and empty-space skipping on the GPU (`gpu::raycast`).
+    RayCasting,
 }
 
 /// A viewer control of a lesson and the CLI flag that does the same.

@@ -16,11 +16,12 @@
 //! | 7 | [`lessons::l07_hardware`] | [`slicing`] (the engine: `gpu`) | `07-hardware.md` |
 //! | 8 | [`lessons::l08_errors`] | [`preintegration`], [`demos`] | `08-errors.md` |
 //! | 9 | [`lessons::l09_acceleration`] | (the engine: [`fast`]) | `09-acceleration.md` |
+//! | 10 | [`lessons::l10_raycasting`] | (the engine: `gpu::raycast`) | `10-raycasting.md` |
 //!
 //! Beneath the lessons sit the core — [`volume`], [`data`] (the real volumes), [`camera`] and
 //! the registry's types in [`lesson`] — and the fields, files and plots they are drawn from
 //! ([`synthetic`], [`io`], [`plot`]). Above them stand the engines that compose the stages
-//! ([`render`], the reference ray caster; [`fast`]; `gpu`, the wgpu slicer), the labs'
+//! ([`render`], the reference ray caster; [`fast`]; `gpu`, the wgpu slicer and ray caster), the labs'
 //! runner ([`labs`]) and the application (`dvrlab`'s CLI, [`mod@bench`], [`info`], `viewer`).
 //! `tests/architecture.rs` holds every import to that order.
 

@@ -45,6 +45,19 @@ pub enum Backend {
     /// axis-aligned: 2-D stacks). What the slicer cannot draw, and any GPU failure, falls back
     /// to the CPU, and the frame says so ([`ViewState::gpu_slicing`]).
     Gpu,
+    /// wgpu ray casting (lesson 10): the CPU reference's segments in a compute shader. What the
+    /// ray caster cannot draw, and any GPU failure, falls back to the CPU, and the frame says
+    /// so ([`ViewState::gpu_draw`]).
+    GpuRaycast,
+}
+
+/// What the GPU draws a state with ([`ViewState::gpu_draw`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GpuDraw {
+    /// The slicer, with these planes.
+    Slices(Slicing),
+    /// The ray caster.
+    Rays,
 }
 
 /// Everything the panels edit: plain data, so tests can drive it.
@@ -162,7 +175,7 @@ impl ViewState {
     /// Whether the GPU slicer draws this state: `None` on the CPU backend, the slicing when
     /// the GPU draws it, or why it falls back to the CPU.
     pub fn gpu_slicing(&self) -> Option<Result<Slicing, String>> {
-        if self.backend == Backend::Cpu {
+        if self.backend != Backend::Gpu {
             return None;
         }
         if !cfg!(feature = "gpu") {
@@ -180,6 +193,24 @@ impl ViewState {
             }
             (Sampling::Planes(slicing), None) => Ok(slicing),
         })
+    }
+
+    /// What draws this state on the GPU: `None` on the CPU backend, the slicer's planes or the
+    /// ray caster when the GPU draws it, or why it falls back to the CPU.
+    pub fn gpu_draw(&self) -> Option<Result<GpuDraw, String>> {
+        match self.backend {
+            Backend::Cpu => None,
+            Backend::Gpu => self.gpu_slicing().map(|r| r.map(GpuDraw::Slices)),
+            Backend::GpuRaycast => Some(if !cfg!(feature = "gpu") {
+                Err("this build has no GPU support".into())
+            } else if let Sampling::Planes(_) = self.sampling {
+                Err("the GPU ray caster samples segments: choose segment sampling".into())
+            } else if let Some(limit) = self.settings.raycaster_limitation() {
+                Err(format!("the GPU ray caster does not draw {limit}"))
+            } else {
+                Ok(GpuDraw::Rays)
+            }),
+        }
     }
 
     /// The `dvrlab render` arguments (after `render`) that reproduce the full frame of this
@@ -346,7 +377,10 @@ impl ViewState {
                 a.push(format!("{f}"));
             }
         }
-        if let Some(Ok(slicing)) = self.gpu_slicing() {
+        if let Some(Ok(GpuDraw::Rays)) = self.gpu_draw() {
+            a.push("--backend".into());
+            a.push("gpu-raycast".into());
+        } else if let Some(Ok(slicing)) = self.gpu_slicing() {
             a.push("--backend".into());
             a.push(
                 if slicing == Slicing::ViewAligned {
@@ -445,9 +479,9 @@ impl ViewState {
         render_sampled(&field, &classifier, &camera, &settings, self.rays, &|_| {})
     }
 
-    /// Renders the full-quality frame at `size`² with the GPU slicer on `gpu` (the state
-    /// must be one [`ViewState::gpu_slicing`] accepts), as `dvrlab render --backend gpu-*`
-    /// does.
+    /// Renders the full-quality frame at `size`² on `gpu` with the slicer or the ray caster
+    /// (the state must be one [`ViewState::gpu_draw`] accepts), as `dvrlab render --backend
+    /// gpu-*` does.
     #[cfg(feature = "gpu")]
     pub fn render_gpu(
         &self,
@@ -456,8 +490,8 @@ impl ViewState {
         size: u32,
     ) -> Result<Image, crate::gpu::GpuError> {
         use crate::gpu::{GpuError, SliceRenderer, SliceSettings, Target};
-        let slicing = match self.gpu_slicing() {
-            Some(Ok(slicing)) => slicing,
+        let draw = match self.gpu_draw() {
+            Some(Ok(draw)) => draw,
             Some(Err(why)) => return Err(GpuError::Unsupported(why)),
             None => return Err(GpuError::Unsupported("the CPU backend".into())),
         };
@@ -465,6 +499,14 @@ impl ViewState {
         let camera = self.camera(&field, size);
         let settings = self.frame_settings(&field, &camera, false);
         let classifier = self.classifier(&field, &settings);
+        let slicing = match draw {
+            GpuDraw::Slices(slicing) => slicing,
+            GpuDraw::Rays => {
+                let caster = crate::gpu::raycast::RayCaster::new(gpu, &field, &classifier.lut)?;
+                let image = caster.render(&self.rays.ray_camera(&camera), &settings)?;
+                return Ok(self.rays.resolve(&image, camera.width, camera.height));
+            }
+        };
         let renderer = match &classifier.table {
             Some(table) => SliceRenderer::preintegrated(gpu, &field, table)?,
             None => SliceRenderer::new(gpu, &field, &classifier.lut, settings.classification)?,

@@ -28,6 +28,7 @@ const ORDER: &[(&str, &[&str])] = &[
             "lessons::l07_hardware",
             "lessons::l08_errors",
             "lessons::l09_acceleration",
+            "lessons::l10_raycasting",
         ],
     ),
     ("fields, files and figures", &["synthetic", "io", "plot"]),

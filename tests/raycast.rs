@@ -635,3 +635,33 @@ fn what_it_does_not_draw_is_named() {
         ),
     }
 }
+
+/// A new TF on a ray caster (its LUT and the blocks' clearances rebuilt, the volume kept)
+/// draws what a ray caster made with that TF draws, to the bit; and differs from the old TF's
+/// image, so the LUT did change.
+#[test]
+fn a_new_tf_draws_as_a_fresh_upload() {
+    let Some(gpu) = support::gpu() else { return };
+    let field = marschner_lobb_field(41);
+    let cam = camera(&field, DEFAULT_VIEW, Projection::Perspective);
+    let settings = base();
+    let mut caster = RayCaster::new(&gpu, &field, &lut("ramp")).unwrap();
+    let before = caster.render(&cam, &settings).unwrap();
+    caster.set_lut(&lut("peak")).unwrap();
+    let after = caster.render(&cam, &settings).unwrap();
+    let fresh = RayCaster::new(&gpu, &field, &lut("peak"))
+        .unwrap()
+        .render(&cam, &settings)
+        .unwrap();
+    assert_eq!(
+        after, fresh,
+        "the new TF's image differs from a fresh upload's"
+    );
+    let changed = before
+        .pixels
+        .iter()
+        .zip(&after.pixels)
+        .filter(|(p, q)| p != q)
+        .count();
+    assert!(changed > 1000, "only {changed} pixels changed with the TF");
+}

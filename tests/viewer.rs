@@ -506,6 +506,58 @@ fn gpu_backend_in_the_viewer() {
     );
 }
 
+/// The GPU ray caster in the viewer (lesson 10): the full frame matches the CPU's (mean ≤
+/// 0.25/255, p99 ≤ 1/255: tests/raycast.rs's bounds, on 8-bit frames), the line under the
+/// image names it and the command line carries `--backend gpu-raycast`; a new TF draws the
+/// new TF's image; a setting it does not draw (pre-classification) falls back to the CPU and
+/// says why. Skipped without an adapter unless DVRLAB_REQUIRE_GPU=1.
+#[test]
+fn gpu_raycasting_in_the_viewer() {
+    use dvrlab::viewer::Backend;
+    if !gpu_available() {
+        return;
+    }
+    let mut v = viewer();
+    let frame_of = |v: &mut dvrlab::viewer::Viewer| {
+        v.update_frames();
+        let f = v.frame.as_ref().unwrap();
+        (f.image.to_rgb8(), f.renderer.clone())
+    };
+    let close = |a: &image::RgbImage, b: &image::RgbImage| {
+        let mut d: Vec<u8> = a
+            .pixels()
+            .zip(b.pixels())
+            .flat_map(|(p, q)| (0..3).map(move |c| p[c].abs_diff(q[c])))
+            .collect();
+        let mean = d.iter().map(|&x| x as f64).sum::<f64>() / d.len() as f64;
+        d.sort_unstable();
+        let p99 = d[d.len() * 99 / 100];
+        assert!(mean <= 0.25 && p99 <= 1, "mean {mean}, p99 {p99}");
+        assert!(a.pixels().any(|p| p[0] > 32), "a black frame");
+    };
+    let (cpu, renderer) = frame_of(&mut v);
+    assert!(renderer.starts_with("CPU"), "{renderer}");
+    v.state.backend = Backend::GpuRaycast;
+    let (gpu, renderer) = frame_of(&mut v);
+    assert!(renderer.starts_with("GPU ray casting on "), "{renderer}");
+    close(&gpu, &cpu);
+    let command = v.state.command_line("x.png", 512).join(" ");
+    assert!(command.contains("--backend gpu-raycast"), "{command}");
+    // Another TF: the ray caster's LUT is replaced, and the frame is that TF's.
+    v.state.select_tf("peak");
+    let (gpu, _) = frame_of(&mut v);
+    v.state.backend = Backend::Cpu;
+    let (cpu, _) = frame_of(&mut v);
+    close(&gpu, &cpu);
+    v.state.backend = Backend::GpuRaycast;
+    v.state.settings.classification = dvrlab::render::Classification::Pre;
+    let (_, renderer) = frame_of(&mut v);
+    assert!(
+        renderer.starts_with("CPU (the GPU ray caster does not draw --classification pre"),
+        "{renderer}"
+    );
+}
+
 /// A lost GPU device (destroyed as a driver reset would) never takes the viewer down: the
 /// next frame is drawn on the CPU with the reason under the image — the same image the CPU
 /// draws — and the frame after that opens a new device and is the GPU's again.

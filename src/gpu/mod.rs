@@ -139,6 +139,23 @@ impl Gpu {
         Ok(Gpu::from_device(device, queue, info))
     }
 
+    /// The default adapter's name when it is a hardware GPU, not a software rasteriser such
+    /// as lavapipe or llvmpipe; no device is opened. Where it is `Some`, the viewer draws with
+    /// the GPU ray caster by default (a software one is slower than the CPU renderer).
+    pub fn hardware_adapter() -> Option<String> {
+        let instance = wgpu::Instance::new(
+            wgpu::InstanceDescriptor::new_without_display_handle_from_env(),
+        );
+        let options = wgpu::RequestAdapterOptions {
+            power_preference: wgpu::PowerPreference::HighPerformance,
+            ..Default::default()
+        };
+        let info = pollster::block_on(instance.request_adapter(&options))
+            .ok()?
+            .get_info();
+        (info.device_type != wgpu::DeviceType::Cpu).then_some(info.name)
+    }
+
     /// One device for the whole process, opened on first use (the figures and demos share
     /// it); `None` where no adapter opens.
     pub fn shared() -> Option<&'static Gpu> {

@@ -43,6 +43,8 @@ pub struct RayCaster<'g> {
     /// Blocks of [`blocks::BLOCK`]³ cells per axis, and each one's clearance under the LUT
     /// ([`blocks::clearance`]).
     block_counts: [usize; 3],
+    /// Each block's s-range ([`blocks::ranges`]), kept to rebuild the clearances for a new TF.
+    block_ranges: Vec<(f32, f32)>,
     clearance: wgpu::Buffer,
     /// Whether rays skip the blocks the LUT cannot show (composite and absorption).
     skipping: bool,
@@ -137,6 +139,7 @@ impl<'g> RayCaster<'g> {
         check_bytes(gpu, "the volume buffer", voxels * 4)?;
         let lut_bytes = lut.len() as u64 * 16;
         check_bytes(gpu, "the LUT", lut_bytes)?;
+        // ANCHOR: volume_buffer
         // The volume: s, with empty voxels as −1 (a shader cannot test for NaN reliably).
         let s: Vec<f32> = field
             .values()
@@ -144,15 +147,11 @@ impl<'g> RayCaster<'g> {
             .map(|&s| if s.is_nan() { -1.0 } else { s })
             .collect();
         let volume = storage(gpu, "volume", bytemuck::cast_slice(&s));
+        // ANCHOR_END: volume_buffer
         // The min–max blocks and their clearances under the LUT, for empty-space skipping.
-        let (block_counts, range) = blocks::ranges(field);
-        let clear: Vec<u32> = blocks::clearance(&blocks::visible(&range, lut), block_counts)
-            .into_iter()
-            .map(u32::from)
-            .collect();
-        let clearance = storage(gpu, "clearance", bytemuck::cast_slice(&clear));
-        let entries: Vec<f32> = lut.entries().iter().flat_map(|v| v.to_array()).collect();
-        let lut_buffer = storage(gpu, "lut", bytemuck::cast_slice(&entries));
+        let (block_counts, block_ranges) = blocks::ranges(field);
+        let (lut_buffer, clearance) =
+            Self::classify_blocks(gpu, lut, &block_ranges, block_counts);
         // The shader and the layout of its five bindings (pipelines are made per variant).
         let module = gpu
             .device
@@ -206,10 +205,49 @@ impl<'g> RayCaster<'g> {
             module,
             pipeline_layout,
             block_counts,
+            block_ranges,
             clearance,
             skipping: true,
             pipelines: Mutex::new(Vec::new()),
         })
+    }
+
+    /// The LUT's buffer and each block's clearance under it: what changes with the TF.
+    fn classify_blocks(
+        gpu: &Gpu,
+        lut: &Lut,
+        block_ranges: &[(f32, f32)],
+        block_counts: [usize; 3],
+    ) -> (wgpu::Buffer, wgpu::Buffer) {
+        let clear: Vec<u32> =
+            blocks::clearance(&blocks::visible(block_ranges, lut), block_counts)
+                .into_iter()
+                .map(u32::from)
+                .collect();
+        let clearance = storage(gpu, "clearance", bytemuck::cast_slice(&clear));
+        let entries: Vec<f32> = lut.entries().iter().flat_map(|v| v.to_array()).collect();
+        (
+            storage(gpu, "lut", bytemuck::cast_slice(&entries)),
+            clearance,
+        )
+    }
+
+    /// Takes a new transfer function: uploads its LUT and rebuilds the blocks' clearances
+    /// from the ranges kept since the volume was uploaded (the volume stays on the GPU).
+    pub fn set_lut(&mut self, lut: &Lut) -> Result<(), GpuError> {
+        check_bytes(self.gpu, "the LUT", lut.len() as u64 * 16)?;
+        let (buffer, clearance) = self.gpu.checked(|| {
+            Ok(Self::classify_blocks(
+                self.gpu,
+                lut,
+                &self.block_ranges,
+                self.block_counts,
+            ))
+        })?;
+        self.lut = buffer;
+        self.lut_len = lut.len() as u32;
+        self.clearance = clearance;
+        Ok(())
     }
 
     /// This ray caster with empty-space skipping off: every segment is sampled (the image

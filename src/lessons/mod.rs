@@ -12,6 +12,7 @@ pub mod l06_traversal;
 pub mod l07_hardware;
 pub mod l08_errors;
 pub mod l09_acceleration;
+pub mod l10_raycasting;
 mod scenes;
 #[cfg(test)]
 mod strategies;
@@ -30,6 +31,7 @@ pub const LESSONS: &[Lesson] = &[
     l07_hardware::LESSON,
     l08_errors::LESSON,
     l09_acceleration::LESSON,
+    l10_raycasting::LESSON,
 ];
 
 /// The lesson with this number.
@@ -50,6 +52,7 @@ pub fn panels() -> Vec<Box<dyn crate::panel::LessonPanel>> {
         Box::<l07_hardware::panel::Panel>::default(),
         Box::<l08_errors::panel::Panel>::default(),
         Box::<l09_acceleration::panel::Panel>::default(),
+        Box::<l10_raycasting::panel::Panel>::default(),
     ]
 }
 
@@ -66,6 +69,7 @@ pub fn figures(lesson: &Lesson) -> Vec<Result<image::RgbImage, Unavailable>> {
         Stage::Hardware => l07_hardware::figures::draw(),
         Stage::Errors => l08_errors::figures::draw(),
         Stage::Acceleration => l09_acceleration::figures::draw(),
+        Stage::RayCasting => l10_raycasting::figures::draw(),
     }
 }
 

@@ -181,6 +181,16 @@ impl Viewer {
         })
     }
 
+    /// Draws with the GPU ray caster where the default adapter is a hardware GPU (a
+    /// software one, such as lavapipe, is slower than the CPU renderer, which stays the
+    /// default there). The frame's line names the renderer, and why a frame fell back.
+    pub fn prefer_hardware_gpu(&mut self) {
+        #[cfg(feature = "gpu")]
+        if crate::gpu::Gpu::hardware_adapter().is_some() {
+            self.state.backend = Backend::GpuRaycast;
+        }
+    }
+
     /// The loaded volume's summary line.
     pub fn summary(&self) -> &str {
         &self.loaded.summary
@@ -363,7 +373,7 @@ impl Viewer {
     pub fn update_frames(&mut self) {
         self.state.normalize();
         let a_state = self.compare.a_state(&self.state);
-        let coarse = self.canvas.moving;
+        let coarse = self.canvas.moving && !keeps_up(self.frame.as_ref());
         if let Some(generation) = self.link.ask((self.state.clone(), a_state.clone(), coarse)) {
             let size = if coarse {
                 FULL_SIZE / COARSE_FACTOR
@@ -695,6 +705,8 @@ pub fn run_with_source(spec: &str, source: Option<Arc<dyn FrameSource>>) -> anyh
                 let mut viewer = Viewer::new(&spec, true, Some(cc.egui_ctx.clone()))?;
                 if let Some(source) = &source {
                     source.open(&mut viewer.state);
+                } else {
+                    viewer.prefer_hardware_gpu();
                 }
                 viewer.source = source;
                 Ok(Box::new(viewer) as Box<dyn eframe::App>)
@@ -714,6 +726,17 @@ pub fn run_with_source(spec: &str, source: Option<Arc<dyn FrameSource>>) -> anyh
     let dir = gallery(Path::new("dvrlab-gallery"))?;
     println!("{}", dir.canonicalize().unwrap_or(dir).display());
     Ok(())
+}
+
+/// A full frame the GPU draws in at most this many ms keeps up with a moving camera (30
+/// frames a second).
+pub const KEEP_UP_MS: f64 = 33.0;
+
+/// Whether a moving camera gets full frames: the last frame was a full one, drawn on the GPU
+/// in at most [`KEEP_UP_MS`]. Once a frame is slower the camera moves on coarse frames (CPU
+/// ones too), until it stops.
+fn keeps_up(last: Option<&Frame>) -> bool {
+    last.is_some_and(|f| !f.coarse && f.renderer.starts_with("GPU") && f.ms <= KEEP_UP_MS)
 }
 
 /// The camera's controls: orbit angles, zoom, the axis views, perspective and reset.
@@ -745,4 +768,40 @@ fn camera_panel(ui: &mut egui::Ui, s: &mut ViewState) {
             };
         }
     });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{Frame, KEEP_UP_MS, keeps_up};
+    use crate::render::{Image, RenderStats};
+
+    fn frame(renderer: &str, ms: f64, coarse: bool) -> Frame {
+        Frame {
+            generation: 1,
+            image: Image {
+                width: 1,
+                height: 1,
+                pixels: vec![glam::Vec3::ZERO],
+            },
+            stats: RenderStats::default(),
+            ms,
+            coarse,
+            renderer: renderer.into(),
+            compare: None,
+        }
+    }
+
+    /// A moving camera gets full frames only after a full GPU frame within the budget.
+    #[test]
+    fn a_moving_camera_is_drawn_full_where_the_gpu_keeps_up() {
+        let gpu = "GPU ray casting on a test adapter";
+        assert!(keeps_up(Some(&frame(gpu, KEEP_UP_MS, false))));
+        assert!(!keeps_up(Some(&frame(gpu, KEEP_UP_MS + 1.0, false))));
+        assert!(
+            !keeps_up(Some(&frame(gpu, 1.0, true))),
+            "after a coarse frame"
+        );
+        assert!(!keeps_up(Some(&frame("CPU", 1.0, false))), "on the CPU");
+        assert!(!keeps_up(None), "before the first frame");
+    }
 }

@@ -87,7 +87,7 @@ impl Passes {
             } else {
                 state.rays
             },
-            gpu: state.gpu_slicing(),
+            gpu: state.gpu_draw(),
             slices: settings.planes.map_or(state.slices, |p| p.count),
             source: source.cloned(),
             fast: state.fast_path,

@@ -8,8 +8,9 @@ use crate::preintegration::Classifier;
 #[cfg(feature = "gpu")]
 use crate::render::Classification;
 use crate::render::{Image, RaySampling, RenderSettings, RenderStats, render_sampled};
+#[cfg(feature = "gpu")]
 use crate::slicing::Slicing;
-use crate::view::FrameSource;
+use crate::view::{FrameSource, GpuDraw};
 use crate::volume::ScalarField;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -18,15 +19,15 @@ use std::sync::mpsc::{Receiver, Sender, channel};
 use std::time::Instant;
 
 /// One image of a frame: its volume (quantized if the state asks), settings, classifier and
-/// rays per pixel and, when the GPU slicer draws it, the slicing (else why a GPU state is
-/// drawn on the CPU).
+/// rays per pixel and, when the GPU draws it, the slicer's planes or the ray caster (else why
+/// a GPU state is drawn on the CPU).
 #[derive(Clone)]
 pub(super) struct Pass {
     pub(super) field: Arc<ScalarField>,
     pub(super) settings: RenderSettings,
     pub(super) tf: Arc<Classifier>,
     pub(super) rays: RaySampling,
-    pub(super) gpu: Option<Result<Slicing, String>>,
+    pub(super) gpu: Option<Result<GpuDraw, String>>,
     /// The GPU slicer's plane count (read only where the `gpu` feature builds the slicer).
     #[cfg_attr(not(feature = "gpu"), allow(dead_code))]
     pub(super) slices: u32,
@@ -93,7 +94,8 @@ pub(super) struct Worker {
     blocks: Option<(Arc<ScalarField>, Arc<crate::fast::Blocks>)>,
 }
 
-/// The GPU device and the slicers of the last two (volume, LUT, classification) uploads.
+/// The GPU device, the slicers of the last two (volume, LUT, classification) uploads and the
+/// ray caster of the last volume (a new TF replaces its LUT and clearances only).
 #[cfg(feature = "gpu")]
 #[derive(Default)]
 struct GpuSlot {
@@ -106,27 +108,81 @@ struct GpuSlot {
         Classification,
         crate::gpu::SliceRenderer<'static>,
     )>,
+    caster: Option<(
+        Arc<ScalarField>,
+        Arc<Classifier>,
+        crate::gpu::raycast::RayCaster<'static>,
+    )>,
 }
 
 #[cfg(feature = "gpu")]
 impl GpuSlot {
+    /// The device, opened on first use.
+    fn device(&mut self) -> Result<&'static crate::gpu::Gpu, String> {
+        self.gpu
+            .get_or_insert_with(|| {
+                crate::gpu::Gpu::new()
+                    .map(|g| &*Box::leak(Box::new(g)))
+                    .map_err(|e| e.to_string())
+            })
+            .clone()
+    }
+
     fn draw(
+        &mut self,
+        camera: &Camera,
+        pass: &Pass,
+        draw: GpuDraw,
+    ) -> Result<(Image, String), String> {
+        match draw {
+            GpuDraw::Slices(slicing) => self.slice(camera, pass, slicing),
+            GpuDraw::Rays => self.cast(camera, pass),
+        }
+    }
+
+    /// Ray casting: the volume uploaded once, the LUT and clearances again when the TF
+    /// changes.
+    fn cast(&mut self, camera: &Camera, pass: &Pass) -> Result<(Image, String), String> {
+        use crate::gpu::raycast::RayCaster;
+        let gpu = self.device()?;
+        let field = &pass.field;
+        match &mut self.caster {
+            Some((f, tf, caster)) if Arc::ptr_eq(f, field) => {
+                if !Arc::ptr_eq(tf, &pass.tf) {
+                    if let Err(e) = caster.set_lut(&pass.tf.lut) {
+                        return Err(self.failed(gpu, e));
+                    }
+                    *tf = pass.tf.clone();
+                }
+            }
+            _ => {
+                self.caster = None;
+                let caster = RayCaster::new(gpu, field, &pass.tf.lut)
+                    .map_err(|e| self.failed(gpu, e))?;
+                self.caster = Some((field.clone(), pass.tf.clone(), caster));
+            }
+        }
+        let Some((_, _, caster)) = &self.caster else {
+            return Err("no ray caster".into());
+        };
+        match caster.render(&pass.rays.ray_camera(camera), &pass.settings) {
+            Ok(image) => Ok((
+                pass.rays.resolve(&image, camera.width, camera.height),
+                format!("GPU ray casting on {}", gpu.info),
+            )),
+            Err(e) => Err(self.failed(gpu, e)),
+        }
+    }
+
+    fn slice(
         &mut self,
         camera: &Camera,
         pass: &Pass,
         slicing: Slicing,
     ) -> Result<(Image, String), String> {
         let field = &pass.field;
-        use crate::gpu::{Gpu, SliceRenderer, SliceSettings, Target};
-        let gpu = *self
-            .gpu
-            .get_or_insert_with(|| {
-                Gpu::new()
-                    .map(|g| &*Box::leak(Box::new(g)))
-                    .map_err(|e| e.to_string())
-            })
-            .as_ref()
-            .map_err(|e| e.clone())?;
+        use crate::gpu::{SliceRenderer, SliceSettings, Target};
+        let gpu = self.device()?;
         let s = &pass.settings;
         let index = self.slicers.iter().position(|(f, l, c, _)| {
             Arc::ptr_eq(f, field) && Arc::ptr_eq(l, &pass.tf) && *c == s.classification
@@ -169,11 +225,12 @@ impl GpuSlot {
         }
     }
 
-    /// After a GPU error: drop the slicers so the next frame uploads anew, and where the
+    /// After a GPU error: drop the slicers and the ray caster so the next frame uploads anew, and where the
     /// device is lost, the device too, so the next frame opens a new one. The message for
     /// the frame drawn on the CPU instead.
     fn failed(&mut self, gpu: &crate::gpu::Gpu, e: crate::gpu::GpuError) -> String {
         self.slicers.clear();
+        self.caster = None;
         if gpu.lost().is_some() {
             self.gpu = None;
             format!("{e}; a new device opens on the next frame")
@@ -201,7 +258,7 @@ impl Worker {
         let mut renderer = "CPU".to_string();
         match &pass.gpu {
             #[cfg(feature = "gpu")]
-            Some(Ok(slicing)) => match self.gpu.draw(camera, pass, *slicing) {
+            Some(Ok(draw)) => match self.gpu.draw(camera, pass, *draw) {
                 Ok((image, note)) => {
                     let rays = camera.width as u64 * camera.height as u64;
                     return (image, RenderStats { rays, samples: 0 }, note);

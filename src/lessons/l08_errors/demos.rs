@@ -644,7 +644,7 @@ impl Session {
         let field = self.field(&state.volume_spec)?;
         match state.backend {
             Backend::Cpu => Ok((state.render_cpu(&field, size).0, "CPU".into())),
-            Backend::Gpu => {
+            Backend::Gpu | Backend::GpuRaycast => {
                 #[cfg(feature = "gpu")]
                 {
                     let gpu = crate::gpu::Gpu::shared_or_why().map_err(|e| e.to_string())?;
