@@ -71,9 +71,7 @@ fn compare() -> anyhow::Result<()> {
         let d = image?.difference_stats(&reference).expect("the same size");
         println!(
             "{name:<10} {cpu_ms:>8.1} {gpu_ms:>10.1} {all_ms:>12.1} {:>10.4} {:>10.4} {:>10.4}",
-            d.mean * 255.0,
-            d.p99 * 255.0,
-            d.max * 255.0
+            d.mean, d.p99, d.max
         );
     }
     Ok(())

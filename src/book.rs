@@ -60,7 +60,7 @@ pub fn labs_table() -> String {
         out += &format!(
             "| {} | `{}`: {} | [{title}]({}) |\n",
             lab.label(),
-            lab.method,
+            lab.location().rsplit(", ").next().unwrap_or(lab.method),
             lab.title,
             lab.chapter
         );

@@ -159,6 +159,11 @@ enum LabCommand {
         /// have the same crate names, and two exports built in one place mix their results.
         #[arg(long)]
         target_dir: Option<PathBuf>,
+        /// Where its shader lab (lab 10) builds [default: --target-dir]. Its crate is the
+        /// same in every export (the student's WGSL is read when the checks run), so exports
+        /// may share this one, and wgpu builds once for a class.
+        #[arg(long)]
+        shader_target_dir: Option<PathBuf>,
     },
 }
 
@@ -1209,9 +1214,15 @@ fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Some(Command::Render(args)) => run_render(&args),
         Some(Command::Lab {
-            command: LabCommand::Grade { dir, target_dir },
+            command:
+                LabCommand::Grade {
+                    dir,
+                    target_dir,
+                    shader_target_dir,
+                },
         }) => {
-            let rows = dvrlab::labs::grade(&dir, target_dir.as_deref())?;
+            let rows =
+                dvrlab::labs::grade(&dir, target_dir.as_deref(), shader_target_dir.as_deref())?;
             print!("{}", dvrlab::labs::grade_table(&rows));
             Ok(())
         }

@@ -58,11 +58,22 @@ fn export_writes_the_student_crates() {
     assert_eq!(labs.len(), LABS.len());
     for (path, lab) in labs.iter().zip(&LABS) {
         let lib = std::fs::read_to_string(path.join("src/lib.rs")).unwrap();
-        assert!(
-            lib.contains(&format!("todo!(\"lab {}", lab.label())),
-            "{lib}"
-        );
-        assert_eq!(lib.matches("todo!(").count(), 1, "{lib}");
+        if let Some(shader) = lab.shader {
+            // A shader lab: the method reads the student's file, which is the stub.
+            let file = std::fs::read_to_string(path.join("src").join(shader.file)).unwrap();
+            assert_eq!(file, shader.stub);
+            assert!(
+                lib.contains(&format!("student_shader({:?})", shader.file))
+                    && !lib.contains("todo!("),
+                "{lib}"
+            );
+        } else {
+            assert!(
+                lib.contains(&format!("todo!(\"lab {}", lab.label())),
+                "{lib}"
+            );
+            assert_eq!(lib.matches("todo!(").count(), 1, "{lib}");
+        }
         assert!(!lib.contains("Hint") && !lib.contains("// -"), "{lib}");
         assert!(lib.contains(lab.trait_path));
         let signature = lab.signature().expect("the trait declares the method");
@@ -111,6 +122,20 @@ fn export_writes_the_student_crates() {
         assert!(path.join("Cargo.lock").is_file() && path.join("src/main.rs").is_file());
     }
     let solved = export(&dir.path().join("solved"), root, None, true).unwrap();
+    // The shader lab's solved file is the crate's march loop, and its crate asks for the GPU.
+    let (i, shader_lab) = LABS
+        .iter()
+        .enumerate()
+        .find(|(_, l)| l.shader.is_some())
+        .unwrap();
+    let shader = shader_lab.shader.unwrap();
+    let wgsl = std::fs::read_to_string(solved[i].join("src").join(shader.file)).unwrap();
+    assert!(
+        wgsl.starts_with("fn march_ray(") && wgsl.contains("termination()"),
+        "{wgsl}"
+    );
+    let manifest = std::fs::read_to_string(solved[i].join("Cargo.toml")).unwrap();
+    assert!(manifest.contains("features = [\"gpu\"]"), "{manifest}");
     let lib = std::fs::read_to_string(solved[2].join("src/lib.rs")).unwrap();
     assert!(
         !lib.contains("todo!(")

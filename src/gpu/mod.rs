@@ -88,6 +88,9 @@ pub enum GpuError {
     /// The device reported an error while drawing (a validation or out-of-memory error).
     #[error("the GPU reported an error: {0}")]
     Failed(String),
+    /// A shader given to the GPU path does not compile: naga's message, with its lines.
+    #[error("the shader does not compile:\n{0}")]
+    Shader(String),
 }
 
 /// A device and queue with what the slicer needs to know about them. Make one with

@@ -24,6 +24,45 @@ use std::sync::Mutex;
 /// The ray-casting shader, compiled into the crate.
 pub const RAYCAST_WGSL: &str = include_str!("../../shaders/raycast.wgsl");
 
+/// What a replacement march loop is given ([`RayCaster::with_march`]).
+pub const MARCH_INTERFACE_WGSL: &str = include_str!("../../shaders/march_interface.wgsl");
+
+/// The ray caster's call of its own march loop, which [`RayCaster::with_march`] replaces.
+const MARCH_CALL: &str = "colour = march(ray, t.x, t.y, offset, through_plane);";
+
+/// The call of a replacement march loop: from the clipped interval's entry, along the ray.
+const MARCH_RAY_CALL: &str = "colour = march_ray(clamp(ray.origin + ray.dir * t.x, \
+                              vec3<f32>(0.0), params.box_max.xyz), ray.dir, t.y - t.x);";
+
+/// The ray-casting shader with `march` (a WGSL `fn march_ray(entry: vec3<f32>, dir:
+/// vec3<f32>, length: f32) -> vec3<f32>`) drawing every pixel in place of its own loop:
+/// `march` first, so that naga's line numbers are its own, then the interface
+/// ([`MARCH_INTERFACE_WGSL`]) and the ray caster. `None` if the ray caster's call of its loop
+/// is not where this expects it.
+pub fn march_shader(march: &str) -> Option<String> {
+    RAYCAST_WGSL.contains(MARCH_CALL).then(|| {
+        format!(
+            "{march}\n{MARCH_INTERFACE_WGSL}\n{}",
+            RAYCAST_WGSL.replacen(MARCH_CALL, MARCH_RAY_CALL, 1)
+        )
+    })
+}
+
+/// Parses and validates `source` with naga: `Err` is naga's message, its lines those of
+/// `source` and its file named `path`.
+pub fn validate_wgsl(source: &str, path: &str) -> Result<(), String> {
+    use wgpu::naga::{front::wgsl, valid};
+    let module =
+        wgsl::parse_str(source).map_err(|e| e.emit_to_string_with_path(source, path))?;
+    valid::Validator::new(
+        valid::ValidationFlags::all(),
+        valid::Capabilities::default(),
+    )
+    .validate(&module)
+    .map(|_| ())
+    .map_err(|e| e.emit_to_string_with_path(source, path))
+}
+
 /// The compute workgroup's side: 8×8 pixels per workgroup (on lavapipe, narrower or wider
 /// groups are slower).
 const GROUP: u32 = 8;
@@ -120,10 +159,35 @@ impl<'g> RayCaster<'g> {
         field: &ScalarField,
         lut: &Lut,
     ) -> Result<RayCaster<'g>, GpuError> {
-        gpu.checked(|| Self::upload(gpu, field, lut))
+        gpu.checked(|| Self::upload(gpu, field, lut, RAYCAST_WGSL))
     }
 
-    fn upload(gpu: &'g Gpu, field: &ScalarField, lut: &Lut) -> Result<RayCaster<'g>, GpuError> {
+    /// A ray caster whose every pixel is drawn by `march`, a WGSL `march_ray` written against
+    /// [`MARCH_INTERFACE_WGSL`] (lab 10's), in place of its own loop; no empty-space skipping.
+    /// The rays, their clipping and the readback are the ray caster's. A `march` that does
+    /// not compile is [`GpuError::Shader`] with naga's message, its lines those of `march`
+    /// and its file named `path`.
+    pub fn with_march(
+        gpu: &'g Gpu,
+        field: &ScalarField,
+        lut: &Lut,
+        march: &str,
+        path: &str,
+    ) -> Result<RayCaster<'g>, GpuError> {
+        let source = march_shader(march).ok_or_else(|| {
+            GpuError::Shader("raycast.wgsl no longer calls its march loop as expected".into())
+        })?;
+        validate_wgsl(&source, path).map_err(GpuError::Shader)?;
+        gpu.checked(|| Self::upload(gpu, field, lut, &source))
+            .map(RayCaster::without_skipping)
+    }
+
+    fn upload(
+        gpu: &'g Gpu,
+        field: &ScalarField,
+        lut: &Lut,
+        source: &str,
+    ) -> Result<RayCaster<'g>, GpuError> {
         let grid = *field.grid();
         let dims = grid.dims();
         let limits = gpu.device.limits();
@@ -157,7 +221,7 @@ impl<'g> RayCaster<'g> {
             .device
             .create_shader_module(wgpu::ShaderModuleDescriptor {
                 label: Some("raycast"),
-                source: wgpu::ShaderSource::Wgsl(RAYCAST_WGSL.into()),
+                source: wgpu::ShaderSource::Wgsl(source.to_owned().into()),
             });
         let entry = |binding: u32, ty: wgpu::BindingType| wgpu::BindGroupLayoutEntry {
             binding,
@@ -481,13 +545,21 @@ mod tests {
     /// The ray-casting shader parses and validates with naga; no device needed.
     #[test]
     fn shader_validates() {
-        let module =
-            wgpu::naga::front::wgsl::parse_str(RAYCAST_WGSL).expect("raycast.wgsl parses");
-        wgpu::naga::valid::Validator::new(
-            wgpu::naga::valid::ValidationFlags::all(),
-            wgpu::naga::valid::Capabilities::default(),
-        )
-        .validate(&module)
-        .expect("raycast.wgsl validates");
+        super::validate_wgsl(RAYCAST_WGSL, "raycast.wgsl").expect("raycast.wgsl validates");
+    }
+
+    /// A replacement march loop goes in where the ray caster calls its own, and its errors
+    /// carry its own line numbers.
+    #[test]
+    fn a_march_loop_replaces_the_shaders() {
+        let march = "fn march_ray(entry: vec3<f32>, dir: vec3<f32>, length: f32) -> vec3<f32> {\n    \
+                     return background() * length;\n}\n";
+        let source = super::march_shader(march).expect("the call is where it is expected");
+        assert!(source.contains("colour = march_ray(") && !source.contains(super::MARCH_CALL));
+        super::validate_wgsl(&source, "march.wgsl").expect("validates");
+        let broken = march.replace("length;", "lenght;");
+        let why = super::validate_wgsl(&super::march_shader(&broken).unwrap(), "march.wgsl")
+            .unwrap_err();
+        assert!(why.contains("march.wgsl:2:"), "{why}");
     }
 }

@@ -64,7 +64,7 @@ impl CheckResult {
             Outcome::Passed => format!("passed: {}", self.name),
             Outcome::NotImplemented => {
                 format!(
-                    "not implemented: {} (the stage is still todo!())",
+                    "not implemented: {} (the stage is still as exported)",
                     self.name
                 )
             }
@@ -255,6 +255,34 @@ pub struct Lab {
     pub stage: &'static str,
     /// The function of this module listing the lab's properties (what its tests call).
     pub checks: &'static str,
+    /// For a lab written in WGSL, the student's shader file; `None` for a Rust lab. A shader
+    /// lab runs on the GPU: its crate asks for dvrlab's `gpu` feature.
+    pub shader: Option<Shader>,
+}
+
+/// A shader lab's file: the student writes WGSL in `src/<file>`, which the trait method reads
+/// when the checks run ([`student_shader`]), so the lab's compiled crate is the same in every
+/// export.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Shader {
+    /// The file's name in the lab crate's `src/`.
+    pub file: &'static str,
+    /// Its untouched content, as exported: a check that finds it reports "not implemented".
+    pub stub: &'static str,
+    /// What the shader around the student's code gives it (WGSL, shown in the README).
+    pub interface: &'static str,
+}
+
+/// The student's shader `src/<file>` of the lab crate being run (cargo names the crate's folder
+/// in `CARGO_MANIFEST_DIR` when it runs its checks or its picture; else the current folder's
+/// `src/`). A file that cannot be read panics with its path, which a check reports.
+pub fn student_shader(file: &str) -> String {
+    let root = std::env::var_os("CARGO_MANIFEST_DIR")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_default();
+    let path = root.join("src").join(file);
+    std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()))
 }
 
 impl Lab {
@@ -291,6 +319,56 @@ impl Lab {
         })
     }
 
+    /// The title inside a sentence: its first letter lower-cased, names kept ("the Riemann
+    /// sum", "the GPU ray caster's march loop").
+    pub fn title_in_a_sentence(&self) -> String {
+        let mut chars = self.title.chars();
+        chars
+            .next()
+            .map_or_else(String::new, |c| c.to_lowercase().chain(chars).collect())
+    }
+
+    /// Where the student writes the stage: "src/lib.rs, Student::front_to_back", or for a
+    /// shader lab its file and WGSL function, "src/march.wgsl, march_ray".
+    pub fn location(&self) -> String {
+        match self.shader {
+            Some(s) => format!(
+                "src/{}, {}",
+                s.file,
+                self.wgsl_function().unwrap_or_default()
+            ),
+            None => format!("src/lib.rs, Student::{}", self.method),
+        }
+    }
+
+    /// A shader lab's WGSL function, as its stub declares it: "march_ray".
+    fn wgsl_function(&self) -> Option<&'static str> {
+        let stub = self.shader?.stub;
+        let start = stub.find("fn ")? + 3;
+        let end = start + stub[start..].find('(')?;
+        Some(&stub[start..end])
+    }
+
+    /// What the student writes, as the README shows it: the file, the code block's language
+    /// and the declaration (a Rust lab's method signature; a shader lab's WGSL function line).
+    pub fn declaration(&self) -> Option<(String, &'static str, String)> {
+        match self.shader {
+            Some(s) => {
+                let line = s.stub.lines().find(|l| l.starts_with("fn "))?;
+                Some((
+                    format!("src/{}", s.file),
+                    "wgsl",
+                    line.trim_end_matches(" {").to_string(),
+                ))
+            }
+            None => Some((
+                "src/lib.rs".into(),
+                "rust",
+                self.signature()?.replace("\n    ", "\n"),
+            )),
+        }
+    }
+
     /// The stem of the PNG its `cargo run` writes: `lab03`, or `lab06b` for a bonus.
     pub fn image_stem(&self) -> &'static str {
         self.crate_name.split('_').next().unwrap_or(self.crate_name)
@@ -298,7 +376,7 @@ impl Lab {
 }
 
 /// The labs' own sources, compiled in, where each trait declares its method.
-const LAB_SOURCES: [&str; 7] = [
+const LAB_SOURCES: [&str; 8] = [
     include_str!("../lessons/l01_integral/lab.rs"),
     include_str!("../lessons/l02_classification/lab.rs"),
     include_str!("../lessons/l03_reconstruction/lab.rs"),
@@ -306,4 +384,5 @@ const LAB_SOURCES: [&str; 7] = [
     include_str!("../lessons/l05_illumination/lab.rs"),
     include_str!("../lessons/l06_traversal/lab.rs"),
     include_str!("../lessons/l06_traversal/lab_crop.rs"),
+    include_str!("../lessons/l10_raycasting/lab.rs"),
 ];

@@ -17,7 +17,9 @@ const DEV_PROFILE: &str = "[profile.dev]\nopt-level = 1\ndebug = \"line-tables-o
 /// at `target_dir` when given (sharing the project's build). The method's body is a bare
 /// `todo!()` — the task and the maths are in the crate's README.md, the hints come with the
 /// check that fails — or, with `solutions`, the crate's own solution, copied from the
-/// anchored body of its source. `cargo test` there runs the lab's checks, one line each
+/// anchored body of its source. A shader lab's method reads the student's WGSL file (the stub,
+/// or the solution) when it runs, so its crate is the same in every export and exports can
+/// share its build. `cargo test` there runs the lab's checks, one line each
 /// (its `tests/checks.rs` is a harness of its own); `cargo run` draws the lab's picture.
 pub fn export(
     dir: &Path,
@@ -42,6 +44,16 @@ pub fn export(
         };
         std::fs::write(root.join(".cargo/config.toml"), config)?;
         std::fs::write(root.join("src/lib.rs"), lib(lab, solutions)?)?;
+        if let Some(shader) = lab.shader {
+            let text = if solutions {
+                solution(lab)
+                    .map(|s| s + "\n")
+                    .ok_or_else(|| anyhow::anyhow!("{}: no solution anchor", lab.crate_name))?
+            } else {
+                shader.stub.to_string()
+            };
+            std::fs::write(root.join("src").join(shader.file), text)?;
+        }
         std::fs::write(root.join("tests/checks.rs"), checks(lab))?;
         std::fs::write(root.join("src/main.rs"), main(lab))?;
         std::fs::write(root.join("README.md"), readme(lab))?;
@@ -57,7 +69,7 @@ fn manifest(lab: &Lab, dvrlab: &Path) -> String {
          [[bin]]\nname = \"{name}\"\npath = \"src/main.rs\"\ntest = false\n\n\
          # The checks print one line each, so they run in a harness of their own.\n\
          [[test]]\nname = \"checks\"\nharness = false\n\n\
-         [dependencies]\ndvrlab = {{ path = {path:?}, default-features = false }}\nglam = \"0.34\"\nanyhow = \"1\"\n\n\
+         [dependencies]\ndvrlab = {{ path = {path:?}, default-features = false{features} }}\nglam = \"0.34\"\nanyhow = \"1\"\n\n\
          [features]\n# `cargo run --features viewer` opens the viewer with your stage swapped in.\nviewer = [\"dvrlab/viewer\"]\n\n\
          # The checks and the render run real volumes: unoptimised they would take minutes.\n\
          # The same profile as dvrlab's own, so a shared target directory shares its build.\n\
@@ -65,13 +77,20 @@ fn manifest(lab: &Lab, dvrlab: &Path) -> String {
          # A standalone crate, not a member of any workspace around it.\n[workspace]\n",
         name = lab.crate_name,
         path = dvrlab.display().to_string(),
+        features = if lab.shader.is_some() {
+            ", features = [\"gpu\"]"
+        } else {
+            ""
+        },
         profile = DEV_PROFILE,
     )
 }
 
 /// The student's `src/lib.rs`: the stage as `todo!()`, or the crate's solution.
 fn lib(lab: &Lab, solutions: bool) -> anyhow::Result<String> {
-    let body = if solutions {
+    let body = if let Some(shader) = lab.shader {
+        format!("        dvrlab::labs::student_shader({:?})", shader.file)
+    } else if solutions {
         let s = solution(lab)
             .ok_or_else(|| anyhow::anyhow!("{}: no solution anchor", lab.crate_name))?;
         s.lines()
@@ -88,7 +107,7 @@ fn lib(lab: &Lab, solutions: bool) -> anyhow::Result<String> {
         format!(
             "        todo!(\"lab {}: {}\")",
             lab.label(),
-            lab.title.to_lowercase()
+            lab.title_in_a_sentence()
         )
     };
     let signature = lab
@@ -108,7 +127,10 @@ fn lib(lab: &Lab, solutions: bool) -> anyhow::Result<String> {
          impl {trait_path} for Student {{\n    {signature} {{\n{body}\n    }}\n}}\n",
         n = lab.label(),
         title = lab.title,
-        method = lab.method,
+        method = match lab.shader {
+            Some(s) => format!("src/{}", s.file),
+            None => lab.method.to_string(),
+        },
         trait_path = lab.trait_path,
         signature = signature,
     ))
@@ -153,15 +175,20 @@ fn main(lab: &Lab) -> String {
 /// The lab's README.md: the task, the maths, how to test and run it, what the picture shows.
 fn readme(lab: &Lab) -> String {
     let chapter = lab.chapter.trim_end_matches(".md");
+    let (file_of_stage, language, declaration) = lab.declaration().unwrap_or_default();
+    let untouched = match lab.shader {
+        Some(s) => format!("`src/{}` is as exported", s.file),
+        None => "the stage is `todo!()`".into(),
+    };
     format!(
         "# Lab {n}: {title}\n\n\
          ## The task\n\n{task}\n\n\
-         In `src/lib.rs`:\n\n```rust\n{signature}\n```\n\n\
+         In `{file_of_stage}`:\n\n```{language}\n{declaration}\n```\n\n{interface}\
          ## The maths\n\n{maths}\n\n\
          The book's chapter `{chapter}` (in dvrlab's `book/`, `book/src/{file}`) teaches it.\n\n\
          ## Checking it\n\n\
          `cargo test` runs the lab's {count} checks and prints one line for each: `passed`,\n\
-         `not implemented` while the stage is `todo!()`, or `FAILED` with what the check saw —\n\
+         `not implemented` while {untouched}, or `FAILED` with what the check saw —\n\
          yours against the expected value — and the mistake that gives it. The checks are\n\
          listed, with their laws, at the top of `tests/checks.rs`.\n\n\
          ## The picture\n\n\
@@ -171,10 +198,20 @@ fn readme(lab: &Lab) -> String {
         n = lab.label(),
         title = lab.title,
         task = lab.task,
-        signature = lab.signature().unwrap_or_default().replace("\n    ", "\n"),
+        interface = match lab.shader {
+            Some(s) => format!(
+                "What the shader around your function gives it (`shaders/march_interface.wgsl`):\n\n```wgsl\n{}```\n\n",
+                s.interface
+            ),
+            None => String::new(),
+        },
+        file_of_stage = file_of_stage,
+        language = language,
+        declaration = declaration,
         maths = lab.maths,
         file = lab.chapter,
         count = property_names(lab).len(),
+        untouched = untouched,
         stem = lab.image_stem(),
         picture = lab.picture,
     )

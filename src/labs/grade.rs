@@ -95,8 +95,13 @@ pub fn parse_checks(stdout: &str) -> Vec<(String, Grade)> {
 /// another export, because every export's labs have the same crate names, and cargo,
 /// finding a same-named crate already built there from files older than that build, runs
 /// the other student's checks (an inherited `CARGO_TARGET_DIR` is overridden for the same
-/// reason).
-pub fn grade(dir: &Path, target_dir: Option<&Path>) -> anyhow::Result<Vec<GradeRow>> {
+/// reason). A shader lab builds into `shader_target_dir` where given: its crate is the same in
+/// every export (the student's WGSL is read when its checks run), so exports may share it.
+pub fn grade(
+    dir: &Path,
+    target_dir: Option<&Path>,
+    shader_target_dir: Option<&Path>,
+) -> anyhow::Result<Vec<GradeRow>> {
     if !dir.is_dir() {
         anyhow::bail!("{} is not a folder (a `dvrlab lab export`)", dir.display());
     }
@@ -120,7 +125,13 @@ pub fn grade(dir: &Path, target_dir: Option<&Path>) -> anyhow::Result<Vec<GradeR
             .args(["test", "--offline", "--quiet", "--test", "checks"])
             .current_dir(&root)
             .env("RUST_BACKTRACE", "0")
-            .env("CARGO_TARGET_DIR", &target)
+            .env(
+                "CARGO_TARGET_DIR",
+                match (lab.shader, shader_target_dir) {
+                    (Some(_), Some(shared)) => shared,
+                    _ => target.as_path(),
+                },
+            )
             .output()
             .map_err(|e| anyhow::anyhow!("cannot run cargo in {}: {e}", root.display()))?;
         let stdout = String::from_utf8_lossy(&output.stdout);
@@ -205,7 +216,7 @@ mod tests {
                       passed: first\n\
                       FAILED: second — the law\n  in src/lib.rs, Student::central_normal\n  \
                       yours 2, expected 1\n  divide by 2h\n\
-                      not implemented: third (the stage is still todo!())\n\
+                      not implemented: third (the stage is still as exported)\n\
                       1 passed, 1 failed, 1 not implemented\n";
         assert_eq!(
             parse_checks(stdout),

@@ -3,7 +3,8 @@
 //! trilinear interpolation, central differences with the zero-gradient guard, Phong's terms,
 //! the front-to-back step, and as lesson 6's bonus the crop box's slab test — behind a
 //! trait, and the checks here hold it to the laws the crate's own implementation obeys
-//! ([`Reference`] is the crate's).
+//! ([`Reference`] is the crate's). Lesson 10's lab is written in WGSL: the GPU ray caster's
+//! march loop, drawn on the GPU and held to the CPU reference.
 //!
 //! A check does not stop at "wrong": where it fails it says what it saw, labelled *yours*
 //! and *expected*, and names the typical mistake that produces what it saw (each lesson's
@@ -28,7 +29,11 @@ pub use crate::lessons::l04_normals::lab::{CentralNormal, normal_properties};
 pub use crate::lessons::l05_illumination::lab::{PhongShading, phong_properties};
 pub use crate::lessons::l06_traversal::lab::{FrontToBack, compositing_properties};
 pub use crate::lessons::l06_traversal::lab_crop::{CropRay, crop_properties};
-pub use check::{CheckResult, Lab, Outcome, Property, Reference, check_all, check_one};
+pub use crate::lessons::l10_raycasting::lab::{MarchLoop, march_properties};
+pub use check::{
+    CheckResult, Lab, Outcome, Property, Reference, Shader, check_all, check_one,
+    student_shader,
+};
 
 pub use export::export;
 pub use grade::{Grade, GradeRow, grade, grade_table, parse_checks};

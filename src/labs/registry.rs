@@ -10,10 +10,11 @@ use crate::lessons::l04_normals::lab::normal_properties;
 use crate::lessons::l05_illumination::lab::phong_properties;
 use crate::lessons::l06_traversal::lab::compositing_properties;
 use crate::lessons::l06_traversal::lab_crop::crop_properties;
+use crate::lessons::l10_raycasting::lab::march_properties;
 use std::process::ExitCode;
 
 /// Every lab, in the lecture's order.
-pub const LABS: [Lab; 7] = [
+pub const LABS: [Lab; 8] = [
     crate::lessons::l01_integral::lab::LAB,
     crate::lessons::l02_classification::lab::LAB,
     crate::lessons::l03_reconstruction::lab::LAB,
@@ -21,6 +22,7 @@ pub const LABS: [Lab; 7] = [
     crate::lessons::l05_illumination::lab::LAB,
     crate::lessons::l06_traversal::lab::LAB,
     crate::lessons::l06_traversal::lab_crop::LAB,
+    crate::lessons::l10_raycasting::lab::LAB,
 ];
 
 /// The lab whose crate is called `crate_name`.
@@ -41,13 +43,14 @@ pub fn property_names(lab: &Lab) -> Vec<(&'static str, &'static str)> {
         "phong_properties" => names(phong_properties()),
         "compositing_properties" => names(compositing_properties()),
         "crop_properties" => names(crop_properties()),
+        "march_properties" => names(march_properties()),
         _ => Vec::new(),
     }
 }
 
 /// The crate's sources, compiled in, so an export needs no checkout (the solutions are these
 /// files' anchored bodies).
-const SOURCES: [(&str, &str); 7] = [
+const SOURCES: [(&str, &str); 8] = [
     (
         "src/lessons/l01_integral/mod.rs",
         include_str!("../lessons/l01_integral/mod.rs"),
@@ -73,6 +76,10 @@ const SOURCES: [(&str, &str); 7] = [
         include_str!("../lessons/l06_traversal/compositing.rs"),
     ),
     ("src/camera.rs", include_str!("../camera.rs")),
+    (
+        "src/lessons/l10_raycasting/march.wgsl",
+        include_str!("../lessons/l10_raycasting/march.wgsl"),
+    ),
 ];
 
 /// The lines between `// ANCHOR: name` and `// ANCHOR_END: name` of a compiled source,
@@ -111,8 +118,8 @@ pub fn run_checks<T: ?Sized>(
 ) -> ExitCode {
     let (title, location) = match lab(crate_name) {
         Some(l) => (
-            format!("lab {}, {}", l.label(), l.title.to_lowercase()),
-            format!("src/lib.rs, Student::{}", l.method),
+            format!("lab {}, {}", l.label(), l.title_in_a_sentence()),
+            l.location(),
         ),
         None => (crate_name.to_string(), "src/lib.rs".to_string()),
     };

@@ -16,6 +16,7 @@ use crate::lessons::l04_normals::lab::CentralNormal;
 use crate::lessons::l05_illumination::lab::PhongShading;
 use crate::lessons::l06_traversal::lab::FrontToBack;
 use crate::lessons::l06_traversal::lab_crop::CropRay;
+use crate::lessons::l10_raycasting::lab::MarchLoop;
 use crate::reconstruction::{self, cell_corners};
 use crate::render::Image;
 use crate::volume::ScalarField;
@@ -39,6 +40,9 @@ pub struct Stages {
     pub compositing: Option<Arc<dyn FrontToBack + Send + Sync>>,
     /// Lab 6's bonus: the crop box (used where the view has one).
     pub crop: Option<Arc<dyn CropRay + Send + Sync>>,
+    /// Lab 10: the GPU ray caster's march loop (where it is given, frames are drawn on the
+    /// GPU with it, the other stages aside).
+    pub march: Option<Arc<dyn MarchLoop + Send + Sync>>,
 }
 
 impl Stages {
@@ -52,6 +56,7 @@ impl Stages {
             self.phong.is_some(),
             self.compositing.is_some(),
             self.crop.is_some(),
+            self.march.is_some(),
         ];
         LABS.iter()
             .zip(on)
@@ -479,6 +484,7 @@ pub fn run_lab(crate_name: &str, stages: Stages) -> anyhow::Result<()> {
             ];
             (panels, report)
         }
+        "march" => march_picture(&field, &lut, &camera, &stages)?,
         _ => {
             let yours = render_with(&field, &lut, &camera, &view, &stages);
             let theirs = render_with(&field, &lut, &camera, &view, &crates);
@@ -500,6 +506,47 @@ pub fn run_lab(crate_name: &str, stages: Stages) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Lab 10's picture: the student's march loop on the GPU, the CPU reference and their
+/// difference ×16, with the PSNR and where they differ.
+#[cfg(feature = "gpu")]
+fn march_picture(
+    field: &ScalarField,
+    lut: &Lut,
+    camera: &Camera,
+    stages: &Stages,
+) -> anyhow::Result<(Vec<(String, image::RgbImage)>, String)> {
+    use crate::lessons::l10_raycasting::lab::gpu::{where_they_differ, yours};
+    let source = match &stages.march {
+        Some(m) => m.march_wgsl(),
+        None => crate::lessons::l10_raycasting::lab::SOLUTION_WGSL.into(),
+    };
+    let settings = crate::render::RenderSettings::default();
+    let yours = yours(&source, field, lut, camera, &settings).map_err(anyhow::Error::msg)?;
+    let theirs = crate::render::render(field, lut, camera, &settings, &|_| {}).0;
+    let difference = yours.difference(&theirs, 16.0).expect("the same size");
+    let report = format!(
+        "PSNR {:.1} dB against the CPU reference (a pass is {PASS_PSNR} dB or more); {}",
+        psnr(&yours, &theirs),
+        where_they_differ(&yours, &theirs)
+    );
+    let panels = vec![
+        ("yours, on the GPU".to_string(), yours.to_rgb8()),
+        ("the CPU reference".to_string(), theirs.to_rgb8()),
+        ("difference, 16 times".to_string(), difference.to_rgb8()),
+    ];
+    Ok((panels, report))
+}
+
+#[cfg(not(feature = "gpu"))]
+fn march_picture(
+    _: &ScalarField,
+    _: &Lut,
+    _: &Camera,
+    _: &Stages,
+) -> anyhow::Result<(Vec<(String, image::RgbImage)>, String)> {
+    anyhow::bail!("lab 10 draws on the GPU: this build of dvrlab has no GPU support")
+}
+
 /// The labs' renderer as the viewer's frame source: the frame drawn with the student's
 /// stages swapped in.
 impl crate::view::FrameSource for Stages {
@@ -510,6 +557,21 @@ impl crate::view::FrameSource for Stages {
         camera: &Camera,
         settings: &crate::render::RenderSettings,
     ) -> (Image, String) {
+        #[cfg(feature = "gpu")]
+        if let Some(march) = &self.march {
+            use crate::lessons::l10_raycasting::lab::gpu::yours;
+            match yours(&march.march_wgsl(), field, lut, camera, settings) {
+                Ok(image) => return (image, "GPU, your march loop (lab 10)".into()),
+                Err(why) => {
+                    let image = crate::render::render(field, lut, camera, settings, &|_| {}).0;
+                    let first = why.lines().next().unwrap_or_default().to_string();
+                    return (
+                        image,
+                        format!("CPU reference: your march loop did not draw ({first})"),
+                    );
+                }
+            }
+        }
         let view = LabView {
             step: settings.step,
             shaded: settings.shading.is_some(),

@@ -67,6 +67,7 @@ pub const LAB: Lab = Lab {
     source: ("src/lessons/l01_integral/mod.rs", "lab_integrate"),
     stage: "integral",
     checks: "integral_properties",
+    shader: None,
 };
 
 /// The order measured between n and 2n segments: log₂(e(n)/e(2n)).

@@ -43,6 +43,7 @@ pub const LAB: Lab = Lab {
     source: ("src/lessons/l02_classification/mod.rs", "lab_lookup"),
     stage: "lookup",
     checks: "lookup_properties",
+    shader: None,
 };
 
 fn v4(v: Vec4) -> String {

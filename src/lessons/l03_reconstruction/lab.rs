@@ -43,6 +43,7 @@ pub const LAB: Lab = Lab {
     source: ("src/lessons/l03_reconstruction/mod.rs", "lab_trilinear"),
     stage: "trilinear",
     checks: "trilinear_properties",
+    shader: None,
 };
 
 fn corner(i: usize) -> Vec3 {

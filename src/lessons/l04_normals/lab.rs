@@ -70,6 +70,7 @@ pub const LAB: Lab = Lab {
     source: ("src/lessons/l04_normals/mod.rs", "lab_normal"),
     stage: "normal",
     checks: "normal_properties",
+    shader: None,
 };
 
 /// A probe point inside no particular cell, in voxels.

@@ -42,6 +42,7 @@ pub const LAB: Lab = Lab {
     source: ("src/lessons/l05_illumination/mod.rs", "lab_phong"),
     stage: "phong",
     checks: "phong_properties",
+    shader: None,
 };
 
 /// Coefficients whose products all differ, so that a term names its factors.

@@ -48,6 +48,7 @@ pub const LAB: Lab = Lab {
     ),
     stage: "compositing",
     checks: "compositing_properties",
+    shader: None,
 };
 
 /// The probe: a half-opaque accumulator, then a segment with α = 0.4 whose associated colour

@@ -63,6 +63,7 @@ pub const LAB: Lab = Lab {
     source: ("src/camera.rs", "lab_crop"),
     stage: "crop",
     checks: "crop_properties",
+    shader: None,
 };
 
 fn interval(i: Option<(f32, f32)>) -> String {

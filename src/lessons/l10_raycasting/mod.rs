@@ -6,6 +6,7 @@
 //! figure and panel.
 
 pub mod figures;
+pub mod lab;
 #[cfg(feature = "viewer")]
 pub mod panel;
 
