@@ -28,7 +28,7 @@ struct Params {
     extra: vec4<f32>,
     // Dims; w: LUT entries.
     dims: vec4<u32>,
-    // Image width and height; z and w unused.
+    // Image width and height, the pre-integration table's side; w unused.
     frame: vec4<u32>,
     // Phong's I_a, I_p, k_d, k_s.
     phong: vec4<f32>,
@@ -37,7 +37,8 @@ struct Params {
     shading: vec4<f32>,
     // The direction toward a directional light; w: 1 for it, 0 for the headlight.
     light: vec4<f32>,
-    // The threshold modes' isovalue and bisection count (as a float), unused, unused.
+    // The threshold modes' isovalue and bisection count (as a float), the pre-integration
+    // table's segment length (units of Δ₀), unused.
     threshold: vec4<f32>,
     // Blocks of BLOCK³ cells per axis; w unused.
     blocks: vec4<u32>,
@@ -73,6 +74,10 @@ override TWO_SIDED: bool = true;
 override GUARD: bool = true;
 override HIGHLIGHT_GUARDED: bool = false;
 override GRADIENT_TRILINEAR: bool = true;
+// Pre-classification (trilinear): the cell's corners classified, premultiplied, interpolated.
+override PRE_CLASSIFICATION: bool = false;
+// Pre-integrated classification: each segment's (C, α) from the table, by its ends' s.
+override PREINTEGRATED: bool = false;
 override GRADIENT_OPACITY: bool = false;
 override FORWARD_DIFFERENCES: bool = false;
 override SOBEL: bool = false;
@@ -106,6 +111,9 @@ var<private> guard_hit: bool;
 @group(0) @binding(5) var<storage, read> clearance: array<u32>;
 // The image: premultiplied colour is resolved here, so each pixel is final RGB (w unused).
 @group(0) @binding(4) var<storage, read_write> image: array<vec4<f32>>;
+// The pre-integration table (side n = frame.z, for segments threshold.z·Δ₀ long): row j =
+// s_back, column i = s_front, (C, α); one unused entry where there is none.
+@group(0) @binding(6) var<storage, read> table: array<vec4<f32>>;
 
 // `clamp_index` on each axis: x ≤ 0 → 0, else ⌊x⌋ capped at n − 1.
 fn clamp_index(x: vec3<f32>, n: vec3<u32>) -> vec3<u32> {
@@ -121,23 +129,40 @@ fn sample(p: vec3<f32>) -> f32 {
     return reconstruct(p, TRILINEAR);
 }
 
+// A trilinear cell: the flat index of its first corner, the steps to the next corner along
+// x, y and z (0 along an axis of one node), and the fraction in it.
+struct Cell {
+    base: u32,
+    step: vec3<u32>,
+    f: vec3<f32>,
+};
+
+// `cell_corners`' cell at voxel position p: i ∈ [0, n − 2] (0 and a zero fraction where
+// n = 1) and the fraction in it.
+fn cell_at(p: vec3<f32>) -> Cell {
+    let n = params.dims.xyz;
+    let row = n.x;
+    let slab = n.x * n.y;
+    let flat = n < vec3<u32>(2u);
+    let i = select(min(clamp_index(floor(p), n - 1u), n - 2u), vec3<u32>(0u), flat);
+    let f = select(clamp(p - vec3<f32>(i), vec3<f32>(0.0), vec3<f32>(1.0)), vec3<f32>(0.0), flat);
+    let step = select(vec3<u32>(1u, row, slab), vec3<u32>(0u), flat);
+    return Cell(i.x + row * i.y + slab * i.z, step, f);
+}
+
 // s at voxel position p through the trilinear or the nearest filter; −1 where empty. The
 // volume is a flat array, x fastest (a storage buffer: a plain load per tap, where a
 // software driver's texel fetch goes through its format conversion).
 fn reconstruct(p: vec3<f32>, trilinear: bool) -> f32 {
     let n = params.dims.xyz;
-    let row = n.x;
-    let slab = n.x * n.y;
     if !trilinear {
         let i = clamp_index(floor(p + vec3<f32>(0.5)), n);
-        return volume[i.x + row * i.y + slab * i.z];
+        return volume[i.x + n.x * i.y + n.x * n.y * i.z];
     }
-    // The cell: i ∈ [0, n − 2] (0 and a zero fraction where n = 1) and the fraction in it.
-    let flat = n < vec3<u32>(2u);
-    let i = select(min(clamp_index(floor(p), n - 1u), n - 2u), vec3<u32>(0u), flat);
-    let f = select(clamp(p - vec3<f32>(i), vec3<f32>(0.0), vec3<f32>(1.0)), vec3<f32>(0.0), flat);
-    let step = select(vec3<u32>(1u, row, slab), vec3<u32>(0u), flat);
-    let base = i.x + row * i.y + slab * i.z;
+    let cell = cell_at(p);
+    let base = cell.base;
+    let step = cell.step;
+    let f = cell.f;
     let c0 = volume[base];
     let c1 = volume[base + step.x];
     let c2 = volume[base + step.y];
@@ -157,6 +182,57 @@ fn reconstruct(p: vec3<f32>, trilinear: bool) -> f32 {
     let c_0 = lerp(c00, c10, f.y);
     let c_1 = lerp(c01, c11, f.y);
     return lerp(c_0, c_1, f.z);
+}
+
+// A corner classified and premultiplied: (α·rgb, α); empty is zero.
+fn premultiplied(s: f32) -> vec4<f32> {
+    let v = classify(s);
+    return vec4<f32>(v.xyz * v.w, v.w);
+}
+
+fn lerp4(a: vec4<f32>, b: vec4<f32>, t: f32) -> vec4<f32> {
+    return a + (b - a) * t;
+}
+
+// Pre-classification at voxel position p: the cell's corners classified and premultiplied,
+// each channel interpolated as s is, then the colour divided by α again.
+fn pre_classified(p: vec3<f32>) -> vec4<f32> {
+    let cell = cell_at(p);
+    let base = cell.base;
+    let step = cell.step;
+    let f = cell.f;
+    let c00 = lerp4(premultiplied(volume[base]), premultiplied(volume[base + step.x]), f.x);
+    let c10 = lerp4(premultiplied(volume[base + step.y]), premultiplied(volume[base + step.x + step.y]), f.x);
+    let c01 = lerp4(premultiplied(volume[base + step.z]), premultiplied(volume[base + step.x + step.z]), f.x);
+    let c11 = lerp4(premultiplied(volume[base + step.y + step.z]), premultiplied(volume[base + step.x + step.y + step.z]), f.x);
+    let v = lerp4(lerp4(c00, c10, f.y), lerp4(c01, c11, f.y), f.z);
+    if v.w > 0.0 {
+        return vec4<f32>(v.xyz / v.w, v.w);
+    }
+    return vec4<f32>(0.0);
+}
+
+// Straight RGBA at world point p, post- or pre-classified.
+fn sample_rgba(p_world: vec3<f32>) -> vec4<f32> {
+    if PRE_CLASSIFICATION && TRILINEAR {
+        return pre_classified(p_world / params.spacing.xyz);
+    }
+    return classify(sample_world(p_world));
+}
+
+// `PreIntegrated::lookup`: bilinear between the table's entries, along s_front first; empty
+// if either end is.
+fn table_lookup(s_front: f32, s_back: f32) -> vec4<f32> {
+    if s_front < 0.0 || s_back < 0.0 {
+        return vec4<f32>(0.0);
+    }
+    let n = params.frame.z;
+    let x = clamp(vec2<f32>(s_front, s_back), vec2<f32>(0.0), vec2<f32>(1.0)) * f32(n - 1u);
+    let i = min(vec2<u32>(x), vec2<u32>(n - 2u));
+    let t = x - vec2<f32>(i);
+    let row0 = lerp4(table[i.y * n + i.x], table[i.y * n + i.x + 1u], t.x);
+    let row1 = lerp4(table[(i.y + 1u) * n + i.x], table[(i.y + 1u) * n + i.x + 1u], t.x);
+    return lerp4(row0, row1, t.y);
 }
 
 fn sample_world(p_world: vec3<f32>) -> f32 {
@@ -416,7 +492,7 @@ fn segment(s: Segments, i: u32) -> vec2<f32> {
 // A segment's classified, shaded, opacity-corrected sample: (α_Δ·rgb, α_Δ); α_Δ = 0 for
 // none, and α_Δ = −1 for a sample dropped at a zero gradient with the guard off.
 fn composite_sample(p_world: vec3<f32>, len: f32, to_eye: vec3<f32>) -> vec4<f32> {
-    let rgba = classify(sample_world(p_world));
+    let rgba = sample_rgba(p_world);
     var alpha = rgba.w;
     if alpha <= 0.0 {
         return vec4<f32>(0.0);
@@ -439,6 +515,45 @@ fn composite_sample(p_world: vec3<f32>, len: f32, to_eye: vec3<f32>) -> vec4<f32
         alpha = 1.0 - pow(1.0 - min(alpha, 1.0), len / params.box_max.w);
     }
     return vec4<f32>(shaded.rgb * alpha, alpha);
+}
+
+// `Sampler::preintegrated`: the segment from `front` to `back`, `len` long, from the table at
+// its ends' s, corrected from the table's length to its own (unless opacity correction is
+// off); shading shades C/α with the normal at its middle. α = −1 as for `composite_sample`.
+fn preintegrated_sample(front: vec3<f32>, back: vec3<f32>, len: f32, to_eye: vec3<f32>) -> vec4<f32> {
+    let d = params.threshold.z;
+    var l = d;
+    if OPACITY_CORRECTION {
+        l = len / params.box_max.w;
+    }
+    let v = table_lookup(sample_world(front), sample_world(back));
+    if v.w <= 0.0 {
+        return vec4<f32>(0.0);
+    }
+    var c = v.xyz;
+    var alpha = v.w;
+    if l != d {
+        alpha = 1.0 - pow(1.0 - min(v.w, 1.0), l / d);
+        c = v.xyz * (alpha / v.w);
+    }
+    if !SHADING {
+        return vec4<f32>(c, alpha);
+    }
+    let g = gradient(0.5 * (front + back) / params.spacing.xyz);
+    let shaded = shade(c / alpha, g, to_eye);
+    if !shaded.ok {
+        return vec4<f32>(0.0, 0.0, 0.0, -1.0);
+    }
+    return vec4<f32>(shaded.rgb * alpha, alpha);
+}
+
+// Segment `seg` (start, length) of the ray from `entry` along `dir`: pre-integrated over the
+// whole segment, or one sample where the rule puts it.
+fn segment_sample(entry: vec3<f32>, dir: vec3<f32>, seg: vec2<f32>, rule: f32, to_eye: vec3<f32>) -> vec4<f32> {
+    if PREINTEGRATED {
+        return preintegrated_sample(entry + dir * seg.x, entry + dir * (seg.x + seg.y), seg.y, to_eye);
+    }
+    return composite_sample(entry + dir * (seg.x + rule * seg.y), seg.y, to_eye);
 }
 
 // `refine_crossing`: bisection of the bracket [a, b] (distance from the entry, s) on the
@@ -601,7 +716,7 @@ fn march(ray: Ray, t_entry: f32, t_exit: f32, offset: f32, through_plane: bool) 
                 if SKIP && clearance_at(p) > 0u {
                     continue;
                 }
-                let c = composite_sample(p, seg.y, to_eye);
+                let c = segment_sample(entry, ray.dir, seg, rule, to_eye);
                 if c.w < 0.0 {
                     guard_hit = true;
                 } else if c.w > 0.0 {
@@ -623,7 +738,7 @@ fn march(ray: Ray, t_entry: f32, t_exit: f32, offset: f32, through_plane: bool) 
                     continue;
                 }
             }
-            let c = composite_sample(p, seg.y, to_eye);
+            let c = segment_sample(entry, ray.dir, seg, rule, to_eye);
             if c.w < 0.0 {
                 guard_hit = true;
             } else if c.w > 0.0 {

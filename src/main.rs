@@ -1132,7 +1132,7 @@ fn raycast(
         bail!("--backend gpu-raycast does not support {flag} yet");
     }
     let classifier = classifier(tf, args, settings, None)?;
-    render_raycast(args, field, &classifier.lut, camera, settings, rays)
+    render_raycast(args, field, &classifier, camera, settings, rays)
 }
 
 /// Renders with the GPU ray caster and writes the PNG; with `--frames`, the volume is
@@ -1141,7 +1141,7 @@ fn raycast(
 fn render_raycast(
     args: &RenderArgs,
     field: &dvrlab::volume::ScalarField,
-    lut: &dvrlab::classification::Lut,
+    classifier: &Classifier,
     camera: &Camera,
     settings: &RenderSettings,
     rays: RaySampling,
@@ -1149,7 +1149,10 @@ fn render_raycast(
     use dvrlab::gpu::{Gpu, raycast::RayCaster};
     let gpu = Gpu::new()?;
     let start = std::time::Instant::now();
-    let caster = RayCaster::new(&gpu, field, lut)?;
+    let mut caster = RayCaster::new(&gpu, field, &classifier.lut)?;
+    if let Some(table) = &classifier.table {
+        caster.set_table(table)?;
+    }
     let ray_camera = rays.ray_camera(camera);
     let draw = || {
         caster
@@ -1178,7 +1181,7 @@ fn render_raycast(
 fn render_raycast(
     args: &RenderArgs,
     _: &dvrlab::volume::ScalarField,
-    _: &dvrlab::classification::Lut,
+    _: &Classifier,
     _: &Camera,
     _: &RenderSettings,
     _: RaySampling,

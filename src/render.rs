@@ -225,9 +225,7 @@ impl RenderSettings {
     pub fn raycaster_limitation(&self) -> Option<&'static str> {
         let cubic = |f: Filter| !matches!(f, Filter::Nearest | Filter::Trilinear);
         let gradients = self.shading.is_some() || self.gradient_opacity.is_some();
-        if self.classification != Classification::Post {
-            Some("--classification pre or preintegrated")
-        } else if cubic(self.filter) {
+        if cubic(self.filter) {
             Some("--filter other than nearest and trilinear")
         } else if gradients && cubic(self.gradient.filter) {
             Some("a gradient filter other than nearest and trilinear")

@@ -502,7 +502,11 @@ impl ViewState {
         let slicing = match draw {
             GpuDraw::Slices(slicing) => slicing,
             GpuDraw::Rays => {
-                let caster = crate::gpu::raycast::RayCaster::new(gpu, &field, &classifier.lut)?;
+                let mut caster =
+                    crate::gpu::raycast::RayCaster::new(gpu, &field, &classifier.lut)?;
+                if let Some(table) = &classifier.table {
+                    caster.set_table(table)?;
+                }
                 let image = caster.render(&self.rays.ray_camera(&camera), &settings)?;
                 return Ok(self.rays.resolve(&image, camera.width, camera.height));
             }

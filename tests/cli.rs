@@ -864,11 +864,7 @@ fn slicing_flags_are_checked() {
     );
     // What the GPU ray caster does not draw is refused with its flag, before any GPU opens.
     for (extra, needle) in [
-        (
-            &["--classification", "pre"][..],
-            "does not support --classification pre",
-        ),
-        (&["--filter", "b-spline"], "does not support --filter"),
+        (&["--filter", "b-spline"][..], "does not support --filter"),
         (&["--buffer", "u8"], "does not support --buffer u8"),
         (
             &["--sampling", "view-planes"],
@@ -936,6 +932,15 @@ fn gpu_backends_render_from_the_command_line() {
             "threshold",
             "--iso",
             "0.5",
+        ],
+        &["--backend", "gpu-raycast", "--classification", "pre"],
+        &[
+            "--backend",
+            "gpu-raycast",
+            "--classification",
+            "preintegrated",
+            "--table",
+            "64",
         ],
     ] {
         renders_lit(d.path(), "16x16", extra);

@@ -11,8 +11,12 @@ use dvrlab::gpu::{Gpu, GpuError};
 use dvrlab::gradient::{Estimator, GradientSettings};
 use dvrlab::illumination::{Light, Phong};
 use dvrlab::integral::Rule;
+use dvrlab::preintegration::Classifier;
 use dvrlab::reconstruction::Filter;
-use dvrlab::render::{GUARD_WARNING, Image, RenderSettings, ScalarColour, Shading, render};
+use dvrlab::render::{
+    Classification, GUARD_WARNING, Image, RaySampling, RenderSettings, ScalarColour, Shading,
+    render, render_sampled,
+};
 use dvrlab::synthetic::marschner_lobb_field;
 use dvrlab::traversal::{Mode, Order};
 use dvrlab::volume::ScalarField;
@@ -81,11 +85,40 @@ fn check(
     cam: &Camera,
     settings: &RenderSettings,
 ) {
+    check_classified(
+        gpu,
+        name,
+        field,
+        &Classifier::new(lut.clone()),
+        cam,
+        settings,
+    );
+}
+
+/// [`check`] with a classifier: its LUT, and its pre-integration table where it has one.
+fn check_classified(
+    gpu: &Gpu,
+    name: &str,
+    field: &ScalarField,
+    classifier: &Classifier,
+    cam: &Camera,
+    settings: &RenderSettings,
+) {
     let start = std::time::Instant::now();
-    let caster = RayCaster::new(gpu, field, lut).expect("uploads");
+    let mut caster = RayCaster::new(gpu, field, &classifier.lut).expect("uploads");
+    if let Some(table) = &classifier.table {
+        caster.set_table(table).expect("uploads the table");
+    }
     let on_gpu = caster.render(cam, settings).expect("draws");
     let gpu_s = start.elapsed().as_secs_f64();
-    let (on_cpu, stats) = render(field, lut, cam, settings, &|_| {});
+    let (on_cpu, stats) = render_sampled(
+        field,
+        classifier,
+        cam,
+        settings,
+        RaySampling::PerPixel,
+        &|_| {},
+    );
     eprintln!(
         "{name}: gpu {gpu_s:.2} s, cpu {:.2} s",
         start.elapsed().as_secs_f64() - gpu_s
@@ -570,7 +603,17 @@ fn clipping_matches_the_cpu() {
 #[test]
 fn skipping_empty_space_changes_no_pixel() {
     let Some(gpu) = support::gpu() else { return };
-    let mut cases = vec![("composite", base()), ("phong", shaded(Light::Headlight))];
+    let mut cases = vec![
+        ("composite", base()),
+        ("phong", shaded(Light::Headlight)),
+        (
+            "pre-classified",
+            RenderSettings {
+                classification: Classification::Pre,
+                ..base()
+            },
+        ),
+    ];
     cases.extend(variants());
     for (volume, field) in [("ml", marschner_lobb_field(41)), ("engine", engine())] {
         let ramp = lut("ramp");
@@ -607,7 +650,7 @@ fn skipping_empty_space_changes_no_pixel() {
 #[test]
 fn what_it_does_not_draw_is_named() {
     let pre = RenderSettings {
-        classification: dvrlab::render::Classification::Pre,
+        buffer: dvrlab::render::Buffer::U8,
         ..RenderSettings::default()
     };
     let cubic = RenderSettings {
@@ -618,19 +661,25 @@ fn what_it_does_not_draw_is_named() {
         cubic.raycaster_limitation(),
         Some("--filter other than nearest and trilinear")
     );
-    assert_eq!(
-        pre.raycaster_limitation(),
-        Some("--classification pre or preintegrated")
-    );
+    assert_eq!(pre.raycaster_limitation(), Some("--buffer u8"));
     assert_eq!(RenderSettings::default().raycaster_limitation(), None);
     let Some(gpu) = support::gpu() else { return };
     let field = marschner_lobb_field(9);
     let caster = RayCaster::new(&gpu, &field, &lut("ramp")).unwrap();
     let cam = camera(&field, DEFAULT_VIEW, Projection::Perspective);
     match caster.render(&cam, &pre) {
-        Err(GpuError::Unsupported(why)) => assert!(why.contains("--classification"), "{why}"),
+        Err(GpuError::Unsupported(why)) => assert!(why.contains("--buffer u8"), "{why}"),
+        other => panic!("an 8-bit buffer was not refused: {:?}", other.map(|_| ())),
+    }
+    // Pre-integration needs its table.
+    let preintegrated = RenderSettings {
+        classification: Classification::PreIntegrated,
+        ..RenderSettings::default()
+    };
+    match caster.render(&cam, &preintegrated) {
+        Err(GpuError::Unsupported(why)) => assert!(why.contains("table"), "{why}"),
         other => panic!(
-            "a pre-classified frame was not refused: {:?}",
+            "pre-integration without a table was not refused: {:?}",
             other.map(|_| ())
         ),
     }
@@ -664,4 +713,88 @@ fn a_new_tf_draws_as_a_fresh_upload() {
         .filter(|(p, q)| p != q)
         .count();
     assert!(changed > 1000, "only {changed} pixels changed with the TF");
+}
+
+/// Pre-classification (trilinear and nearest) and pre-integrated classification (front to
+/// back, back to front, without opacity correction, shaded, on a table for another step)
+/// match the CPU's on Marschner–Lobb and the engine in every view, within [`check`]'s
+/// bounds. Pre-integration also differs from post-classification there (on Marschner–Lobb
+/// through the narrow `peak` TF), so the table is in use.
+#[test]
+fn pre_and_preintegrated_classification_match_the_cpu() {
+    let Some(gpu) = support::gpu() else { return };
+    let pre = |filter| RenderSettings {
+        classification: Classification::Pre,
+        filter,
+        ..base()
+    };
+    let integrated = RenderSettings {
+        classification: Classification::PreIntegrated,
+        ..base()
+    };
+    let cases = [
+        ("pre-trilinear", pre(Filter::Trilinear)),
+        ("pre-nearest", pre(Filter::Nearest)),
+        ("preintegrated", integrated),
+        (
+            "preintegrated-back-to-front",
+            RenderSettings {
+                order: Order::BackToFront,
+                ..integrated
+            },
+        ),
+        (
+            "preintegrated-uncorrected",
+            RenderSettings {
+                opacity_correction: false,
+                ..integrated
+            },
+        ),
+        (
+            "preintegrated-phong",
+            RenderSettings {
+                shading: shaded(Light::Headlight).shading,
+                ..integrated
+            },
+        ),
+    ];
+    for (volume, field, tf) in [
+        ("ml", marschner_lobb_field(41), "peak"),
+        ("engine", engine(), "ramp"),
+    ] {
+        for (name, settings) in &cases {
+            // The table is built for the step, except in one case: for twice the step, so
+            // that the length correction is at work.
+            let length = if *name == "preintegrated" {
+                2.0 * settings.step
+            } else {
+                settings.step
+            };
+            let classifier = match settings.classification {
+                Classification::PreIntegrated => {
+                    Classifier::preintegrated(lut(tf), 128, length).expect("a table")
+                }
+                _ => Classifier::new(lut(tf)),
+            };
+            for (view, cam) in views(&field) {
+                let name = format!("{name}-{volume}-{view}");
+                check_classified(&gpu, &name, &field, &classifier, &cam, settings);
+            }
+        }
+    }
+    let field = marschner_lobb_field(41);
+    let cam = camera(&field, DEFAULT_VIEW, Projection::Perspective);
+    let classifier = Classifier::preintegrated(lut("peak"), 128, 0.5).unwrap();
+    let mut caster = RayCaster::new(&gpu, &field, &classifier.lut).unwrap();
+    caster
+        .set_table(classifier.table.as_ref().unwrap())
+        .unwrap();
+    let post = caster.render(&cam, &base()).unwrap();
+    let integrated = caster.render(&cam, &integrated).unwrap();
+    let d = integrated.difference_stats(&post).unwrap();
+    assert!(
+        d.mean > 1.0,
+        "pre-integration changed the image by a mean of {}/255 only",
+        d.mean
+    );
 }

@@ -509,7 +509,7 @@ fn gpu_backend_in_the_viewer() {
 /// The GPU ray caster in the viewer (lesson 10): the full frame matches the CPU's (mean ≤
 /// 0.25/255, p99 ≤ 1/255: tests/raycast.rs's bounds, on 8-bit frames), the line under the
 /// image names it and the command line carries `--backend gpu-raycast`; a new TF draws the
-/// new TF's image; a setting it does not draw (pre-classification) falls back to the CPU and
+/// new TF's image; a setting it does not draw (an 8-bit buffer) falls back to the CPU and
 /// says why. Skipped without an adapter unless DVRLAB_REQUIRE_GPU=1.
 #[test]
 fn gpu_raycasting_in_the_viewer() {
@@ -550,10 +550,10 @@ fn gpu_raycasting_in_the_viewer() {
     let (cpu, _) = frame_of(&mut v);
     close(&gpu, &cpu);
     v.state.backend = Backend::GpuRaycast;
-    v.state.settings.classification = dvrlab::render::Classification::Pre;
+    v.state.settings.buffer = dvrlab::render::Buffer::U8;
     let (_, renderer) = frame_of(&mut v);
     assert!(
-        renderer.starts_with("CPU (the GPU ray caster does not draw --classification pre"),
+        renderer.starts_with("CPU (the GPU ray caster does not draw --buffer u8"),
         "{renderer}"
     );
 }

@@ -13,8 +13,9 @@ use crate::classification::Lut;
 use crate::gradient::Estimator;
 use crate::illumination::Light;
 use crate::integral::Rule;
+use crate::preintegration::PreIntegrated;
 use crate::reconstruction::Filter;
-use crate::render::ScalarColour;
+use crate::render::{Classification, ScalarColour};
 use crate::render::{Image, RenderSettings};
 use crate::traversal::{MAX_SEGMENTS, Mode, Order, jitter_offset};
 use crate::volume::{Grid, ScalarField};
@@ -87,6 +88,11 @@ pub struct RayCaster<'g> {
     clearance: wgpu::Buffer,
     /// Whether rays skip the blocks the LUT cannot show (composite and absorption).
     skipping: bool,
+    /// The pre-integration table ((C, α) entries, one zero entry before one is given), its
+    /// side and the segment length it is for (units of Δ₀).
+    table: wgpu::Buffer,
+    table_side: u32,
+    table_length: f32,
     /// The pipelines made so far, one per [`Variant`] drawn.
     pipelines: Mutex<Vec<(Variant, wgpu::ComputePipeline)>>,
 }
@@ -96,7 +102,7 @@ pub struct RayCaster<'g> {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 struct Variant {
     mode: u32,
-    flags: [(&'static str, bool); 19],
+    flags: [(&'static str, bool); 21],
 }
 
 impl Variant {
@@ -131,7 +137,20 @@ impl Variant {
                 ("GRADIENT_OPACITY", s.gradient_opacity.is_some()),
                 ("FORWARD_DIFFERENCES", estimator == Estimator::Forward),
                 ("SOBEL", estimator == Estimator::Sobel),
-                ("SKIP", skipping),
+                // A pre-integrated segment sees the s between its ends, which may leave the
+                // blocks its ends lie in: no skipping.
+                (
+                    "SKIP",
+                    skipping && s.classification != Classification::PreIntegrated,
+                ),
+                (
+                    "PRE_CLASSIFICATION",
+                    s.classification == Classification::Pre,
+                ),
+                (
+                    "PREINTEGRATED",
+                    s.classification == Classification::PreIntegrated,
+                ),
                 ("CROP", s.clip.crop.is_some()),
                 ("PLANE", s.clip.plane.is_some()),
                 ("CAP", s.clip.cap && s.clip.plane.is_some()),
@@ -249,6 +268,7 @@ impl<'g> RayCaster<'g> {
                         buffer(wgpu::BufferBindingType::Storage { read_only: false }),
                     ),
                     entry(5, buffer(read_only)),
+                    entry(6, buffer(read_only)),
                 ],
             });
         let pipeline_layout =
@@ -272,6 +292,9 @@ impl<'g> RayCaster<'g> {
             block_ranges,
             clearance,
             skipping: true,
+            table: storage(gpu, "table", bytemuck::cast_slice(&[0.0f32; 4])),
+            table_side: 0,
+            table_length: 0.0,
             pipelines: Mutex::new(Vec::new()),
         })
     }
@@ -314,6 +337,21 @@ impl<'g> RayCaster<'g> {
         Ok(())
     }
 
+    /// Takes the pre-integration table for `--classification preintegrated` (built for the
+    /// TF of the LUT given, [`crate::preintegration::PreIntegrated`]); the lookup and the
+    /// length correction are the CPU's.
+    pub fn set_table(&mut self, table: &PreIntegrated) -> Result<(), GpuError> {
+        let bytes = table.entries().len() as u64 * 16;
+        check_bytes(self.gpu, "the pre-integration table", bytes)?;
+        let entries: Vec<f32> = table.entries().iter().flat_map(|v| v.to_array()).collect();
+        self.table = self
+            .gpu
+            .checked(|| Ok(storage(self.gpu, "table", bytemuck::cast_slice(&entries))))?;
+        self.table_side = table.side() as u32;
+        self.table_length = table.length();
+        Ok(())
+    }
+
     /// This ray caster with empty-space skipping off: every segment is sampled (the image
     /// is the same; the skipping test compares the two).
     pub fn without_skipping(mut self) -> RayCaster<'g> {
@@ -332,6 +370,11 @@ impl<'g> RayCaster<'g> {
             return Err(GpuError::Unsupported(format!(
                 "{flag} (the ray caster does not draw it yet)"
             )));
+        }
+        if settings.classification == Classification::PreIntegrated && self.table_side < 2 {
+            return Err(GpuError::Unsupported(
+                "pre-integrated classification without its table (RayCaster::set_table)".into(),
+            ));
         }
         self.gpu.checked(|| self.render_unchecked(camera, settings))
     }
@@ -411,6 +454,10 @@ impl<'g> RayCaster<'g> {
                 wgpu::BindGroupEntry {
                     binding: 5,
                     resource: self.clearance.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 6,
+                    resource: self.table.as_entire_binding(),
                 },
             ],
         });
@@ -496,11 +543,11 @@ impl<'g> RayCaster<'g> {
         };
         let mut words: Vec<u32> = floats.iter().flatten().map(|f| f.to_bits()).collect();
         words.extend([dims[0] as u32, dims[1] as u32, dims[2] as u32, self.lut_len]);
-        words.extend([camera.width, camera.height, 0, 0]);
+        words.extend([camera.width, camera.height, self.table_side, 0]);
         let zero_gradient = self.zero_gradient;
         let g_ref = s.gradient_opacity.unwrap_or(1.0);
         let shading = [phong.n, zero_gradient, s.gradient.h, g_ref];
-        let threshold = [iso, s.bisections as f32, 0.0, 0.0];
+        let threshold = [iso, s.bisections as f32, self.table_length, 0.0];
         for v in [
             [phong.i_a, phong.i_p, phong.k_d, phong.k_s],
             shading,

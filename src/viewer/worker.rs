@@ -149,7 +149,11 @@ impl GpuSlot {
         match &mut self.caster {
             Some((f, tf, caster)) if Arc::ptr_eq(f, field) => {
                 if !Arc::ptr_eq(tf, &pass.tf) {
-                    if let Err(e) = caster.set_lut(&pass.tf.lut) {
+                    let table = pass.tf.table.as_ref();
+                    let set = caster
+                        .set_lut(&pass.tf.lut)
+                        .and_then(|()| table.map_or(Ok(()), |t| caster.set_table(t)));
+                    if let Err(e) = set {
                         return Err(self.failed(gpu, e));
                     }
                     *tf = pass.tf.clone();
@@ -157,8 +161,11 @@ impl GpuSlot {
             }
             _ => {
                 self.caster = None;
-                let caster = RayCaster::new(gpu, field, &pass.tf.lut)
+                let mut caster = RayCaster::new(gpu, field, &pass.tf.lut)
                     .map_err(|e| self.failed(gpu, e))?;
+                if let Some(table) = &pass.tf.table {
+                    caster.set_table(table).map_err(|e| self.failed(gpu, e))?;
+                }
                 self.caster = Some((field.clone(), pass.tf.clone(), caster));
             }
         }
