@@ -74,6 +74,10 @@ override TWO_SIDED: bool = true;
 override GUARD: bool = true;
 override HIGHLIGHT_GUARDED: bool = false;
 override GRADIENT_TRILINEAR: bool = true;
+// The volume's layout: bricks of BRICK_CELLS³ cells, each stored with its far faces, so that a
+// cell's eight corners lie in one brick and a ray's next samples a few kilobytes away; or,
+// where the bricked copy does not fit the device, x fastest (false).
+override BRICKED: bool = true;
 // Pre-classification (trilinear): the cell's corners classified, premultiplied, interpolated.
 override PRE_CLASSIFICATION: bool = false;
 // Pre-integrated classification: each segment's (C, α) from the table, by its ends' s.
@@ -129,6 +133,31 @@ fn sample(p: vec3<f32>) -> f32 {
     return reconstruct(p, TRILINEAR);
 }
 
+const BRICK_CELLS: u32 = 8u;
+const BRICK_NODES: u32 = 9u;
+
+// Bricks per axis: ⌈cells / BRICK_CELLS⌉ (one cell along an axis of one node).
+fn brick_counts() -> vec3<u32> {
+    return (max(params.dims.xyz, vec3<u32>(2u)) + BRICK_CELLS - 2u) / BRICK_CELLS;
+}
+
+// The flat index of local node l of brick b.
+fn in_brick(b: vec3<u32>, l: vec3<u32>) -> u32 {
+    let nb = brick_counts();
+    let brick = (b.z * nb.y + b.y) * nb.x + b.x;
+    return brick * (BRICK_NODES * BRICK_NODES * BRICK_NODES) + l.x + BRICK_NODES * (l.y + BRICK_NODES * l.z);
+}
+
+// The flat index of node i (a brick's far face holds the next brick's first nodes).
+fn node_index(i: vec3<u32>) -> u32 {
+    let n = params.dims.xyz;
+    if BRICKED {
+        let b = min(i / BRICK_CELLS, brick_counts() - 1u);
+        return in_brick(b, i - b * BRICK_CELLS);
+    }
+    return i.x + n.x * i.y + n.x * n.y * i.z;
+}
+
 // A trilinear cell: the flat index of its first corner, the steps to the next corner along
 // x, y and z (0 along an axis of one node), and the fraction in it.
 struct Cell {
@@ -146,18 +175,23 @@ fn cell_at(p: vec3<f32>) -> Cell {
     let flat = n < vec3<u32>(2u);
     let i = select(min(clamp_index(floor(p), n - 1u), n - 2u), vec3<u32>(0u), flat);
     let f = select(clamp(p - vec3<f32>(i), vec3<f32>(0.0), vec3<f32>(1.0)), vec3<f32>(0.0), flat);
+    if BRICKED {
+        let b = i / BRICK_CELLS;
+        let step = select(vec3<u32>(1u, BRICK_NODES, BRICK_NODES * BRICK_NODES), vec3<u32>(0u), flat);
+        return Cell(in_brick(b, i - b * BRICK_CELLS), step, f);
+    }
     let step = select(vec3<u32>(1u, row, slab), vec3<u32>(0u), flat);
     return Cell(i.x + row * i.y + slab * i.z, step, f);
 }
 
 // s at voxel position p through the trilinear or the nearest filter; −1 where empty. The
-// volume is a flat array, x fastest (a storage buffer: a plain load per tap, where a
-// software driver's texel fetch goes through its format conversion).
+// volume is a storage buffer (a plain load per tap, where a software driver's texel fetch
+// goes through its format conversion), bricked or x fastest.
 fn reconstruct(p: vec3<f32>, trilinear: bool) -> f32 {
     let n = params.dims.xyz;
     if !trilinear {
         let i = clamp_index(floor(p + vec3<f32>(0.5)), n);
-        return volume[i.x + n.x * i.y + n.x * n.y * i.z];
+        return volume[node_index(i)];
     }
     let cell = cell_at(p);
     let base = cell.base;
@@ -653,9 +687,10 @@ fn clearance_at(p: vec3<f32>) -> u32 {
 
 // ANCHOR: leap
 // The first segment after `i` whose sample may lie outside the cube of blocks within
-// clearance c − 1 of the block holding world point p, every block of which the TF cannot
-// show. The exit is taken early by a margin far above rounding, so a sample is never
-// skipped that lies outside the cube: at worst one inside is looked at again.
+// clearance c − 1 of the block holding world point p: for a clearance c > 0 a cube the TF
+// cannot show, for c = 1 on a visible block that block alone. The exit is taken early by a
+// margin far above rounding, so a sample that lies outside the cube is never taken for one
+// inside: at worst one inside is looked at again.
 fn leap(entry: vec3<f32>, dir: vec3<f32>, p: vec3<f32>, c: u32, segs: Segments, i: u32, rule: f32) -> u32 {
     let spacing = params.spacing.xyz;
     let b = vec3<i32>(block_of(p / spacing));

@@ -1077,8 +1077,24 @@ fn render_gpu(
         Some(table) => SliceRenderer::preintegrated(&gpu, field, table)?,
         None => SliceRenderer::new(&gpu, field, &classifier.lut, settings.classification)?,
     };
-    let (image, count) = renderer.render(&rays.ray_camera(camera), &slice_settings)?;
-    let image = rays.resolve(&image, camera.width, camera.height);
+    let ray_camera = rays.ray_camera(camera);
+    let draw = || {
+        renderer
+            .render(&ray_camera, &slice_settings)
+            .map(|(image, count)| (rays.resolve(&image, camera.width, camera.height), count))
+    };
+    if let Some(n) = args.frames {
+        let (_, count) = draw()?; // a GPU error is reported before the timing starts
+        let stats = dvrlab::render::RenderStats {
+            rays: camera.width as u64 * camera.height as u64,
+            samples: 0,
+        };
+        let path = format!("{} with {count} slices on {}", args.backend, gpu.info);
+        return time_frames(args, n, &path, || {
+            (draw().expect("drew once already").0, stats)
+        });
+    }
+    let (image, count) = draw()?;
     let ms = start.elapsed().as_secs_f64() * 1e3;
     let what = format!("{count} slices on {}, {ms:.0} ms with upload", gpu.info);
     save_gpu_image(args, &image, &what)

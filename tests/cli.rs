@@ -945,26 +945,24 @@ fn gpu_backends_render_from_the_command_line() {
     ] {
         renders_lit(d.path(), "16x16", extra);
     }
-    // --frames times the ray caster as it times the CPU: upload once, then each frame.
-    let out = render_to(
-        d.path(),
-        "marschner-lobb:21",
-        &[
-            "--size",
-            "16x16",
-            "--backend",
-            "gpu-raycast",
-            "--frames",
-            "2",
-        ],
-    );
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success()
-            && stdout.starts_with("median ")
-            && stdout.contains("gpu-raycast on"),
-        "{stdout}"
-    );
+    // --frames times the ray caster and the slicers as it times the CPU: upload once, then
+    // each frame.
+    for (backend, path) in [
+        ("gpu-raycast", "gpu-raycast on"),
+        ("gpu-3d", "gpu-3d with "),
+        ("gpu-2d", "gpu-2d with "),
+    ] {
+        let out = render_to(
+            d.path(),
+            "marschner-lobb:21",
+            &["--size", "16x16", "--backend", backend, "--frames", "2"],
+        );
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            out.status.success() && stdout.starts_with("median ") && stdout.contains(path),
+            "{backend}: {stdout}"
+        );
+    }
     fails_with(
         &["render", "--backend", "gpu-3d", "--gradient-opacity", "0.1"],
         1,

@@ -685,6 +685,45 @@ fn what_it_does_not_draw_is_named() {
     }
 }
 
+/// The volume bricked (the default) or x fastest (where the bricked copy does not fit the
+/// device) draws the same image to the bit, every variant on Marschner–Lobb (with a size
+/// that is not a multiple of the brick) and the engine.
+#[test]
+fn the_bricked_volume_draws_what_the_flat_one_draws() {
+    let Some(gpu) = support::gpu() else { return };
+    let mut cases = vec![
+        ("composite", base()),
+        ("phong", shaded(Light::Headlight)),
+        (
+            "pre-classified",
+            RenderSettings {
+                classification: Classification::Pre,
+                ..base()
+            },
+        ),
+    ];
+    cases.extend(variants());
+    for (volume, field) in [("ml", marschner_lobb_field(43)), ("engine", engine())] {
+        let ramp = lut("ramp");
+        let bricked = RayCaster::new(&gpu, &field, &ramp).unwrap();
+        let flat = RayCaster::unbricked(&gpu, &field, &ramp).unwrap();
+        assert!(bricked.is_bricked() && !flat.is_bricked());
+        for (view, cam) in views(&field) {
+            for (name, settings) in &cases {
+                let a = bricked.render(&cam, settings).unwrap();
+                let b = flat.render(&cam, settings).unwrap();
+                let differ = a
+                    .pixels
+                    .iter()
+                    .zip(&b.pixels)
+                    .filter(|(p, q)| p != q)
+                    .count();
+                assert_eq!(differ, 0, "{volume} {view} {name}: {differ} pixels changed");
+            }
+        }
+    }
+}
+
 /// A new TF on a ray caster (its LUT and the blocks' clearances rebuilt, the volume kept)
 /// draws what a ray caster made with that TF draws, to the bit; and differs from the old TF's
 /// image, so the LUT did change.

@@ -64,6 +64,21 @@ pub fn validate_wgsl(source: &str, path: &str) -> Result<(), String> {
     .map_err(|e| e.emit_to_string_with_path(source, path))
 }
 
+/// Cells per brick edge of the volume's bricked layout (`BRICK_CELLS` in the shader), and
+/// nodes (the far faces included).
+const BRICK_CELLS: usize = 8;
+const BRICK_NODES: usize = BRICK_CELLS + 1;
+
+/// Bricks per axis: ⌈cells / BRICK_CELLS⌉, one cell along an axis of one node.
+fn brick_counts(dims: [usize; 3]) -> [usize; 3] {
+    dims.map(|n| n.saturating_sub(1).max(1).div_ceil(BRICK_CELLS))
+}
+
+/// The bricked copy's length in nodes.
+fn bricked_nodes(dims: [usize; 3]) -> u64 {
+    brick_counts(dims).iter().product::<usize>() as u64 * BRICK_NODES.pow(3) as u64
+}
+
 /// The compute workgroup's side: 8×8 pixels per workgroup (on lavapipe, narrower or wider
 /// groups are slower).
 const GROUP: u32 = 8;
@@ -83,6 +98,8 @@ pub struct RayCaster<'g> {
     /// Blocks of [`blocks::BLOCK`]³ cells per axis, and each one's clearance under the LUT
     /// ([`blocks::clearance`]).
     block_counts: [usize; 3],
+    /// Whether the volume is bricked (`BRICKED` in the shader) or x fastest.
+    bricked: bool,
     /// Each block's s-range ([`blocks::ranges`]), kept to rebuild the clearances for a new TF.
     block_ranges: Vec<(f32, f32)>,
     clearance: wgpu::Buffer,
@@ -102,11 +119,11 @@ pub struct RayCaster<'g> {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 struct Variant {
     mode: u32,
-    flags: [(&'static str, bool); 21],
+    flags: [(&'static str, bool); 22],
 }
 
 impl Variant {
-    fn of(s: &RenderSettings, skipping: bool) -> Variant {
+    fn of(s: &RenderSettings, skipping: bool, bricked: bool) -> Variant {
         let mode = match s.mode {
             Mode::Composite => 0,
             Mode::Absorption => 1,
@@ -147,6 +164,7 @@ impl Variant {
                     "PRE_CLASSIFICATION",
                     s.classification == Classification::Pre,
                 ),
+                ("BRICKED", bricked),
                 (
                     "PREINTEGRATED",
                     s.classification == Classification::PreIntegrated,
@@ -178,7 +196,23 @@ impl<'g> RayCaster<'g> {
         field: &ScalarField,
         lut: &Lut,
     ) -> Result<RayCaster<'g>, GpuError> {
-        gpu.checked(|| Self::upload(gpu, field, lut, RAYCAST_WGSL))
+        gpu.checked(|| Self::upload(gpu, field, lut, RAYCAST_WGSL, true))
+    }
+
+    /// [`RayCaster::new`] with the volume x fastest, as a device too small for the bricked
+    /// copy has it: the same image (a test compares the two).
+    pub fn unbricked(
+        gpu: &'g Gpu,
+        field: &ScalarField,
+        lut: &Lut,
+    ) -> Result<RayCaster<'g>, GpuError> {
+        gpu.checked(|| Self::upload(gpu, field, lut, RAYCAST_WGSL, false))
+    }
+
+    /// Whether the volume is held in bricks (else x fastest, where the bricked copy does not
+    /// fit the device).
+    pub fn is_bricked(&self) -> bool {
+        self.bricked
     }
 
     /// A ray caster whose every pixel is drawn by `march`, a WGSL `march_ray` written against
@@ -197,7 +231,7 @@ impl<'g> RayCaster<'g> {
             GpuError::Shader("raycast.wgsl no longer calls its march loop as expected".into())
         })?;
         validate_wgsl(&source, path).map_err(GpuError::Shader)?;
-        gpu.checked(|| Self::upload(gpu, field, lut, &source))
+        gpu.checked(|| Self::upload(gpu, field, lut, &source, true))
             .map(RayCaster::without_skipping)
     }
 
@@ -206,30 +240,56 @@ impl<'g> RayCaster<'g> {
         field: &ScalarField,
         lut: &Lut,
         source: &str,
+        bricks: bool,
     ) -> Result<RayCaster<'g>, GpuError> {
         let grid = *field.grid();
         let dims = grid.dims();
         let limits = gpu.device.limits();
         let voxels = (dims[0] * dims[1] * dims[2]) as u64;
         let binding = limits.max_storage_buffer_binding_size;
-        if voxels * 4 > binding {
+        let limit = binding.min(limits.max_buffer_size.min(super::MAX_ALLOCATION));
+        // Bricked where the copy fits the device, else x fastest.
+        let bricked = bricks && bricked_nodes(dims) * 4 <= limit;
+        let bytes = if bricked { bricked_nodes(dims) } else { voxels } * 4;
+        if bytes > binding {
             return Err(GpuError::TooManyBytes {
                 what: "the volume buffer",
-                bytes: voxels * 4,
+                bytes,
                 limit: binding,
             });
         }
-        check_bytes(gpu, "the volume buffer", voxels * 4)?;
+        check_bytes(gpu, "the volume buffer", bytes)?;
         let lut_bytes = lut.len() as u64 * 16;
         check_bytes(gpu, "the LUT", lut_bytes)?;
         // ANCHOR: volume_buffer
-        // The volume: s, with empty voxels as −1 (a shader cannot test for NaN reliably).
-        let s: Vec<f32> = field
-            .values()
-            .iter()
-            .map(|&s| if s.is_nan() { -1.0 } else { s })
-            .collect();
-        let volume = storage(gpu, "volume", bytemuck::cast_slice(&s));
+        // The volume: s, with empty voxels as −1 (a shader cannot test for NaN reliably), in
+        // bricks of BRICK_CELLS³ cells with their far faces: a cell's eight corners in one
+        // brick, at fixed offsets from the first.
+        let s = |v: f32| if v.is_nan() { -1.0 } else { v };
+        let values: Vec<f32> = if bricked {
+            let nb = brick_counts(dims);
+            let node = |b: usize, l: usize, n: usize| (b * BRICK_CELLS + l).min(n - 1);
+            let mut out = Vec::with_capacity(bricked_nodes(dims) as usize);
+            for (bz, by, bx) in (0..nb[2])
+                .flat_map(|z| (0..nb[1]).flat_map(move |y| (0..nb[0]).map(move |x| (z, y, x))))
+            {
+                for w in 0..BRICK_NODES {
+                    for v in 0..BRICK_NODES {
+                        for u in 0..BRICK_NODES {
+                            out.push(s(field.at(
+                                node(bx, u, dims[0]),
+                                node(by, v, dims[1]),
+                                node(bz, w, dims[2]),
+                            )));
+                        }
+                    }
+                }
+            }
+            out
+        } else {
+            field.values().iter().map(|&v| s(v)).collect()
+        };
+        let volume = storage(gpu, "volume", bytemuck::cast_slice(&values));
         // ANCHOR_END: volume_buffer
         // The min–max blocks and their clearances under the LUT, for empty-space skipping.
         let (block_counts, block_ranges) = blocks::ranges(field);
@@ -288,6 +348,7 @@ impl<'g> RayCaster<'g> {
             layout,
             module,
             pipeline_layout,
+            bricked,
             block_counts,
             block_ranges,
             clearance,
@@ -462,7 +523,7 @@ impl<'g> RayCaster<'g> {
             ],
         });
         // One invocation per pixel, then the copy to the readback buffer and its map.
-        let pipeline = self.pipeline(Variant::of(settings, self.skipping));
+        let pipeline = self.pipeline(Variant::of(settings, self.skipping, self.bricked));
         let mut encoder = gpu.device.create_command_encoder(&Default::default());
         {
             let mut pass = encoder.begin_compute_pass(&Default::default());
