@@ -6,14 +6,13 @@
 //! way's samples, median time over 5 frames and the largest difference between the images,
 //! and writes the lesson's figure. `cargo run --release --example lesson09_acceleration [DIR]`
 
+use dvrlab::bench::{WORKLOADS, workloads};
 use dvrlab::camera::Camera;
 use dvrlab::classification::preset;
 use dvrlab::fast::{Blocks, render as fast_render};
-use dvrlab::illumination::{Light, Phong};
 use dvrlab::lessons::{lesson, output_dir, write_figures};
-use dvrlab::render::{RenderSettings, Shading, render};
+use dvrlab::render::render;
 use dvrlab::synthetic::marschner_lobb_field;
-use dvrlab::traversal::Mode;
 use std::time::Instant;
 
 /// The median of `frames` runs of `f`, in ms, and its last result.
@@ -36,38 +35,18 @@ fn main() -> anyhow::Result<()> {
     let cam = Camera::default_view(field.grid(), 256, 256);
     let lut = preset("ramp").expect("exists").lut(1024);
     let blocks = Blocks::new(&field);
-    let phong = Some(Shading {
-        phong: Phong::default(),
-        light: Light::Headlight,
-    });
     println!(
-        "{:<10} {:>14} {:>14} {:>10} {:>10} {:>8} {:>12}",
+        "{:<18} {:>14} {:>14} {:>10} {:>10} {:>8} {:>12}",
         "mode", "ref. samples", "fast samples", "ref. ms", "fast ms", "speed-up", "worst diff"
     );
-    for (name, settings) in [
-        ("composite", RenderSettings::default()),
-        (
-            "Phong",
-            RenderSettings {
-                shading: phong,
-                ..RenderSettings::default()
-            },
-        ),
-        (
-            "MIP",
-            RenderSettings {
-                mode: Mode::Mip,
-                ..RenderSettings::default()
-            },
-        ),
-    ] {
+    for (name, settings) in WORKLOADS.iter().zip(workloads()) {
         let (ref_ms, (reference, ref_stats)) =
             timed(5, || render(&field, &lut, &cam, &settings, &|_| {}));
         let (fast_ms, fast) = timed(5, || fast_render(&field, &lut, &blocks, &cam, &settings));
         let (image, stats) = fast.expect("the default settings are the fast path's");
         let worst = image.max_difference(&reference).expect("same size");
         println!(
-            "{name:<10} {:>14} {:>14} {ref_ms:>10.1} {fast_ms:>10.1} {:>7.1}× {:>9.2}/255",
+            "{name:<18} {:>14} {:>14} {ref_ms:>10.1} {fast_ms:>10.1} {:>7.1}× {:>9.2}/255",
             ref_stats.samples,
             stats.samples,
             ref_ms / fast_ms,

@@ -11,14 +11,13 @@ use dvrlab::lessons::{lesson, output_dir, write_figures};
 
 #[cfg(feature = "gpu")]
 fn compare() -> anyhow::Result<()> {
+    use dvrlab::bench::{WORKLOADS, workloads};
     use dvrlab::camera::Camera;
     use dvrlab::classification::preset;
     use dvrlab::gpu::Gpu;
     use dvrlab::gpu::raycast::RayCaster;
-    use dvrlab::illumination::{Light, Phong};
-    use dvrlab::render::{RenderSettings, Shading, render};
+    use dvrlab::render::render;
     use dvrlab::synthetic::marschner_lobb_field;
-    use dvrlab::traversal::Mode;
     use std::time::Instant;
 
     /// The median of 5 runs of `f`, in ms, and its last result.
@@ -40,37 +39,17 @@ fn compare() -> anyhow::Result<()> {
     let lut = preset("ramp").expect("exists").lut(1024);
     let skipping = RayCaster::new(&gpu, &field, &lut)?;
     let every_sample = RayCaster::new(&gpu, &field, &lut)?.without_skipping();
-    let phong = Some(Shading {
-        phong: Phong::default(),
-        light: Light::Headlight,
-    });
     println!(
-        "{:<10} {:>8} {:>10} {:>12} {:>10} {:>10} {:>10}",
+        "{:<18} {:>8} {:>10} {:>12} {:>10} {:>10} {:>10}",
         "mode", "CPU ms", "GPU ms", "no skip ms", "mean/255", "p99/255", "max/255"
     );
-    for (name, settings) in [
-        ("composite", RenderSettings::default()),
-        (
-            "Phong",
-            RenderSettings {
-                shading: phong,
-                ..RenderSettings::default()
-            },
-        ),
-        (
-            "MIP",
-            RenderSettings {
-                mode: Mode::Mip,
-                ..RenderSettings::default()
-            },
-        ),
-    ] {
+    for (name, settings) in WORKLOADS.iter().zip(workloads()) {
         let (cpu_ms, (reference, _)) = timed(|| render(&field, &lut, &cam, &settings, &|_| {}));
         let (gpu_ms, image) = timed(|| skipping.render(&cam, &settings));
         let (all_ms, _) = timed(|| every_sample.render(&cam, &settings));
         let d = image?.difference_stats(&reference).expect("the same size");
         println!(
-            "{name:<10} {cpu_ms:>8.1} {gpu_ms:>10.1} {all_ms:>12.1} {:>10.4} {:>10.4} {:>10.4}",
+            "{name:<18} {cpu_ms:>8.1} {gpu_ms:>10.1} {all_ms:>12.1} {:>10.4} {:>10.4} {:>10.4}",
             d.mean, d.p99, d.max
         );
     }

@@ -48,7 +48,7 @@ pub fn median(values: &mut [f64]) -> f64 {
 pub const WORKLOADS: [&str; 3] = ["composite", "composite + phong", "mip"];
 
 /// The settings of [`WORKLOADS`], in order: step 0.5, the default TF's LUT, a headlight.
-fn workloads() -> [RenderSettings; 3] {
+pub fn workloads() -> [RenderSettings; 3] {
     let base = RenderSettings::default();
     let shaded = RenderSettings {
         shading: Some(Shading {

@@ -1059,18 +1059,12 @@ fn render_gpu(
     use dvrlab::gpu::{Gpu, SliceRenderer, SliceSettings, Target};
     let gpu = Gpu::new()?;
     let slice_settings = SliceSettings {
-        slicing,
-        slices,
-        filter: settings.filter,
-        classification: settings.classification,
-        order: settings.order,
-        background: settings.background,
         target: if args.gpu_target == "8bit" {
             Target::Unorm8
         } else {
             Target::Float
         },
-        clip: settings.clip,
+        ..SliceSettings::of(settings, slicing, slices)
     };
     let start = std::time::Instant::now();
     let renderer = match &classifier.table {

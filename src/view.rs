@@ -489,7 +489,7 @@ impl ViewState {
         field: &ScalarField,
         size: u32,
     ) -> Result<Image, crate::gpu::GpuError> {
-        use crate::gpu::{GpuError, SliceRenderer, SliceSettings, Target};
+        use crate::gpu::{GpuError, SliceRenderer, SliceSettings};
         let draw = match self.gpu_draw() {
             Some(Ok(draw)) => draw,
             Some(Err(why)) => return Err(GpuError::Unsupported(why)),
@@ -515,16 +515,7 @@ impl ViewState {
             Some(table) => SliceRenderer::preintegrated(gpu, &field, table)?,
             None => SliceRenderer::new(gpu, &field, &classifier.lut, settings.classification)?,
         };
-        let s = SliceSettings {
-            slicing,
-            slices: self.slices,
-            filter: settings.filter,
-            classification: settings.classification,
-            order: settings.order,
-            background: settings.background,
-            target: Target::Float,
-            clip: settings.clip,
-        };
+        let s = SliceSettings::of(&settings, slicing, self.slices);
         let (image, _) = renderer.render(&self.rays.ray_camera(&camera), &s)?;
         Ok(self.rays.resolve(&image, camera.width, camera.height))
     }

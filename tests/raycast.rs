@@ -596,13 +596,8 @@ fn clipping_matches_the_cpu() {
     }
 }
 
-/// Empty-space skipping never changes the image: with it on and off, the GPU draws the
-/// same bits (a skipped sample is one the TF makes transparent, which composites to
-/// nothing) for composite, Phong and every variant, on Marschner–Lobb and the engine, whose
-/// air the ramp TF hides.
-#[test]
-fn skipping_empty_space_changes_no_pixel() {
-    let Some(gpu) = support::gpu() else { return };
+/// What the bit-identity tests draw: composite, Phong, pre-classification and every variant.
+fn every_case() -> Vec<(&'static str, RenderSettings)> {
     let mut cases = vec![
         ("composite", base()),
         ("phong", shaded(Light::Headlight)),
@@ -615,6 +610,33 @@ fn skipping_empty_space_changes_no_pixel() {
         ),
     ];
     cases.extend(variants());
+    cases
+}
+
+/// `a` and `b`, ray casters of `field`, draw the same bits for every case in every view.
+fn same_bits(a: &RayCaster, b: &RayCaster, volume: &str, field: &ScalarField) {
+    for (view, cam) in views(field) {
+        for (name, settings) in &every_case() {
+            let p = a.render(&cam, settings).unwrap();
+            let q = b.render(&cam, settings).unwrap();
+            let differ = p
+                .pixels
+                .iter()
+                .zip(&q.pixels)
+                .filter(|(x, y)| x != y)
+                .count();
+            assert_eq!(differ, 0, "{volume} {view} {name}: {differ} pixels changed");
+        }
+    }
+}
+
+/// Empty-space skipping never changes the image: with it on and off, the GPU draws the
+/// same bits (a skipped sample is one the TF makes transparent, which composites to
+/// nothing) for composite, Phong and every variant, on Marschner–Lobb and the engine, whose
+/// air the ramp TF hides.
+#[test]
+fn skipping_empty_space_changes_no_pixel() {
+    let Some(gpu) = support::gpu() else { return };
     for (volume, field) in [("ml", marschner_lobb_field(41)), ("engine", engine())] {
         let ramp = lut("ramp");
         let (counts, range) = dvrlab::blocks::ranges(&field);
@@ -630,19 +652,7 @@ fn skipping_empty_space_changes_no_pixel() {
         let every = RayCaster::new(&gpu, &field, &ramp)
             .unwrap()
             .without_skipping();
-        for (view, cam) in views(&field) {
-            for (name, settings) in &cases {
-                let a = skipping.render(&cam, settings).unwrap();
-                let b = every.render(&cam, settings).unwrap();
-                let differ = a
-                    .pixels
-                    .iter()
-                    .zip(&b.pixels)
-                    .filter(|(p, q)| p != q)
-                    .count();
-                assert_eq!(differ, 0, "{volume} {view} {name}: {differ} pixels changed");
-            }
-        }
+        same_bits(&skipping, &every, volume, &field);
     }
 }
 
@@ -691,36 +701,12 @@ fn what_it_does_not_draw_is_named() {
 #[test]
 fn the_bricked_volume_draws_what_the_flat_one_draws() {
     let Some(gpu) = support::gpu() else { return };
-    let mut cases = vec![
-        ("composite", base()),
-        ("phong", shaded(Light::Headlight)),
-        (
-            "pre-classified",
-            RenderSettings {
-                classification: Classification::Pre,
-                ..base()
-            },
-        ),
-    ];
-    cases.extend(variants());
     for (volume, field) in [("ml", marschner_lobb_field(43)), ("engine", engine())] {
         let ramp = lut("ramp");
         let bricked = RayCaster::new(&gpu, &field, &ramp).unwrap();
         let flat = RayCaster::unbricked(&gpu, &field, &ramp).unwrap();
         assert!(bricked.is_bricked() && !flat.is_bricked());
-        for (view, cam) in views(&field) {
-            for (name, settings) in &cases {
-                let a = bricked.render(&cam, settings).unwrap();
-                let b = flat.render(&cam, settings).unwrap();
-                let differ = a
-                    .pixels
-                    .iter()
-                    .zip(&b.pixels)
-                    .filter(|(p, q)| p != q)
-                    .count();
-                assert_eq!(differ, 0, "{volume} {view} {name}: {differ} pixels changed");
-            }
-        }
+        same_bits(&bricked, &flat, volume, &field);
     }
 }
 

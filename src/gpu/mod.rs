@@ -109,19 +109,22 @@ pub struct Gpu {
     lost: Arc<Mutex<Option<String>>>,
 }
 
+/// The default adapter (`WGPU_BACKEND` and friends are honoured), high-performance first.
+fn default_adapter() -> Result<wgpu::Adapter, wgpu::RequestAdapterError> {
+    let instance =
+        wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+    let options = wgpu::RequestAdapterOptions {
+        power_preference: wgpu::PowerPreference::HighPerformance,
+        ..Default::default()
+    };
+    pollster::block_on(instance.request_adapter(&options))
+}
+
 impl Gpu {
     /// Opens the default adapter (`WGPU_BACKEND` and friends are honoured) and a device with
     /// its limits, asking for float32 blending where it exists.
     pub fn new() -> Result<Gpu, GpuError> {
-        let instance = wgpu::Instance::new(
-            wgpu::InstanceDescriptor::new_without_display_handle_from_env(),
-        );
-        let options = wgpu::RequestAdapterOptions {
-            power_preference: wgpu::PowerPreference::HighPerformance,
-            ..Default::default()
-        };
-        let adapter = pollster::block_on(instance.request_adapter(&options))
-            .map_err(|e| GpuError::NoAdapter(e.to_string()))?;
+        let adapter = default_adapter().map_err(|e| GpuError::NoAdapter(e.to_string()))?;
         let blend32 = adapter
             .features()
             .contains(wgpu::Features::FLOAT32_BLENDABLE);
@@ -146,16 +149,7 @@ impl Gpu {
     /// as lavapipe or llvmpipe; no device is opened. Where it is `Some`, the viewer draws with
     /// the GPU ray caster by default (a software one is slower than the CPU renderer).
     pub fn hardware_adapter() -> Option<String> {
-        let instance = wgpu::Instance::new(
-            wgpu::InstanceDescriptor::new_without_display_handle_from_env(),
-        );
-        let options = wgpu::RequestAdapterOptions {
-            power_preference: wgpu::PowerPreference::HighPerformance,
-            ..Default::default()
-        };
-        let info = pollster::block_on(instance.request_adapter(&options))
-            .ok()?
-            .get_info();
+        let info = default_adapter().ok()?.get_info();
         (info.device_type != wgpu::DeviceType::Cpu).then_some(info.name)
     }
 
@@ -269,6 +263,27 @@ pub struct SliceSettings {
     pub target: Target,
     /// The crop box and clipping plane (fragments outside are discarded; no cap).
     pub clip: crate::clipping::Clip,
+}
+
+impl SliceSettings {
+    /// What the slicer draws of `settings` (filter, classification, order, background and
+    /// clipping) on `slices` planes of `slicing`, into the float target.
+    pub fn of(
+        settings: &crate::render::RenderSettings,
+        slicing: Slicing,
+        slices: u32,
+    ) -> SliceSettings {
+        SliceSettings {
+            slicing,
+            slices,
+            filter: settings.filter,
+            classification: settings.classification,
+            order: settings.order,
+            background: settings.background,
+            target: Target::Float,
+            clip: settings.clip,
+        }
+    }
 }
 
 /// The clip-space transform of `camera`: x and y map the image plane's half extents to ±1

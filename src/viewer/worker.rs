@@ -188,7 +188,7 @@ impl GpuSlot {
         slicing: Slicing,
     ) -> Result<(Image, String), String> {
         let field = &pass.field;
-        use crate::gpu::{SliceRenderer, SliceSettings, Target};
+        use crate::gpu::{SliceRenderer, SliceSettings};
         let gpu = self.device()?;
         let s = &pass.settings;
         let index = self.slicers.iter().position(|(f, l, c, _)| {
@@ -210,16 +210,7 @@ impl GpuSlot {
                 self.slicers.len() - 1
             }
         };
-        let settings = SliceSettings {
-            slicing,
-            slices: pass.slices,
-            filter: s.filter,
-            classification: s.classification,
-            order: s.order,
-            background: s.background,
-            target: Target::Float,
-            clip: s.clip,
-        };
+        let settings = SliceSettings::of(s, slicing, pass.slices);
         match self.slicers[index]
             .3
             .render(&pass.rays.ray_camera(camera), &settings)

@@ -16,7 +16,7 @@ fn three_renderers(size: u32) -> Result<image::RgbImage, Unavailable> {
     use crate::camera::{Camera, Projection, View};
     use crate::classification::{DEFAULT_PRESET, preset};
     use crate::gpu::raycast::RayCaster;
-    use crate::gpu::{Gpu, SliceSettings, Target, render_slices};
+    use crate::gpu::{Gpu, SliceSettings, render_slices};
     use crate::plot;
     use crate::render::{Image, RenderSettings, render};
     use crate::slicing::Slicing;
@@ -44,16 +44,7 @@ fn three_renderers(size: u32) -> Result<image::RgbImage, Unavailable> {
     );
     let settings = RenderSettings::default();
     let reference = render(&field, &lut, &cam, &settings, &|_| {}).0;
-    let slicing = SliceSettings {
-        slicing: Slicing::ViewAligned,
-        slices: 120,
-        filter: settings.filter,
-        classification: settings.classification,
-        order: settings.order,
-        background: settings.background,
-        target: Target::Float,
-        clip: settings.clip,
-    };
+    let slicing = SliceSettings::of(&settings, Slicing::ViewAligned, 120);
     let failed = |e: crate::gpu::GpuError| unavailable(format!("the GPU failed: {e}"));
     let (slices, _) = render_slices(gpu, &field, &lut, &cam, &slicing).map_err(failed)?;
     let rays = RayCaster::new(gpu, &field, &lut)
