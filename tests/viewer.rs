@@ -454,6 +454,21 @@ fn moving_shows_coarse_frames_then_the_full_one() {
     assert!(d <= 1.0 / 255.0, "{d}");
 }
 
+/// A GPU frame against the CPU's, 8-bit per channel: mean ≤ 0.25 and p99 ≤ 1 levels (the
+/// parity tests' bounds, the same float paths), and not black.
+fn assert_gpu_frame_matches(gpu: &image::RgbImage, cpu: &image::RgbImage) {
+    let mut d: Vec<u8> = gpu
+        .pixels()
+        .zip(cpu.pixels())
+        .flat_map(|(p, q)| (0..3).map(move |c| p[c].abs_diff(q[c])))
+        .collect();
+    let mean = d.iter().map(|&x| x as f64).sum::<f64>() / d.len() as f64;
+    d.sort_unstable();
+    let p99 = d[d.len() * 99 / 100];
+    assert!(mean <= 0.25 && p99 <= 1, "mean {mean}, p99 {p99}");
+    assert!(cpu.pixels().any(|p| p[0] > 32), "a black frame");
+}
+
 /// The GPU backend in the viewer: a view-aligned state drawn by the slicer matches the CPU's
 /// plane sampling of the same planes (mean ≤ 0.25/255 and p99 ≤ 1.5/255: tests/gpu.rs's
 /// bounds, the same float paths); a state the slicer cannot draw (shading) falls back to the
@@ -478,17 +493,7 @@ fn gpu_backend_in_the_viewer() {
         "{}",
         frame.renderer
     );
-    let gpu = frame.image.to_rgb8();
-    let mut d: Vec<u8> = cpu
-        .pixels()
-        .zip(gpu.pixels())
-        .flat_map(|(a, b)| (0..3).map(move |c| a[c].abs_diff(b[c])))
-        .collect();
-    let mean = d.iter().map(|&x| x as f64).sum::<f64>() / d.len() as f64;
-    d.sort_unstable();
-    let p99 = d[d.len() * 99 / 100];
-    assert!(mean <= 0.25 && p99 <= 1, "mean {mean}, p99 {p99}");
-    assert!(cpu.pixels().any(|p| p[0] > 32), "a black frame");
+    assert_gpu_frame_matches(&frame.image.to_rgb8(), &cpu);
     let command = v.state.command_line("x.png", 512).join(" ");
     assert!(
         command.contains("--backend gpu-3d --slices 64"),
@@ -523,24 +528,12 @@ fn gpu_raycasting_in_the_viewer() {
         let f = v.frame.as_ref().unwrap();
         (f.image.to_rgb8(), f.renderer.clone())
     };
-    let close = |a: &image::RgbImage, b: &image::RgbImage| {
-        let mut d: Vec<u8> = a
-            .pixels()
-            .zip(b.pixels())
-            .flat_map(|(p, q)| (0..3).map(move |c| p[c].abs_diff(q[c])))
-            .collect();
-        let mean = d.iter().map(|&x| x as f64).sum::<f64>() / d.len() as f64;
-        d.sort_unstable();
-        let p99 = d[d.len() * 99 / 100];
-        assert!(mean <= 0.25 && p99 <= 1, "mean {mean}, p99 {p99}");
-        assert!(a.pixels().any(|p| p[0] > 32), "a black frame");
-    };
     let (cpu, renderer) = frame_of(&mut v);
     assert!(renderer.starts_with("CPU"), "{renderer}");
     v.state.backend = Backend::GpuRaycast;
     let (gpu, renderer) = frame_of(&mut v);
     assert!(renderer.starts_with("GPU ray casting on "), "{renderer}");
-    close(&gpu, &cpu);
+    assert_gpu_frame_matches(&gpu, &cpu);
     let command = v.state.command_line("x.png", 512).join(" ");
     assert!(command.contains("--backend gpu-raycast"), "{command}");
     // Another TF: the ray caster's LUT is replaced, and the frame is that TF's.
@@ -548,7 +541,7 @@ fn gpu_raycasting_in_the_viewer() {
     let (gpu, _) = frame_of(&mut v);
     v.state.backend = Backend::Cpu;
     let (cpu, _) = frame_of(&mut v);
-    close(&gpu, &cpu);
+    assert_gpu_frame_matches(&gpu, &cpu);
     v.state.backend = Backend::GpuRaycast;
     v.state.settings.buffer = dvrlab::render::Buffer::U8;
     let (_, renderer) = frame_of(&mut v);

@@ -143,8 +143,7 @@ mod gpu {
         Err(WHY.into())
     }
 
-    pub(super) fn check(_: &str, case: Case) -> Result<(), String> {
-        let (Case::Transparent | Case::Opaque | Case::Default | Case::EarlyStop) = case;
+    pub(super) fn check(_: &str, _: Case) -> Result<(), String> {
         Err(WHY.into())
     }
 }
