@@ -332,7 +332,8 @@ struct RenderArgs {
     /// bilinear) or 3-D (view-aligned, trilinear) textures, or GPU ray casting. The slicers
     /// composite every slice (composite mode, no shading, no jitter, nearest or trilinear);
     /// the GPU ray caster samples the CPU's segments (every mode, Phong, jitter, early
-    /// termination, clipping and the cap; nearest or trilinear, post-classification).
+    /// termination, clipping and the cap; nearest or trilinear; post-, pre- and
+    /// pre-integrated classification).
     #[arg(long, default_value = "cpu", value_parser = ["cpu", "gpu-2d", "gpu-3d", "gpu-raycast"])]
     backend: String,
     /// Slices across the volume's extent along the view direction, each the centre of an
