@@ -687,10 +687,9 @@ fn clearance_at(p: vec3<f32>) -> u32 {
 
 // ANCHOR: leap
 // The first segment after `i` whose sample may lie outside the cube of blocks within
-// clearance c − 1 of the block holding world point p: for a clearance c > 0 a cube the TF
-// cannot show, for c = 1 on a visible block that block alone. The exit is taken early by a
-// margin far above rounding, so a sample that lies outside the cube is never taken for one
-// inside: at worst one inside is looked at again.
+// clearance c − 1 of the block holding world point p, every block of which the TF cannot
+// show. The exit is taken early by a margin far above rounding, so a sample is never
+// skipped that lies outside the cube: at worst one inside is looked at again.
 fn leap(entry: vec3<f32>, dir: vec3<f32>, p: vec3<f32>, c: u32, segs: Segments, i: u32, rule: f32) -> u32 {
     let spacing = params.spacing.xyz;
     let b = vec3<i32>(block_of(p / spacing));

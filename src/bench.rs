@@ -114,24 +114,8 @@ pub fn gpu_slicing(
     let renderer = SliceRenderer::new(&gpu, &field, &lut, crate::render::Classification::Post)?;
     let slices =
         SlicePlanes::count_for_step(Slicing::ViewAligned, &cam, g.box_max(), 0.5 * g.delta0());
-    let settings = SliceSettings {
-        slicing: Slicing::ViewAligned,
-        slices,
-        filter: crate::reconstruction::Filter::Trilinear,
-        classification: crate::render::Classification::Post,
-        order: crate::traversal::Order::FrontToBack,
-        background: glam::Vec3::ZERO,
-        target: crate::gpu::Target::Float,
-        clip: crate::clipping::Clip::default(),
-    };
-    renderer.render(&cam, &settings)?;
-    let mut times = Vec::with_capacity(frames);
-    for _ in 0..frames.max(1) {
-        let t = Instant::now();
-        renderer.render(&cam, &settings)?;
-        times.push(t.elapsed().as_secs_f64() * 1e3);
-    }
-    let median_ms = median(&mut times);
+    let settings = SliceSettings::of(&RenderSettings::default(), Slicing::ViewAligned, slices);
+    let median_ms = gpu_median_ms(frames, || renderer.render(&cam, &settings).map(|_| ()))?;
     Ok(BenchRow {
         workload: format!("marschner-lobb:{n} {size}x{size} gpu-3d, {slices} slices"),
         median_ms,
@@ -144,6 +128,23 @@ pub fn gpu_slicing(
         },
         threads: rayon::current_num_threads(),
     })
+}
+
+/// The median ms of `frames` calls of `draw` (at least one), after one untimed call (the
+/// pipelines are made there); the first GPU error ends it.
+#[cfg(feature = "gpu")]
+fn gpu_median_ms(
+    frames: usize,
+    draw: impl Fn() -> Result<(), crate::gpu::GpuError>,
+) -> Result<f64, crate::gpu::GpuError> {
+    draw()?;
+    let mut times = Vec::with_capacity(frames.max(1));
+    for _ in 0..frames.max(1) {
+        let t = Instant::now();
+        draw()?;
+        times.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    Ok(median(&mut times))
 }
 
 /// The GPU ray caster on the same workloads as [`marschner_lobb`] ([`WORKLOADS`]): the
@@ -164,14 +165,7 @@ pub fn gpu_raycasting(
     let rays = size as u64 * size as u64;
     let mut rows = Vec::new();
     for (name, settings) in WORKLOADS.iter().zip(workloads()) {
-        caster.render(&cam, &settings)?;
-        let mut times = Vec::with_capacity(frames);
-        for _ in 0..frames.max(1) {
-            let t = Instant::now();
-            caster.render(&cam, &settings)?;
-            times.push(t.elapsed().as_secs_f64() * 1e3);
-        }
-        let median_ms = median(&mut times);
+        let median_ms = gpu_median_ms(frames, || caster.render(&cam, &settings).map(|_| ()))?;
         rows.push(BenchRow {
             workload: format!("marschner-lobb:{n} {size}x{size} gpu-raycast {name}"),
             median_ms,

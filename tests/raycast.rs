@@ -575,12 +575,7 @@ fn clipping_matches_the_cpu() {
             .0
         };
         let (open, capped) = (draw(cases[1].1), draw(cases[3].1));
-        let shown = open
-            .pixels
-            .iter()
-            .zip(&capped.pixels)
-            .filter(|(a, b)| a != b)
-            .count();
+        let shown = pixels_differ(&open, &capped);
         assert!(shown > 500, "{volume}: the cap changes only {shown} pixels");
         for (name, clip, settings) in cases {
             let settings = RenderSettings { clip, ..settings };
@@ -594,6 +589,15 @@ fn clipping_matches_the_cpu() {
             );
         }
     }
+}
+
+/// How many pixels of `a` and `b` differ at all.
+fn pixels_differ(a: &Image, b: &Image) -> usize {
+    a.pixels
+        .iter()
+        .zip(&b.pixels)
+        .filter(|(p, q)| p != q)
+        .count()
 }
 
 /// What the bit-identity tests draw: composite, Phong, pre-classification and every variant.
@@ -619,12 +623,7 @@ fn same_bits(a: &RayCaster, b: &RayCaster, volume: &str, field: &ScalarField) {
         for (name, settings) in &every_case() {
             let p = a.render(&cam, settings).unwrap();
             let q = b.render(&cam, settings).unwrap();
-            let differ = p
-                .pixels
-                .iter()
-                .zip(&q.pixels)
-                .filter(|(x, y)| x != y)
-                .count();
+            let differ = pixels_differ(&p, &q);
             assert_eq!(differ, 0, "{volume} {view} {name}: {differ} pixels changed");
         }
     }
@@ -731,12 +730,7 @@ fn a_new_tf_draws_as_a_fresh_upload() {
         after, fresh,
         "the new TF's image differs from a fresh upload's"
     );
-    let changed = before
-        .pixels
-        .iter()
-        .zip(&after.pixels)
-        .filter(|(p, q)| p != q)
-        .count();
+    let changed = pixels_differ(&before, &after);
     assert!(changed > 1000, "only {changed} pixels changed with the TF");
 }
 
