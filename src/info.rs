@@ -24,6 +24,24 @@ pub fn report(name: &str, volume: &Volume, source: &SourceInfo) -> String {
     let _ = writeln!(out, "  spacing:   {} {} {}", sp.x, sp.y, sp.z);
     let _ = writeln!(out, "  range:     {} … {} (finite values)", st.min, st.max);
     let _ = writeln!(out, "  NaN/inf:   {}", st.non_finite);
+    // A 2-D TF's g = 1 (`--tf2d`), under the default gradient estimator.
+    if let Ok(field) = volume.normalized(None) {
+        let settings = crate::gradient::GradientSettings::default();
+        match crate::tf2d::gradient_scale(&field, &settings) {
+            Some(g) => {
+                let _ = writeln!(
+                    out,
+                    "  g99.5:     {g:.5} s per Δ₀ (the 99.5th percentile of ‖∇s‖·Δ₀ at the nodes, central differences: --tf2d's g = 1)"
+                );
+            }
+            None => {
+                let _ = writeln!(
+                    out,
+                    "  g99.5:     0 (no gradient: --tf2d's g is 0 everywhere)"
+                );
+            }
+        }
+    }
     for note in &source.notes {
         let _ = writeln!(out, "  note:      {note}");
     }

@@ -49,6 +49,9 @@ pub enum Stage {
     /// GPU ray casting, beyond the lecture: the reference's rays in a compute shader, with
     /// early termination and empty-space skipping on the GPU (`gpu::raycast`).
     RayCasting,
+    /// Beyond the lecture's classification and light: 2-D transfer functions over value and
+    /// gradient magnitude (`tf2d`).
+    Tf2dShadows,
 }
 
 /// A viewer control of a lesson and the CLI flag that does the same.

@@ -19,6 +19,7 @@ use dvrlab::reconstruction::{Filter, SINC_RADII};
 use dvrlab::render::{Buffer, Classification, RaySampling, render_sampled};
 use dvrlab::render::{RenderSettings, ScalarColour, Shading};
 use dvrlab::slicing::{SlicePlanes, Slicing};
+use dvrlab::tf2d::{GradientClassifier, Tf2d};
 use dvrlab::traversal::{Mode, Order};
 use dvrlab::volume::{Volume, VoxelType};
 use glam::Vec3;
@@ -325,6 +326,12 @@ struct RenderArgs {
     /// s through the data range (give --range in HU for CT data).
     #[arg(long)]
     window_preset: Option<String>,
+    /// A two-dimensional transfer function (a .json list of box and triangle widgets over s and
+    /// g, the gradient magnitude over the volume's 99.5th percentile of it) instead of --tf:
+    /// boundaries between materials, not only values, get colour and opacity. Composite and
+    /// absorption, post- or pre-classification, on --backend cpu (the reference renderer).
+    #[arg(long)]
+    tf2d: Option<PathBuf>,
     /// Scale opacity by min(1, ‖∇s‖·Δ₀ / G): boundaries stand out, plateaus fade (off by default).
     #[arg(long)]
     gradient_opacity: Option<f32>,
@@ -501,6 +508,7 @@ fn run_render(args: &RenderArgs) -> Result<()> {
         plane,
         window_preset,
         mut tf,
+        tf2d,
         mut settings,
         rays,
         preintegrated,
@@ -608,6 +616,25 @@ fn run_render(args: &RenderArgs) -> Result<()> {
         ProgressStyle::with_template("{spinner} rendering {bar:40} {percent}% {elapsed}")
             .expect("valid template"),
     );
+    if let Some(tf2d) = &tf2d {
+        // The fast path's corrected table is one-dimensional: a 2-D TF renders on the reference.
+        let classifier = GradientClassifier::new(tf2d, &field, &settings.gradient);
+        let draw = || render_sampled(&field, &classifier, &camera, &settings, rays, &|_| {});
+        if let Some(n) = args.frames {
+            return time_frames(
+                args,
+                n,
+                "reference path (the fast path reads 1-D TFs)",
+                draw,
+            );
+        }
+        let (image, stats) =
+            render_sampled(&field, &classifier, &camera, &settings, rays, &|done| {
+                bar.set_position(done)
+            });
+        bar.finish_and_clear();
+        return save_cpu_image(args, &image, &stats);
+    }
     let plane_length = settings.planes.map(|p| p.spacing / g.delta0());
     let classifier = classifier(&tf, args, &settings, plane_length)?;
     // The fast path where it draws the same image (one ray per pixel, a plain LUT).
@@ -634,12 +661,23 @@ fn run_render(args: &RenderArgs) -> Result<()> {
         }),
     };
     bar.finish_and_clear();
+    save_cpu_image(args, &image, &stats)
+}
+
+/// Writes a CPU render to `--out` and says so.
+fn save_cpu_image(
+    args: &RenderArgs,
+    image: &dvrlab::render::Image,
+    stats: &dvrlab::render::RenderStats,
+) -> Result<()> {
     image
         .save_png(&args.out)
         .with_context(|| format!("cannot write {}", args.out.display()))?;
     eprintln!(
-        "wrote {} ({width}×{height}, {} samples)",
+        "wrote {} ({}×{}, {} samples)",
         args.out.display(),
+        image.width,
+        image.height,
         stats.samples
     );
     Ok(())
@@ -703,6 +741,20 @@ impl RenderArgs {
             )?),
             None => None,
         };
+        let tf2d = args.tf2d.as_deref().map(Tf2d::load).transpose()?;
+        if tf2d.is_some() {
+            if args.tf.is_some() || args.window.is_some() || window_preset.is_some() {
+                bail!(
+                    "--tf2d is the transfer function: drop --tf, --window and --window-preset"
+                );
+            }
+            if args.backend != "cpu" {
+                bail!(
+                    "--backend {} does not read a 2-D transfer function (--tf2d): use --backend cpu",
+                    args.backend
+                );
+            }
+        }
         let tf = match (&args.window, window_preset) {
             (Some(_), Some(_)) => bail!("--window and --window-preset: give one"),
             (Some(_), _) | (_, Some(_)) if args.tf.is_some() => {
@@ -771,12 +823,23 @@ impl RenderArgs {
                 preintegration::MAX_SIDE
             );
         }
+        if tf2d.is_some() {
+            if !matches!(settings.mode, Mode::Composite | Mode::Absorption) {
+                bail!("--tf2d classifies --mode composite and absorption");
+            }
+            if preintegrated {
+                bail!(
+                    "--tf2d classifies --classification post or pre (pre-integration tables are 1-D)"
+                );
+            }
+        }
         Ok(RenderPlan {
             view,
             projection,
             plane,
             window_preset,
             tf,
+            tf2d,
             settings,
             rays,
             preintegrated,
@@ -827,6 +890,7 @@ struct RenderPlan {
     plane: Option<clipping::ClipPlane>,
     window_preset: Option<(&'static str, f64, f64)>,
     tf: TransferFunction,
+    tf2d: Option<Tf2d>,
     settings: RenderSettings,
     rays: RaySampling,
     preintegrated: bool,

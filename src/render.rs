@@ -3,14 +3,13 @@
 //! (lessons 1–6; book chapter "Ray casting"; viewer panel "Integral").
 
 use crate::camera::{Camera, Ray};
-use crate::classification::Classify;
 use crate::compositing::{Accumulator, back_to_front, opacity_correction};
 use crate::gradient::{GradientSettings, gradient, normal};
 use crate::illumination::{Light, Phong};
 use crate::integral::Rule;
-use crate::preintegration::ClassifyPreIntegrated;
 use crate::reconstruction::{Filter, cell_corners, trilinear};
 use crate::slicing::{FACE_MARGIN, SlicePlanes};
+use crate::tf2d::ClassifyGradient;
 use crate::traversal::{Mode, Order, Segments, jitter_offset};
 use crate::volume::ScalarField;
 use glam::{Vec3, Vec4};
@@ -389,7 +388,7 @@ pub struct RayResult {
 }
 
 /// The per-sample context shared by the modes.
-struct Sampler<'a, C: Classify> {
+struct Sampler<'a, C: ClassifyGradient> {
     field: &'a ScalarField,
     tf: &'a C,
     settings: &'a RenderSettings,
@@ -401,7 +400,7 @@ struct Sampler<'a, C: Classify> {
     guarded: std::cell::Cell<bool>,
 }
 
-impl<C: Classify> Sampler<'_, C> {
+impl<C: ClassifyGradient> Sampler<'_, C> {
     #[inline]
     fn s(&self, p_world: Vec3) -> f32 {
         let g = self.field.grid();
@@ -421,22 +420,38 @@ impl<C: Classify> Sampler<'_, C> {
         p
     }
 
+    /// The classifier's RGBA for s at voxel position `p`: by s alone, or for a 2-D TF by s
+    /// and the gradient magnitude there.
+    #[inline]
+    fn classify(&self, s: f32, p: Vec3) -> Vec4 {
+        match self.tf.by_gradient() {
+            Some(tf2d) => tf2d.classify_gradient(
+                s,
+                crate::tf2d::gradient_per_delta0(self.field, p, &self.settings.gradient),
+            ),
+            None => self.tf.classify(s),
+        }
+    }
+
     /// Non-premultiplied RGBA at a sample, post- or pre-classified.
     #[inline]
     fn rgba(&self, p_world: Vec3) -> Vec4 {
         let p = self.voxel(p_world);
         match (self.settings.classification, self.settings.filter) {
             (Classification::Post | Classification::PreIntegrated, filter) => {
-                self.tf.classify(filter.sample(self.field, p))
+                self.classify(filter.sample(self.field, p), p)
             }
             (Classification::Pre, Filter::Nearest) => {
-                self.tf.classify(Filter::Nearest.sample(self.field, p))
+                let node = (p + Vec3::splat(0.5)).floor();
+                self.classify(Filter::Nearest.sample(self.field, p), node)
             }
             (Classification::Pre, _) => {
-                // Classify the cell's corners, premultiply, interpolate each channel.
+                // Classify the cell's corners (a 2-D TF with each node's own gradient),
+                // premultiply, interpolate each channel.
                 let (c, f) = cell_corners(self.field, p);
-                let pre = c.map(|s| {
-                    let v = self.tf.classify(s);
+                let nodes = crate::reconstruction::cell_nodes(self.field, p);
+                let pre: [Vec4; 8] = std::array::from_fn(|k| {
+                    let v = self.classify(c[k], nodes[k]);
                     (v.truncate() * v.w).extend(v.w)
                 });
                 let ch = |i: usize| trilinear(&pre.map(|v| v[i]), f);
@@ -605,7 +620,7 @@ pub(crate) fn guard_pixel(colour: Vec3, guard_hit: bool, highlight: bool) -> Vec
 /// differ only in what they do with a sample.
 pub fn cast_ray(
     field: &ScalarField,
-    tf: &impl ClassifyPreIntegrated,
+    tf: &impl ClassifyGradient,
     ray: &Ray,
     settings: &RenderSettings,
     offset: f32,
@@ -652,7 +667,7 @@ pub fn cast_ray(
     // The cap: a ray entering through the clipping plane meets the cut face first, painted
     // opaque with the TF's colour of s there wherever the TF is not transparent.
     if cap && settings.mode == Mode::Composite {
-        let rgba = tf.classify(sampler.s(entry));
+        let rgba = sampler.classify(sampler.s(entry), grid.voxel_from_world(entry));
         if rgba.w > 0.0 {
             return RayResult {
                 colour: rgba.truncate(),
@@ -895,7 +910,7 @@ pub struct ProbeSample {
 /// ignored (the probe walks segments); an empty list means the ray misses the box.
 pub fn probe_ray(
     field: &ScalarField,
-    tf: &impl ClassifyPreIntegrated,
+    tf: &impl ClassifyGradient,
     ray: &Ray,
     settings: &RenderSettings,
     offset: f32,
@@ -1075,7 +1090,7 @@ impl RaySampling {
 /// shown by nearest ray. Stats count the rays actually cast.
 pub fn render_sampled(
     field: &ScalarField,
-    tf: &impl ClassifyPreIntegrated,
+    tf: &impl ClassifyGradient,
     camera: &Camera,
     settings: &RenderSettings,
     rays: RaySampling,
@@ -1104,7 +1119,7 @@ pub struct DifferenceStats {
 /// with the number of finished pixels after each tile (from worker threads).
 pub fn render(
     field: &ScalarField,
-    tf: &impl ClassifyPreIntegrated,
+    tf: &impl ClassifyGradient,
     camera: &Camera,
     settings: &RenderSettings,
     progress: &(dyn Fn(u64) + Sync),

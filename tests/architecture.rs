@@ -29,6 +29,7 @@ const ORDER: &[(&str, &[&str])] = &[
             "lessons::l08_errors",
             "lessons::l09_acceleration",
             "lessons::l10_raycasting",
+            "lessons::l11_tf2d_shadows",
         ],
     ),
     ("fields, files and figures", &["synthetic", "io", "plot"]),

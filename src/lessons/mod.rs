@@ -13,6 +13,7 @@ pub mod l07_hardware;
 pub mod l08_errors;
 pub mod l09_acceleration;
 pub mod l10_raycasting;
+pub mod l11_tf2d_shadows;
 mod scenes;
 #[cfg(test)]
 mod strategies;
@@ -70,6 +71,7 @@ pub fn figures(lesson: &Lesson) -> Vec<Result<image::RgbImage, Unavailable>> {
         Stage::Errors => l08_errors::figures::draw(),
         Stage::Acceleration => l09_acceleration::figures::draw(),
         Stage::RayCasting => l10_raycasting::figures::draw(),
+        Stage::Tf2dShadows => l11_tf2d_shadows::figures::draw(),
     }
 }
 

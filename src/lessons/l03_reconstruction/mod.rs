@@ -233,6 +233,19 @@ fn nearest(field: &ScalarField, p: Vec3) -> f32 {
     )
 }
 
+/// The nodes of the cell [`cell_corners`] reads at voxel position `p`, in its order
+/// (`dx + 2·dy + 4·dz`), as voxel positions.
+pub fn cell_nodes(field: &ScalarField, p: Vec3) -> [Vec3; 8] {
+    let [nx, ny, nz] = field.grid().dims();
+    let (i0, i1, _) = cell(p.x, nx);
+    let (j0, j1, _) = cell(p.y, ny);
+    let (k0, k1, _) = cell(p.z, nz);
+    std::array::from_fn(|c| {
+        let pick = |bit: usize, a: usize, b: usize| if c & bit == 0 { a } else { b } as f32;
+        Vec3::new(pick(1, i0, i1), pick(2, j0, j1), pick(4, k0, k1))
+    })
+}
+
 /// The eight corner values of the cell holding voxel position `p` (clamped to the grid),
 /// ordered `dx + 2·dy + 4·dz`, and the position inside the cell.
 pub fn cell_corners(field: &ScalarField, p: Vec3) -> ([f32; 8], Vec3) {

@@ -1,0 +1,265 @@
+//! Lesson 11's laws as property tests (proptest); every tolerance states its reason.
+
+use crate::camera::{Camera, Projection, View};
+use crate::classification::{ControlPoint, TransferFunction};
+use crate::gradient::GradientSettings;
+use crate::lessons::strategies::*;
+use crate::render::{RenderSettings, render};
+use crate::tf2d::{GradientClassifier, Shape, Tf2d, Widget, gradient_per_delta0};
+use crate::volume::ScalarField;
+use glam::{Vec3, Vec4};
+use proptest::prelude::*;
+
+/// Table entries along s in these tests: the 1-D LUT's default.
+const N_S: usize = 1024;
+
+/// Hard boxes over every g whose s-edges lie halfway between table nodes, so that the 2-D
+/// table and a 1-D TF stepping at the same edges agree at every node (an edge on a node
+/// would count as inside a box and past a TF's step).
+fn staircase() -> impl Strategy<Value = Tf2d> {
+    let edge = 0usize..N_S - 1;
+    let widget =
+        (edge.clone(), edge, prop::array::uniform4(0.0f32..=1.0)).prop_map(|(a, b, rgba)| {
+            let at = |k: usize| (k as f32 + 0.5) / (N_S - 1) as f32;
+            Widget {
+                shape: Shape::Box {
+                    s: [at(a.min(b)), at(a.max(b))],
+                    g: [0.0, 1.0],
+                },
+                rgba,
+                soft: 0.0,
+            }
+        });
+    prop::collection::vec(widget, 1..4).prop_map(|w| Tf2d::new(w).unwrap())
+}
+
+/// The 1-D TF that steps where the staircase's boxes start and end, with the staircase's
+/// composited colour between the steps (read at each stretch's middle).
+fn one_dimensional(tf: &Tf2d) -> TransferFunction {
+    let mut edges: Vec<f32> = vec![0.0, 1.0];
+    for w in tf.widgets() {
+        if let Shape::Box { s: [s0, s1], .. } = w.shape {
+            edges.extend([s0, s1]);
+        }
+    }
+    edges.sort_by(f32::total_cmp);
+    edges.dedup();
+    let value = |s: f32| tf.eval(s, 0.0).to_array();
+    let mut points = vec![ControlPoint {
+        s: 0.0,
+        rgba: value(0.0),
+    }];
+    for pair in edges.windows(2) {
+        let inside = value(0.5 * (pair[0] + pair[1]));
+        points.push(ControlPoint {
+            s: pair[0],
+            rgba: inside,
+        });
+        points.push(ControlPoint {
+            s: pair[1],
+            rgba: inside,
+        });
+    }
+    points.push(ControlPoint {
+        s: 1.0,
+        rgba: value(1.0),
+    });
+    // A box ends at s1 inclusive: the stretch after it starts just past its edge, which lies
+    // between nodes, so the step's side at the edge itself is never read at a node.
+    TransferFunction::new(points).unwrap()
+}
+
+/// The blurred indicator of a sphere of radius `r` (voxels) about the centre of an `n`³ grid:
+/// s = ½·erfc((ρ − r)/(√2·σ)), a step smoothed by a Gaussian of width σ (voxels) across the
+/// surface, and ‖∇s‖ = exp(−(ρ − r)²/(2σ²))/(σ·√(2π)), largest on the surface.
+fn blurred_sphere(n: usize, r: f64, sigma: f64) -> ScalarField {
+    let c = 0.5 * (n - 1) as f64;
+    ScalarField::from_fn([n, n, n], Vec3::ONE, |i, j, k| {
+        let rho =
+            ((i as f64 - c).powi(2) + (j as f64 - c).powi(2) + (k as f64 - c).powi(2)).sqrt();
+        (0.5 * libm::erfc((rho - r) / (std::f64::consts::SQRT_2 * sigma))) as f32
+    })
+    .unwrap()
+}
+
+/// The property tests' own reading of one widget at (s, g), from its definition and not from
+/// [`Widget::weight`]: inside a box or under a triangle's edges α, else 0; with a soft rim,
+/// α times the distance from the nearest edge over e times the half-extent, at most 1.
+/// `None` within 1e-5 of an edge, where rounding decides the side and either answer is right.
+fn widget_oracle(w: &Widget, s: f32, g: f32) -> Option<Vec4> {
+    let (s_lo, s_hi, g_lo, g_hi) = match w.shape {
+        Shape::Box {
+            s: [s0, s1],
+            g: [g0, g1],
+        } => (s0, s1, g0, g1),
+        Shape::Triangle {
+            s: centre,
+            width,
+            g: [g0, g1],
+        } => {
+            let half = 0.5 * width * g / g1;
+            (centre - half, centre + half, g0, g1)
+        }
+    };
+    let near = |x: f32, edge: f32| (x - edge).abs() < 1e-5;
+    if [s_lo, s_hi].iter().any(|&e| near(s, e)) || [g_lo, g_hi].iter().any(|&e| near(g, e)) {
+        return None;
+    }
+    let inside = s_lo <= s && s <= s_hi && g_lo <= g && g <= g_hi;
+    if !inside {
+        return Some(Vec4::ZERO);
+    }
+    // The rim: along each edge inside the square's border (a triangle's along its slanted
+    // edges only), as a fraction of the half-extent.
+    let rim = |x: f32, lo: f32, hi: f32| {
+        let mut d = f32::INFINITY;
+        if hi > lo {
+            if lo > 0.0 {
+                d = d.min((x - lo) / (0.5 * (hi - lo)));
+            }
+            if hi < 1.0 {
+                d = d.min((hi - x) / (0.5 * (hi - lo)));
+            }
+        }
+        d
+    };
+    let triangle = matches!(w.shape, Shape::Triangle { .. });
+    let d = rim(s, s_lo, s_hi).min(if triangle {
+        f32::INFINITY
+    } else {
+        rim(g, g_lo, g_hi)
+    });
+    let weight = if w.soft > 0.0 {
+        (d / w.soft).min(1.0)
+    } else {
+        1.0
+    };
+    let [r, gr, b, a] = w.rgba;
+    Some(if a * weight > 0.0 {
+        Vec4::new(r, gr, b, a * weight)
+    } else {
+        Vec4::ZERO
+    })
+}
+
+fn widget() -> impl Strategy<Value = Widget> {
+    let range = (0.0f32..=1.0, 0.0f32..=1.0).prop_map(|(a, b)| [a.min(b), a.max(b)]);
+    let shape = prop_oneof![
+        (range.clone(), range.clone()).prop_map(|(s, g)| Shape::Box { s, g }),
+        (
+            0.0f32..=1.0,
+            0.0f32..=1.0,
+            range.prop_filter("g1 > 0", |g| g[1] > 0.0)
+        )
+            .prop_map(|(s, width, g)| Shape::Triangle { s, width, g }),
+    ];
+    let soft = prop_oneof![Just(0.0f32), 0.05f32..=1.0];
+    (shape, prop::array::uniform4(0.0f32..=1.0), soft).prop_map(|(shape, rgba, soft)| Widget {
+        shape,
+        rgba,
+        soft,
+    })
+}
+
+proptest! {
+    #![proptest_config(config())]
+
+    /// A 2-D TF constant in g draws the image of the 1-D TF with its values, to 1/255 (the
+    /// issue's bound): both tables hold the same values at every node, so the g the renderer
+    /// reads, wherever it falls, changes nothing but lerp rounding (far below 1/255).
+    #[test]
+    fn constant_in_g_draws_the_one_dimensional_image(tf in staircase(), field in small_field(), azimuth in 0.0f32..360.0) {
+        let one_d = one_dimensional(&tf).lut(N_S);
+        let two_d = GradientClassifier { lut: tf.lut(N_S, 8), scale: Some(0.5) };
+        for (i, (a, b)) in one_d.entries().iter().zip(two_d.lut.entries()).enumerate() {
+            prop_assert!((*a - *b).abs().max_element() < 1e-6, "table node {i}: {a} against {b}");
+        }
+        let g = field.grid();
+        let view = View::Orbit { azimuth, elevation: 20.0 };
+        let cam = Camera::fit(view, Projection::Perspective, g.box_max(), g.spacing(), 16, 16);
+        let settings = RenderSettings::default();
+        let a = render(&field, &one_d, &cam, &settings, &|_| {}).0;
+        let b = render(&field, &two_d, &cam, &settings, &|_| {}).0;
+        let worst = a.pixels.iter().zip(&b.pixels).map(|(p, q)| (*p - *q).abs().max_element()).fold(0.0f32, f32::max);
+        prop_assert!(worst <= 1.0 / 255.0, "worst channel difference {}/255", worst * 255.0);
+    }
+
+    /// The table agrees with the widget's own definition at its nodes, to f32 rounding of
+    /// the node coordinates and of C/α (1e-5), and inside every table cell whose four corners
+    /// read the same values exactly as the corners (a bilinear blend of equal values).
+    #[test]
+    fn the_lookup_agrees_with_the_widget_formulas(w in widget(), n_s in 2usize..64, n_g in 2usize..64, u in 0.0f32..1.0, v in 0.0f32..1.0) {
+        let tf = Tf2d::new(vec![w]).unwrap();
+        let lut = tf.lut(n_s, n_g);
+        let node = |i: usize, j: usize| (i as f32 / (n_s - 1) as f32, j as f32 / (n_g - 1) as f32);
+        for j in 0..n_g {
+            for i in 0..n_s {
+                let (s, g) = node(i, j);
+                let Some(want) = widget_oracle(&w, s, g) else { continue };
+                let got = lut.lookup(s, g);
+                prop_assert!((got - want).abs().max_element() < 1e-5, "node ({s}, {g}): {got} against {want}");
+            }
+        }
+        // A random point in a random cell.
+        let (i, j) = (((u * (n_s - 1) as f32) as usize).min(n_s - 2), ((v * (n_g - 1) as f32) as usize).min(n_g - 2));
+        let corners = [(i, j), (i + 1, j), (i, j + 1), (i + 1, j + 1)].map(|(i, j)| { let (s, g) = node(i, j); widget_oracle(&w, s, g) });
+        if corners.iter().all(|c| c.is_some() && *c == corners[0]) {
+            let corner = corners[0].unwrap();
+            let (s0, g0) = node(i, j);
+            let (s1, g1) = node(i + 1, j + 1);
+            let (s, g) = (s0 + 0.37 * (s1 - s0), g0 + 0.61 * (g1 - g0));
+            prop_assert!((lut.lookup(s, g) - corner).abs().max_element() < 1e-5);
+        }
+    }
+}
+
+/// A box over high g selects the boundary of a blurred sphere and nothing else: with
+/// g ≥ ½ of g₉₉.₅, and g₉₉.₅ near the surface's peak (its thin shell holds well over 0.5 % of
+/// the nodes), the exact ‖∇s‖ is at least half its peak only within |ρ − r| ≤ σ·√(2 ln 2)
+/// ≈ 1.18σ. The bounds tested leave room for the estimator's error (central differences of a
+/// trilinear field, a few per cent at σ = 1.5 voxels): every sample within 0.5σ of the surface
+/// (exact g ≥ 0.88 of the peak) is classified, none beyond 1.6σ (exact g ≤ 0.28).
+#[test]
+fn a_high_gradient_box_selects_the_boundary() {
+    let (n, r, sigma) = (32usize, 8.0f64, 1.5f64);
+    let field = blurred_sphere(n, r, sigma);
+    let settings = GradientSettings::default();
+    let tf = Tf2d::new(vec![Widget {
+        shape: Shape::Box {
+            s: [0.0, 1.0],
+            g: [0.5, 1.0],
+        },
+        rgba: [1.0; 4],
+        soft: 0.0,
+    }])
+    .unwrap();
+    let classifier = GradientClassifier::new(&tf, &field, &settings);
+    let c = 0.5 * (n - 1) as f32;
+    let (mut near, mut far) = (0, 0);
+    // Points on rays from the centre in many directions, at distances across the shell.
+    for a in 0..24 {
+        for b in 1..12 {
+            let (theta, phi) = (
+                a as f32 * std::f32::consts::TAU / 24.0,
+                b as f32 * std::f32::consts::PI / 12.0,
+            );
+            let dir = Vec3::new(phi.sin() * theta.cos(), phi.sin() * theta.sin(), phi.cos());
+            for k in 0..=40 {
+                let x = (k as f64 / 10.0 - 2.0) * 2.0 * sigma; // ρ − r from −4σ to 4σ
+                let p = Vec3::splat(c) + dir * (r + x) as f32;
+                let s = crate::reconstruction::Filter::Trilinear.sample(&field, p);
+                let alpha = classifier
+                    .classify_gradient(s, gradient_per_delta0(&field, p, &settings))
+                    .w;
+                if x.abs() <= 0.5 * sigma {
+                    near += 1;
+                    assert!(alpha > 0.0, "ρ − r = {x:.2}: not classified");
+                } else if x.abs() >= 1.6 * sigma {
+                    far += 1;
+                    assert_eq!(alpha, 0.0, "ρ − r = {x:.2}: classified");
+                }
+            }
+        }
+    }
+    assert!(near > 500 && far > 2000, "{near} near, {far} far");
+}
