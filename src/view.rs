@@ -13,6 +13,7 @@ use crate::render::{
     render_sampled,
 };
 use crate::slicing::{SlicePlanes, Slicing};
+use crate::tf2d::{GradientClassifier, Tf2d};
 use crate::traversal::{Mode, Order};
 use crate::volume::ScalarField;
 use std::borrow::Cow;
@@ -97,6 +98,8 @@ pub struct ViewState {
     pub rays: RaySampling,
     /// Draw with the fast path where it makes the same image (off: `--reference`).
     pub fast_path: bool,
+    /// The 2-D transfer function that classifies in place of `tf` (`--tf2d`), or `None`.
+    pub tf2d: Option<Tf2d>,
 }
 
 impl Default for ViewState {
@@ -120,6 +123,7 @@ impl Default for ViewState {
             table: preintegration::DEFAULT_SIDE,
             rays: RaySampling::PerPixel,
             fast_path: true,
+            tf2d: None,
         }
     }
 }
@@ -200,6 +204,9 @@ impl ViewState {
     pub fn gpu_draw(&self) -> Option<Result<GpuDraw, String>> {
         match self.backend {
             Backend::Cpu => None,
+            Backend::Gpu | Backend::GpuRaycast if self.active_tf2d().is_some() => Some(Err(
+                "the GPU backends do not read a 2-D transfer function".into(),
+            )),
             Backend::Gpu => self.gpu_slicing().map(|r| r.map(GpuDraw::Slices)),
             Backend::GpuRaycast => Some(if !cfg!(feature = "gpu") {
                 Err("this build has no GPU support".into())
@@ -211,6 +218,14 @@ impl ViewState {
                 Ok(GpuDraw::Rays)
             }),
         }
+    }
+
+    /// The 2-D TF where it classifies: it is on, and the frame composites (or absorbs) with
+    /// post- or pre-classification, as `--tf2d` requires; else the 1-D TF classifies.
+    pub fn active_tf2d(&self) -> Option<&Tf2d> {
+        let composites = matches!(self.settings.mode, Mode::Composite | Mode::Absorption);
+        let tabled = self.settings.classification == Classification::PreIntegrated;
+        self.tf2d.as_ref().filter(|_| composites && !tabled)
     }
 
     /// The `dvrlab render` arguments (after `render`) that reproduce the full frame of this
@@ -229,7 +244,11 @@ impl ViewState {
             a.push(flag.into());
             a.push(value);
         };
-        if s.mode == Mode::Composite || s.scalar_colour == ScalarColour::Tf {
+        if self.active_tf2d().is_some() {
+            if let Some((path, _)) = self.tf_export(out) {
+                push("--tf2d", path.display().to_string());
+            }
+        } else if s.mode == Mode::Composite || s.scalar_colour == ScalarColour::Tf {
             match self.tf_export(out) {
                 Some((path, _)) => push("--tf", path.display().to_string()),
                 None => push("--tf", self.tf_name.clone()),
@@ -410,9 +429,13 @@ impl ViewState {
         a
     }
 
-    /// Where an edited TF goes beside the exported image `out` (`OUT.tf.json`) and its file
-    /// text; `None` while the TF is an unedited preset, which `--tf NAME` names.
+    /// Where the TF goes beside the exported image `out` and its file text: a 2-D TF always
+    /// (`OUT.tf2d.json`), an edited 1-D one (`OUT.tf.json`); `None` while the TF is an
+    /// unedited preset, which `--tf NAME` names.
     pub fn tf_export(&self, out: &str) -> Option<(PathBuf, String)> {
+        if let Some(tf2d) = self.active_tf2d() {
+            return Some((Path::new(out).with_extension("tf2d.json"), tf2d.to_json()));
+        }
         if preset(&self.tf_name).is_some_and(|p| p == self.tf) {
             return None;
         }
@@ -463,6 +486,10 @@ impl ViewState {
         let field = self.volume(field);
         let camera = self.camera(&field, size);
         let settings = self.frame_settings(&field, &camera, false);
+        if let Some(tf2d) = self.active_tf2d() {
+            let classifier = GradientClassifier::new(tf2d, &field, &settings.gradient);
+            return render_sampled(&field, &classifier, &camera, &settings, self.rays, &|_| {});
+        }
         let classifier = self.classifier(&field, &settings);
         if self.fast_path
             && self.rays == RaySampling::PerPixel

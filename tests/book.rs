@@ -236,11 +236,12 @@ fn chapters_follow_the_lecture_and_end_with_try_it() {
         "errors",
         "acceleration",
         "raycasting",
+        "tf2d",
     ];
     assert_eq!(chapters.len(), order.len(), "{chapters:?}");
     // A chapter's file carries its lesson's number (lesson 1 spans the optical model and
     // the Riemann sum), and every lesson of the registry has a chapter.
-    let lesson_of = [1, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10];
+    let lesson_of = [1, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11];
     for (c, n) in chapters.iter().zip(lesson_of) {
         assert!(
             c.starts_with(&format!("{n:02}-")),
@@ -251,7 +252,7 @@ fn chapters_follow_the_lecture_and_end_with_try_it() {
             "{c}: no lesson {n} in the registry"
         );
     }
-    assert_eq!(LESSONS.len(), 10, "one chapter per lesson");
+    assert_eq!(LESSONS.len(), 11, "one chapter per lesson");
     for (c, want) in chapters.iter().zip(order) {
         assert!(c.contains(want), "{c} where the lecture has {want}");
         let text = std::fs::read_to_string(book().join(c)).unwrap();

@@ -780,3 +780,101 @@ fn a_new_volume_is_quantized_afresh() {
         "the frame after opening sphere:24 differs from a fresh viewer's on it"
     );
 }
+
+/// Lesson 11's editor: the toggle turns the 2-D TF on (drawn on the reference path, the line
+/// under the image says so); dragging the triangle's body by a tenth of the editor's width
+/// moves its apex by 0.1 in s (within 0.03: the drag is detected a few pixels after the
+/// press); the exported command writes the TF file beside the image and reproduces the frame
+/// to 1/255.
+#[test]
+fn the_2d_tf_editor_moves_widgets_and_exports_them() {
+    use dvrlab::lessons::l11_tf2d_shadows::TF2D;
+    use dvrlab::tf2d::Shape;
+    // Tall enough that the editor, low in the side panel, is inside the window.
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1100.0, 1200.0))
+        .build_ui_state(|ui, v: &mut Viewer| v.ui(ui), viewer());
+    h.run();
+    h.get_by_label(&format!("{}. {}", LESSONS[0].number, LESSONS[0].title))
+        .click();
+    h.run();
+    h.get_by_label("11. Two-dimensional transfer functions")
+        .click();
+    h.run();
+    h.get_by_label(TF2D.label).click();
+    h.run();
+    let apex = |h: &Harness<'static, Viewer>| match h
+        .state()
+        .state
+        .tf2d
+        .as_ref()
+        .unwrap()
+        .widgets()[0]
+        .shape
+    {
+        Shape::Triangle { s, .. } => s,
+        Shape::Box { .. } => panic!("the default widget is a triangle"),
+    };
+    let before = apex(&h);
+    let rect = h.get_by_label("2-D transfer function editor").rect();
+    let inside = egui::pos2(
+        rect.left() + before * rect.width(),
+        rect.bottom() - 0.65 * rect.height(),
+    );
+    h.hover_at(inside);
+    h.run();
+    h.drag_at(inside);
+    h.run();
+    for k in 1..=6 {
+        h.hover_at(inside + egui::vec2(0.1 * rect.width() * k as f32 / 6.0, 0.0));
+        h.run();
+    }
+    h.drop_at(inside + egui::vec2(0.1 * rect.width(), 0.0));
+    h.run();
+    let after = apex(&h);
+    assert!(
+        (after - before - 0.1).abs() < 0.03,
+        "the apex moved from {before} to {after}"
+    );
+
+    let mut v = viewer();
+    v.state = h.state().state.clone();
+    v.update_frames();
+    let frame = v.frame.as_ref().unwrap();
+    assert!(frame.renderer.contains("2-D TF"), "{}", frame.renderer);
+    let frame = frame.image.to_rgb8();
+    assert!(
+        frame.pixels().any(|p| p.0.iter().any(|&c| c > 32)),
+        "the 2-D TF's frame is black"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("tf2d.png");
+    let out = out.to_str().unwrap();
+    let (file, text) = v.state.tf_export(out).expect("a 2-D TF is always written");
+    assert!(
+        file.to_str().unwrap().ends_with(".tf2d.json"),
+        "{}",
+        file.display()
+    );
+    std::fs::write(&file, text).unwrap();
+    let mut args = vec!["render".to_string(), "--quiet".to_string()];
+    args.extend(v.state.command_line(out, dvrlab::viewer::FULL_SIZE));
+    assert!(args.iter().any(|a| a == "--tf2d"), "{args:?}");
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_dvrlab"))
+        .args(&args)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let cli = image::open(out).unwrap().to_rgb8();
+    let worst = cli
+        .pixels()
+        .zip(frame.pixels())
+        .flat_map(|(a, b)| (0..3).map(move |c| a[c].abs_diff(b[c])))
+        .max()
+        .unwrap();
+    assert!(worst <= 1, "{worst}/255 apart; {args:?}");
+}

@@ -33,6 +33,7 @@ pub const LESSONS: &[Lesson] = &[
     l08_errors::LESSON,
     l09_acceleration::LESSON,
     l10_raycasting::LESSON,
+    l11_tf2d_shadows::LESSON,
 ];
 
 /// The lesson with this number.
@@ -54,6 +55,7 @@ pub fn panels() -> Vec<Box<dyn crate::panel::LessonPanel>> {
         Box::<l08_errors::panel::Panel>::default(),
         Box::<l09_acceleration::panel::Panel>::default(),
         Box::<l10_raycasting::panel::Panel>::default(),
+        Box::<l11_tf2d_shadows::panel::Panel>::default(),
     ]
 }
 

@@ -5,8 +5,10 @@
 use super::worker::Pass;
 use crate::camera::Camera;
 use crate::classification::TransferFunction;
+use crate::gradient::GradientSettings;
 use crate::preintegration::Classifier;
 use crate::render::{Classification, RaySampling, RenderSettings};
+use crate::tf2d::{GradientClassifier, Tf2d, gradient_scale};
 use crate::view::{FrameSource, ViewState};
 use crate::volume::ScalarField;
 use std::sync::Arc;
@@ -17,6 +19,11 @@ use std::time::Instant;
 pub(super) struct Passes {
     /// Classifiers of recent frames, keyed by what they were built from (the last four).
     classifiers: Vec<(ClassifierKey, Arc<Classifier>)>,
+    /// 2-D TFs of recent frames, tabulated and bound to the volume (the last four).
+    tf2d: Vec<(Tf2d, GradientSettings, Arc<GradientClassifier>)>,
+    /// The volume's g₉₉.₅ under each gradient estimator asked for: a pass over every node,
+    /// once per volume, not once per edit of the 2-D TF.
+    scales: Vec<(GradientSettings, Option<f32>)>,
     /// The loaded volume quantized to some bits, for states that ask.
     quantized: Option<(u32, Arc<ScalarField>)>,
     /// What the last pre-integration table took to build (it is rebuilt when the TF, the
@@ -78,10 +85,14 @@ impl Passes {
                 tf
             }
         };
+        let tf2d = state
+            .active_tf2d()
+            .map(|tf2d| self.gradient_classifier(&field, tf2d, &settings.gradient));
         Pass {
             field,
             settings,
             tf,
+            tf2d,
             rays: if coarse {
                 RaySampling::PerPixel
             } else {
@@ -92,6 +103,43 @@ impl Passes {
             source: source.cloned(),
             fast: state.fast_path,
         }
+    }
+}
+
+impl Passes {
+    /// `tf2d` tabulated and bound to `field` under `gradient`, cached.
+    fn gradient_classifier(
+        &mut self,
+        field: &ScalarField,
+        tf2d: &Tf2d,
+        gradient: &GradientSettings,
+    ) -> Arc<GradientClassifier> {
+        if let Some((_, _, c)) = self
+            .tf2d
+            .iter()
+            .find(|(t, g, _)| t == tf2d && g == gradient)
+        {
+            return c.clone();
+        }
+        let scale = match self.scales.iter().find(|(g, _)| g == gradient) {
+            Some((_, scale)) => *scale,
+            None => {
+                let scale = gradient_scale(field, gradient);
+                self.scales.push((*gradient, scale));
+                scale
+            }
+        };
+        let (n_s, n_g) = crate::tf2d::DEFAULT_TABLE;
+        let classifier = Arc::new(GradientClassifier {
+            lut: tf2d.lut(n_s, n_g),
+            scale,
+        });
+        if self.tf2d.len() == 4 {
+            self.tf2d.remove(0);
+        }
+        self.tf2d
+            .push((tf2d.clone(), *gradient, classifier.clone()));
+        classifier
     }
 }
 

@@ -10,6 +10,7 @@ use crate::render::Classification;
 use crate::render::{Image, RaySampling, RenderSettings, RenderStats, render_sampled};
 #[cfg(feature = "gpu")]
 use crate::slicing::Slicing;
+use crate::tf2d::GradientClassifier;
 use crate::view::{FrameSource, GpuDraw};
 use crate::volume::ScalarField;
 use std::path::PathBuf;
@@ -26,6 +27,8 @@ pub(super) struct Pass {
     pub(super) field: Arc<ScalarField>,
     pub(super) settings: RenderSettings,
     pub(super) tf: Arc<Classifier>,
+    /// The 2-D TF that classifies in place of `tf`, bound to the volume, if one is on.
+    pub(super) tf2d: Option<Arc<GradientClassifier>>,
     pub(super) rays: RaySampling,
     pub(super) gpu: Option<Result<GpuDraw, String>>,
     /// The GPU slicer's plane count (read only where the `gpu` feature builds the slicer).
@@ -265,6 +268,22 @@ impl Worker {
             },
             Some(Err(why)) => renderer = format!("CPU ({why})"),
             _ => {}
+        }
+        if let Some(tf2d) = &pass.tf2d {
+            // The fast path's corrected table is one-dimensional: the reference draws it.
+            let (image, stats) = render_sampled(
+                &pass.field,
+                tf2d.as_ref(),
+                camera,
+                &pass.settings,
+                pass.rays,
+                &|_| {},
+            );
+            return (
+                image,
+                stats,
+                format!("{renderer}, 2-D TF on the reference path"),
+            );
         }
         // The fast path where it draws the same image (the acceleration lesson).
         if pass.fast

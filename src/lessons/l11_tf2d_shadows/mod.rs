@@ -3,6 +3,8 @@
 //! be told from the materials it separates ([`tf2d`]).
 
 pub mod figures;
+#[cfg(feature = "viewer")]
+pub mod panel;
 #[cfg(test)]
 mod properties;
 pub mod tf2d;

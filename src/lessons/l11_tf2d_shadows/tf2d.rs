@@ -348,6 +348,29 @@ impl Tf2d {
         &self.widgets
     }
 
+    /// Appends `w` (composited over the others), if it is valid.
+    pub fn push(&mut self, w: Widget) -> Result<(), Tf2dError> {
+        Tf2d::checked(vec![w], None)?;
+        self.widgets.push(w);
+        Ok(())
+    }
+
+    /// Replaces widget `i` by `w`, if `i` exists and `w` is valid.
+    pub fn replace(&mut self, i: usize, w: Widget) -> Result<(), Tf2dError> {
+        Tf2d::checked(vec![w], None)?;
+        if let Some(slot) = self.widgets.get_mut(i) {
+            *slot = w;
+        }
+        Ok(())
+    }
+
+    /// Removes widget `i` (none past the end).
+    pub fn remove(&mut self, i: usize) {
+        if i < self.widgets.len() {
+            self.widgets.remove(i);
+        }
+    }
+
     /// Parses the JSON file format; `file` names the source in error messages.
     pub fn from_json(text: &str, file: Option<&str>) -> Result<Tf2d, Tf2dError> {
         let named = || file.map(|f| format!(" {f}")).unwrap_or_default();
