@@ -28,7 +28,8 @@ struct Params {
     extra: vec4<f32>,
     // Dims; w: LUT entries.
     dims: vec4<u32>,
-    // Image width and height, the pre-integration table's side; w unused.
+    // Image width and height, the pre-integration table's side; w: the 2-D TF's entries
+    // along g.
     frame: vec4<u32>,
     // Phong's I_a, I_p, k_d, k_s.
     phong: vec4<f32>,
@@ -38,9 +39,9 @@ struct Params {
     // The direction toward a directional light; w: 1 for it, 0 for the headlight.
     light: vec4<f32>,
     // The threshold modes' isovalue and bisection count (as a float), the pre-integration
-    // table's segment length (units of Δ₀), unused.
+    // table's segment length (units of Δ₀), the 2-D TF's g₉₉.₅ (s per Δ₀; 0: every g is 0).
     threshold: vec4<f32>,
-    // Blocks of BLOCK³ cells per axis; w unused.
+    // Blocks of BLOCK³ cells per axis; w: the 2-D TF's entries along s.
     blocks: vec4<u32>,
     // The crop box's corners in world units (w unused).
     crop_lo: vec4<f32>,
@@ -92,6 +93,8 @@ override SKIP: bool = true;
 override CROP: bool = false;
 override PLANE: bool = false;
 override CAP: bool = false;
+// A 2-D transfer function (`tf2d`) classifies by s and the gradient magnitude g.
+override TF2D: bool = false;
 
 // Cells per block edge of the min–max grid (`blocks::BLOCK`).
 const BLOCK: u32 = 4u;
@@ -118,6 +121,9 @@ var<private> guard_hit: bool;
 // The pre-integration table (side n = frame.z, for segments threshold.z·Δ₀ long): row j =
 // s_back, column i = s_front, (C, α); one unused entry where there is none.
 @group(0) @binding(6) var<storage, read> table: array<vec4<f32>>;
+// The 2-D TF's table (blocks.w entries along s by frame.w along g, s fastest), straight RGBA;
+// one unused entry where there is none.
+@group(0) @binding(7) var<storage, read> tf2d: array<vec4<f32>>;
 
 // `clamp_index` on each axis: x ≤ 0 → 0, else ⌊x⌋ capped at n − 1.
 fn clamp_index(x: vec3<f32>, n: vec3<u32>) -> vec3<u32> {
@@ -246,6 +252,50 @@ fn pre_classified(p: vec3<f32>) -> vec4<f32> {
     return vec4<f32>(0.0);
 }
 
+// The first node of the cell `cell_at` reads at voxel position p, and per axis whether the
+// cell has a second node along it (not where n = 1).
+fn cell_origin(p: vec3<f32>) -> vec3<f32> {
+    let n = params.dims.xyz;
+    let flat = n < vec3<u32>(2u);
+    return vec3<f32>(select(min(clamp_index(floor(p), n - 1u), n - 2u), vec3<u32>(0u), flat));
+}
+
+// A corner classified by the 2-D TF with its node's own gradient, premultiplied.
+fn premultiplied_2d(s: f32, node: vec3<f32>) -> vec4<f32> {
+    let v = classify_2d(s, gradient(node));
+    return vec4<f32>(v.xyz * v.w, v.w);
+}
+
+// Straight RGBA at voxel position p by the 2-D TF, `g` the gradient there (post): pre-
+// classification classifies the cell's corners (nearest: the node) with their own gradients.
+fn rgba_2d(p: vec3<f32>, g: vec4<f32>) -> vec4<f32> {
+    if !PRE_CLASSIFICATION {
+        return classify_2d(reconstruct(p, TRILINEAR), g);
+    }
+    if !TRILINEAR {
+        return classify_2d(reconstruct(p, false), gradient(floor(p + vec3<f32>(0.5))));
+    }
+    let cell = cell_at(p);
+    let base = cell.base;
+    let step = cell.step;
+    let f = cell.f;
+    let o = cell_origin(p);
+    let d = vec3<f32>(select(vec3<u32>(0u), vec3<u32>(1u), step > vec3<u32>(0u)));
+    let c0 = premultiplied_2d(volume[base], o);
+    let c1 = premultiplied_2d(volume[base + step.x], o + vec3<f32>(d.x, 0.0, 0.0));
+    let c2 = premultiplied_2d(volume[base + step.y], o + vec3<f32>(0.0, d.y, 0.0));
+    let c3 = premultiplied_2d(volume[base + step.x + step.y], o + vec3<f32>(d.x, d.y, 0.0));
+    let c4 = premultiplied_2d(volume[base + step.z], o + vec3<f32>(0.0, 0.0, d.z));
+    let c5 = premultiplied_2d(volume[base + step.x + step.z], o + vec3<f32>(d.x, 0.0, d.z));
+    let c6 = premultiplied_2d(volume[base + step.y + step.z], o + vec3<f32>(0.0, d.y, d.z));
+    let c7 = premultiplied_2d(volume[base + step.x + step.y + step.z], o + d);
+    let v = lerp4(lerp4(lerp4(c0, c1, f.x), lerp4(c2, c3, f.x), f.y), lerp4(lerp4(c4, c5, f.x), lerp4(c6, c7, f.x), f.y), f.z);
+    if v.w > 0.0 {
+        return vec4<f32>(v.xyz / v.w, v.w);
+    }
+    return vec4<f32>(0.0);
+}
+
 // Straight RGBA at world point p, post- or pre-classified.
 fn sample_rgba(p_world: vec3<f32>) -> vec4<f32> {
     if PRE_CLASSIFICATION && TRILINEAR {
@@ -283,6 +333,30 @@ fn classify(s: f32) -> vec4<f32> {
     let i = min(u32(x), n - 2u);
     let t = x - f32(i);
     return lut[i] + (lut[i + 1u] - lut[i]) * t;
+}
+
+// `Tf2dLut::lookup` at s for the gradient g (w = 0: a tap was empty, the CPU's NaN): g is
+// ‖∇s‖·Δ₀ over g₉₉.₅, clamped to [0, 1]; bilinear, along s first, lerping as glam does.
+fn classify_2d(s: f32, g: vec4<f32>) -> vec4<f32> {
+    if s < 0.0 || g.w == 0.0 {
+        return vec4<f32>(0.0);
+    }
+    let scale = params.threshold.w;
+    var gn = 0.0;
+    if scale > 0.0 {
+        gn = clamp(length(g.xyz) * params.box_max.w / scale, 0.0, 1.0);
+    }
+    let n_s = params.blocks.w;
+    let n_g = params.frame.w;
+    let x = clamp(s, 0.0, 1.0) * f32(n_s - 1u);
+    let y = gn * f32(n_g - 1u);
+    let i = min(u32(x), n_s - 2u);
+    let j = min(u32(y), n_g - 2u);
+    let tx = x - f32(i);
+    let ty = y - f32(j);
+    let row0 = tf2d[j * n_s + i] * (1.0 - tx) + tf2d[j * n_s + i + 1u] * tx;
+    let row1 = tf2d[(j + 1u) * n_s + i] * (1.0 - tx) + tf2d[(j + 1u) * n_s + i + 1u] * tx;
+    return row0 * (1.0 - ty) + row1 * ty;
 }
 
 // `offsets`: along one axis of n nodes, x ± h clipped to [0, n − 1]; forward differences
@@ -526,17 +600,28 @@ fn segment(s: Segments, i: u32) -> vec2<f32> {
 // A segment's classified, shaded, opacity-corrected sample: (α_Δ·rgb, α_Δ); α_Δ = 0 for
 // none, and α_Δ = −1 for a sample dropped at a zero gradient with the guard off.
 fn composite_sample(p_world: vec3<f32>, len: f32, to_eye: vec3<f32>) -> vec4<f32> {
-    let rgba = sample_rgba(p_world);
+    // The gradient, once, for a 2-D TF's g (post-classification), shading and Levoy's
+    // boundary emphasis; without a 2-D TF only once the sample is known to be visible.
+    let p = p_world / params.spacing.xyz;
+    let early = TF2D && !PRE_CLASSIFICATION;
+    var g = vec4<f32>(0.0);
+    if early {
+        g = gradient(p);
+    }
+    var rgba: vec4<f32>;
+    if TF2D {
+        rgba = rgba_2d(p, g);
+    } else {
+        rgba = sample_rgba(p_world);
+    }
     var alpha = rgba.w;
     if alpha <= 0.0 {
         return vec4<f32>(0.0);
     }
-    // The gradient, once, for shading and for Levoy's boundary emphasis: α scaled by the
-    // gradient's magnitude per Δ₀ over G (where a sample it needs is empty the CPU's factor
-    // is NaN, which `min` drops).
-    var g = vec4<f32>(0.0);
-    if SHADING || GRADIENT_OPACITY {
-        g = gradient(p_world / params.spacing.xyz);
+    // Levoy's boundary emphasis: α scaled by the gradient's magnitude per Δ₀ over G (where a
+    // sample it needs is empty the CPU's factor is NaN, which `min` drops).
+    if (SHADING || GRADIENT_OPACITY) && !early {
+        g = gradient(p);
     }
     if GRADIENT_OPACITY && g.w > 0.0 {
         alpha *= min(length(g.xyz) * params.box_max.w / params.shading.w, 1.0);
@@ -731,7 +816,11 @@ fn march(ray: Ray, t_entry: f32, t_exit: f32, offset: f32, through_plane: bool) 
     // The cap: a ray entering through the clipping plane meets the cut face first, painted
     // opaque with the TF's colour of s there wherever the TF is not transparent.
     if CAP && through_plane && mode == MODE_COMPOSITE {
-        let rgba = classify(sample_world(entry));
+        var rgba = classify(sample_world(entry));
+        if TF2D {
+            let p = entry / params.spacing.xyz;
+            rgba = classify_2d(sample_world(entry), gradient(p));
+        }
         if rgba.w > 0.0 {
             return rgba.xyz;
         }

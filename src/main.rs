@@ -329,7 +329,7 @@ struct RenderArgs {
     /// A two-dimensional transfer function (a .json list of box and triangle widgets over s and
     /// g, the gradient magnitude over the volume's 99.5th percentile of it) instead of --tf:
     /// boundaries between materials, not only values, get colour and opacity. Composite and
-    /// absorption, post- or pre-classification, on --backend cpu (the reference renderer).
+    /// absorption, post- or pre-classification, on --backend cpu and gpu-raycast.
     #[arg(long)]
     tf2d: Option<PathBuf>,
     /// Scale opacity by min(1, ‖∇s‖·Δ₀ / G): boundaries stand out, plateaus fade (off by default).
@@ -565,7 +565,7 @@ fn run_render(args: &RenderArgs) -> Result<()> {
         })
     });
     if args.backend == "gpu-raycast" {
-        return raycast(args, &tf, &field, &camera, &settings, rays);
+        return raycast(args, &tf, tf2d.as_ref(), &field, &camera, &settings, rays);
     }
     if args.backend != "cpu" {
         if args.sampling != "segments" {
@@ -748,9 +748,9 @@ impl RenderArgs {
                     "--tf2d is the transfer function: drop --tf, --window and --window-preset"
                 );
             }
-            if args.backend != "cpu" {
+            if !matches!(args.backend.as_str(), "cpu" | "gpu-raycast") {
                 bail!(
-                    "--backend {} does not read a 2-D transfer function (--tf2d): use --backend cpu",
+                    "--backend {} does not read a 2-D transfer function (--tf2d): use --backend cpu or gpu-raycast",
                     args.backend
                 );
             }
@@ -1195,6 +1195,7 @@ fn render_gpu(
 fn raycast(
     args: &RenderArgs,
     tf: &TransferFunction,
+    tf2d: Option<&Tf2d>,
     field: &dvrlab::volume::ScalarField,
     camera: &Camera,
     settings: &RenderSettings,
@@ -1207,7 +1208,16 @@ fn raycast(
         bail!("--backend gpu-raycast does not support {flag} yet");
     }
     let classifier = classifier(tf, args, settings, None)?;
-    render_raycast(args, field, &classifier, camera, settings, rays)
+    let tf2d = tf2d.map(|tf2d| GradientClassifier::new(tf2d, field, &settings.gradient));
+    render_raycast(
+        args,
+        field,
+        &classifier,
+        tf2d.as_ref(),
+        camera,
+        settings,
+        rays,
+    )
 }
 
 /// Renders with the GPU ray caster and writes the PNG; with `--frames`, the volume is
@@ -1217,6 +1227,7 @@ fn render_raycast(
     args: &RenderArgs,
     field: &dvrlab::volume::ScalarField,
     classifier: &Classifier,
+    tf2d: Option<&GradientClassifier>,
     camera: &Camera,
     settings: &RenderSettings,
     rays: RaySampling,
@@ -1227,6 +1238,9 @@ fn render_raycast(
     let mut caster = RayCaster::new(&gpu, field, &classifier.lut)?;
     if let Some(table) = &classifier.table {
         caster.set_table(table)?;
+    }
+    if let Some(tf2d) = tf2d {
+        caster.set_tf2d(tf2d)?;
     }
     let ray_camera = rays.ray_camera(camera);
     let draw = || {
@@ -1257,6 +1271,7 @@ fn render_raycast(
     args: &RenderArgs,
     _: &dvrlab::volume::ScalarField,
     _: &Classifier,
+    _: Option<&GradientClassifier>,
     _: &Camera,
     _: &RenderSettings,
     _: RaySampling,

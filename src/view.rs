@@ -204,8 +204,8 @@ impl ViewState {
     pub fn gpu_draw(&self) -> Option<Result<GpuDraw, String>> {
         match self.backend {
             Backend::Cpu => None,
-            Backend::Gpu | Backend::GpuRaycast if self.active_tf2d().is_some() => Some(Err(
-                "the GPU backends do not read a 2-D transfer function".into(),
+            Backend::Gpu if self.active_tf2d().is_some() => Some(Err(
+                "the GPU slicer does not read a 2-D transfer function".into(),
             )),
             Backend::Gpu => self.gpu_slicing().map(|r| r.map(GpuDraw::Slices)),
             Backend::GpuRaycast => Some(if !cfg!(feature = "gpu") {
@@ -533,6 +533,13 @@ impl ViewState {
                     crate::gpu::raycast::RayCaster::new(gpu, &field, &classifier.lut)?;
                 if let Some(table) = &classifier.table {
                     caster.set_table(table)?;
+                }
+                if let Some(tf2d) = self.active_tf2d() {
+                    caster.set_tf2d(&GradientClassifier::new(
+                        tf2d,
+                        &field,
+                        &settings.gradient,
+                    ))?;
                 }
                 let image = caster.render(&self.rays.ray_camera(&camera), &settings)?;
                 return Ok(self.rays.resolve(&image, camera.width, camera.height));

@@ -18,6 +18,7 @@ use dvrlab::render::{
     render, render_sampled,
 };
 use dvrlab::synthetic::marschner_lobb_field;
+use dvrlab::tf2d::{ClassifyGradient, GradientClassifier, Shape, Tf2d, Widget};
 use dvrlab::traversal::{Mode, Order};
 use dvrlab::volume::ScalarField;
 use glam::Vec3;
@@ -104,11 +105,24 @@ fn check_classified(
     cam: &Camera,
     settings: &RenderSettings,
 ) {
-    let start = std::time::Instant::now();
     let mut caster = RayCaster::new(gpu, field, &classifier.lut).expect("uploads");
     if let Some(table) = &classifier.table {
         caster.set_table(table).expect("uploads the table");
     }
+    hold_to_cpu(name, &caster, field, classifier, cam, settings);
+}
+
+/// `caster` against the CPU reference with `classifier` (the same TF), to [`check`]'s
+/// tolerances.
+fn hold_to_cpu(
+    name: &str,
+    caster: &RayCaster,
+    field: &ScalarField,
+    classifier: &impl ClassifyGradient,
+    cam: &Camera,
+    settings: &RenderSettings,
+) {
+    let start = std::time::Instant::now();
     let on_gpu = caster.render(cam, settings).expect("draws");
     let gpu_s = start.elapsed().as_secs_f64();
     let (on_cpu, stats) = render_sampled(
@@ -816,4 +830,130 @@ fn pre_and_preintegrated_classification_match_the_cpu() {
         "pre-integration changed the image by a mean of {}/255 only",
         d.mean
     );
+}
+
+/// A 2-D TF for Marschner–Lobb: a soft triangle over its high gradients in the middle of the
+/// s range and a faint box over its flat parts, so that both ends of g classify.
+fn ml_tf2d() -> Tf2d {
+    Tf2d::new(vec![
+        Widget {
+            shape: Shape::Box {
+                s: [0.6, 1.0],
+                g: [0.0, 0.3],
+            },
+            rgba: [0.3, 0.5, 1.0, 0.05],
+            soft: 0.3,
+        },
+        Widget {
+            shape: Shape::Triangle {
+                s: 0.5,
+                width: 0.6,
+                g: [0.3, 1.0],
+            },
+            rgba: [1.0, 0.7, 0.3, 0.4],
+            soft: 0.5,
+        },
+    ])
+    .unwrap()
+}
+
+/// 2-D transfer functions on the GPU ray caster against the CPU reference, to the parity
+/// tolerances of [`check`] (the same table, lerped in the same order; g from the same
+/// gradient, so g differs from the CPU's by the gradient's rounding): Marschner–Lobb and the
+/// engine (the figure's TF) in every view, and on Marschner–Lobb post- and
+/// pre-classification, trilinear and nearest, Phong, back to front and absorption.
+#[test]
+fn two_dimensional_tfs_match_the_cpu() {
+    let Some(gpu) = support::gpu() else { return };
+    let gradient = GradientSettings::default();
+    let ml = marschner_lobb_field(41);
+    let engine_tf = dvrlab::lessons::l11_tf2d_shadows::figures::engine_boundaries();
+    for (volume, field, tf) in [("ml", &ml, ml_tf2d()), ("engine", &engine(), engine_tf)] {
+        let classifier = GradientClassifier::new(&tf, field, &gradient);
+        let mut caster = RayCaster::new(&gpu, field, &lut("ramp")).unwrap();
+        caster.set_tf2d(&classifier).unwrap();
+        for (view, cam) in views(field) {
+            let name = format!("tf2d-{volume}-{view}");
+            hold_to_cpu(&name, &caster, field, &classifier, &cam, &base());
+        }
+    }
+    let classifier = GradientClassifier::new(&ml_tf2d(), &ml, &gradient);
+    let mut caster = RayCaster::new(&gpu, &ml, &lut("ramp")).unwrap();
+    caster.set_tf2d(&classifier).unwrap();
+    let cam = camera(&ml, DEFAULT_VIEW, Projection::Perspective);
+    let pre = RenderSettings {
+        classification: Classification::Pre,
+        ..base()
+    };
+    let nearest = |s: RenderSettings| RenderSettings {
+        filter: Filter::Nearest,
+        gradient: GradientSettings {
+            filter: Filter::Nearest,
+            ..s.gradient
+        },
+        ..s
+    };
+    for (name, settings) in [
+        ("pre", pre),
+        ("nearest", nearest(base())),
+        ("pre-nearest", nearest(pre)),
+        ("phong", shaded(Light::Headlight)),
+        (
+            "back-to-front",
+            RenderSettings {
+                order: Order::BackToFront,
+                ..base()
+            },
+        ),
+        (
+            "absorption",
+            RenderSettings {
+                mode: Mode::Absorption,
+                ..base()
+            },
+        ),
+    ] {
+        hold_to_cpu(
+            &format!("tf2d-ml-{name}"),
+            &caster,
+            &ml,
+            &classifier,
+            &cam,
+            &settings,
+        );
+    }
+}
+
+/// Skipping under a 2-D TF changes no pixel: the blocks are classified by the largest α over
+/// g of each s, so a block it hides holds only samples the table makes transparent. The
+/// engine's air is hidden at every g by the figure's TF.
+#[test]
+fn skipping_under_a_2d_tf_changes_no_pixel() {
+    let Some(gpu) = support::gpu() else { return };
+    let field = engine();
+    let tf = dvrlab::lessons::l11_tf2d_shadows::figures::engine_boundaries();
+    let classifier = GradientClassifier::new(&tf, &field, &GradientSettings::default());
+    let (counts, range) = dvrlab::blocks::ranges(&field);
+    let hidden = dvrlab::blocks::visible(&range, &classifier.lut.largest_alpha())
+        .iter()
+        .filter(|v| !**v)
+        .count();
+    assert!(
+        hidden * 10 > counts.iter().product::<usize>(),
+        "the 2-D TF hides only {hidden} blocks, too few to test skipping"
+    );
+    let mut skipping = RayCaster::new(&gpu, &field, &lut("ramp")).unwrap();
+    skipping.set_tf2d(&classifier).unwrap();
+    let mut every = RayCaster::new(&gpu, &field, &lut("ramp"))
+        .unwrap()
+        .without_skipping();
+    every.set_tf2d(&classifier).unwrap();
+    for (view, cam) in views(&field) {
+        for (name, settings) in [("composite", base()), ("phong", shaded(Light::Headlight))] {
+            let p = skipping.render(&cam, &settings).unwrap();
+            let q = every.render(&cam, &settings).unwrap();
+            let differ = pixels_differ(&p, &q);
+            assert_eq!(differ, 0, "{view} {name}: {differ} pixels changed");
+        }
+    }
 }

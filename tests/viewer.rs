@@ -878,3 +878,43 @@ fn the_2d_tf_editor_moves_widgets_and_exports_them() {
         .unwrap();
     assert!(worst <= 1, "{worst}/255 apart; {args:?}");
 }
+
+/// A 2-D TF on the viewer's GPU ray caster: the frame is the CPU's (to the parity bounds of
+/// `assert_gpu_frame_matches`), and an edit of the TF reaches the cached ray caster; the GPU
+/// slicer falls back to the CPU and says why.
+#[test]
+fn a_2d_tf_on_the_gpu_ray_caster_in_the_viewer() {
+    use dvrlab::viewer::{Backend, Sampling};
+    if !gpu_available() {
+        return;
+    }
+    let mut v = viewer();
+    let frame_of = |v: &mut dvrlab::viewer::Viewer| {
+        v.update_frames();
+        let f = v.frame.as_ref().unwrap();
+        (f.image.to_rgb8(), f.renderer.clone())
+    };
+    v.state.tf2d = Some(dvrlab::lessons::l11_tf2d_shadows::figures::engine_boundaries());
+    for edit in 0..2 {
+        v.state.backend = Backend::Cpu;
+        let (cpu, renderer) = frame_of(&mut v);
+        assert!(renderer.contains("2-D TF"), "{renderer}");
+        v.state.backend = Backend::GpuRaycast;
+        let (gpu, renderer) = frame_of(&mut v);
+        assert!(renderer.starts_with("GPU ray casting on "), "{renderer}");
+        assert_gpu_frame_matches(&gpu, &cpu);
+        if edit == 0 {
+            let tf = v.state.tf2d.as_mut().unwrap();
+            let mut w = tf.widgets()[1];
+            w.rgba = [0.2, 1.0, 0.4, 0.5];
+            tf.replace(1, w).unwrap();
+        }
+    }
+    v.state.backend = Backend::Gpu;
+    v.state.sampling = Sampling::Planes(dvrlab::slicing::Slicing::ViewAligned);
+    let (_, renderer) = frame_of(&mut v);
+    assert!(
+        renderer.starts_with("CPU (the GPU slicer does not read a 2-D transfer function"),
+        "{renderer}"
+    );
+}

@@ -17,6 +17,7 @@ use crate::preintegration::PreIntegrated;
 use crate::reconstruction::Filter;
 use crate::render::{Classification, ScalarColour};
 use crate::render::{Image, RenderSettings};
+use crate::tf2d::GradientClassifier;
 use crate::traversal::{MAX_SEGMENTS, Mode, Order, jitter_offset};
 use crate::volume::{Grid, ScalarField};
 use glam::Vec3;
@@ -110,6 +111,12 @@ pub struct RayCaster<'g> {
     table: wgpu::Buffer,
     table_side: u32,
     table_length: f32,
+    /// The 2-D TF's table (one zero entry before one is given), its entries along s and g,
+    /// and g₉₉.₅ (0 for none: every g is 0); `tf2d_on` while it classifies.
+    tf2d: wgpu::Buffer,
+    tf2d_size: (u32, u32),
+    tf2d_scale: f32,
+    tf2d_on: bool,
     /// The pipelines made so far, one per [`Variant`] drawn.
     pipelines: Mutex<Vec<(Variant, wgpu::ComputePipeline)>>,
 }
@@ -119,11 +126,11 @@ pub struct RayCaster<'g> {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 struct Variant {
     mode: u32,
-    flags: [(&'static str, bool); 22],
+    flags: [(&'static str, bool); 23],
 }
 
 impl Variant {
-    fn of(s: &RenderSettings, skipping: bool, bricked: bool) -> Variant {
+    fn of(s: &RenderSettings, skipping: bool, bricked: bool, tf2d: bool) -> Variant {
         let mode = match s.mode {
             Mode::Composite => 0,
             Mode::Absorption => 1,
@@ -172,6 +179,7 @@ impl Variant {
                 ("CROP", s.clip.crop.is_some()),
                 ("PLANE", s.clip.plane.is_some()),
                 ("CAP", s.clip.cap && s.clip.plane.is_some()),
+                ("TF2D", tf2d),
             ],
         }
     }
@@ -329,6 +337,7 @@ impl<'g> RayCaster<'g> {
                     ),
                     entry(5, buffer(read_only)),
                     entry(6, buffer(read_only)),
+                    entry(7, buffer(read_only)),
                 ],
             });
         let pipeline_layout =
@@ -356,6 +365,10 @@ impl<'g> RayCaster<'g> {
             table: storage(gpu, "table", bytemuck::cast_slice(&[0.0f32; 4])),
             table_side: 0,
             table_length: 0.0,
+            tf2d: storage(gpu, "tf2d", bytemuck::cast_slice(&[0.0f32; 4])),
+            tf2d_size: (0, 0),
+            tf2d_scale: 0.0,
+            tf2d_on: false,
             pipelines: Mutex::new(Vec::new()),
         })
     }
@@ -395,6 +408,40 @@ impl<'g> RayCaster<'g> {
         self.lut = buffer;
         self.lut_len = lut.len() as u32;
         self.clearance = clearance;
+        self.tf2d_on = false;
+        Ok(())
+    }
+
+    /// Takes a 2-D transfer function bound to this volume (`--tf2d`), which classifies in
+    /// place of the LUT until [`RayCaster::set_lut`] gives another: its table, read as the
+    /// CPU reads it, and the blocks' clearances under the largest α over g of each s.
+    pub fn set_tf2d(&mut self, classifier: &GradientClassifier) -> Result<(), GpuError> {
+        let table = &classifier.lut;
+        let (n_s, n_g) = table.size();
+        check_bytes(
+            self.gpu,
+            "the 2-D TF's table",
+            table.entries().len() as u64 * 16,
+        )?;
+        let largest = table.largest_alpha();
+        let entries: Vec<f32> = table.entries().iter().flat_map(|v| v.to_array()).collect();
+        let (buffer, clearance) = self.gpu.checked(|| {
+            let (_, clearance) = Self::classify_blocks(
+                self.gpu,
+                &largest,
+                &self.block_ranges,
+                self.block_counts,
+            );
+            Ok((
+                storage(self.gpu, "tf2d", bytemuck::cast_slice(&entries)),
+                clearance,
+            ))
+        })?;
+        self.tf2d = buffer;
+        self.tf2d_size = (n_s as u32, n_g as u32);
+        self.tf2d_scale = classifier.scale.unwrap_or(0.0);
+        self.clearance = clearance;
+        self.tf2d_on = true;
         Ok(())
     }
 
@@ -431,6 +478,15 @@ impl<'g> RayCaster<'g> {
             return Err(GpuError::Unsupported(format!(
                 "{flag} (the ray caster does not draw it yet)"
             )));
+        }
+        if self.tf2d_on
+            && (!matches!(settings.mode, Mode::Composite | Mode::Absorption)
+                || settings.classification == Classification::PreIntegrated)
+        {
+            return Err(GpuError::Unsupported(
+                "a 2-D TF outside composite and absorption with post- or pre-classification"
+                    .into(),
+            ));
         }
         if settings.classification == Classification::PreIntegrated && self.table_side < 2 {
             return Err(GpuError::Unsupported(
@@ -520,10 +576,19 @@ impl<'g> RayCaster<'g> {
                     binding: 6,
                     resource: self.table.as_entire_binding(),
                 },
+                wgpu::BindGroupEntry {
+                    binding: 7,
+                    resource: self.tf2d.as_entire_binding(),
+                },
             ],
         });
         // One invocation per pixel, then the copy to the readback buffer and its map.
-        let pipeline = self.pipeline(Variant::of(settings, self.skipping, self.bricked));
+        let pipeline = self.pipeline(Variant::of(
+            settings,
+            self.skipping,
+            self.bricked,
+            self.tf2d_on,
+        ));
         let mut encoder = gpu.device.create_command_encoder(&Default::default());
         {
             let mut pass = encoder.begin_compute_pass(&Default::default());
@@ -604,11 +669,16 @@ impl<'g> RayCaster<'g> {
         };
         let mut words: Vec<u32> = floats.iter().flatten().map(|f| f.to_bits()).collect();
         words.extend([dims[0] as u32, dims[1] as u32, dims[2] as u32, self.lut_len]);
-        words.extend([camera.width, camera.height, self.table_side, 0]);
+        words.extend([
+            camera.width,
+            camera.height,
+            self.table_side,
+            self.tf2d_size.1,
+        ]);
         let zero_gradient = self.zero_gradient;
         let g_ref = s.gradient_opacity.unwrap_or(1.0);
         let shading = [phong.n, zero_gradient, s.gradient.h, g_ref];
-        let threshold = [iso, s.bisections as f32, self.table_length, 0.0];
+        let threshold = [iso, s.bisections as f32, self.table_length, self.tf2d_scale];
         for v in [
             [phong.i_a, phong.i_p, phong.k_d, phong.k_s],
             shading,
@@ -618,7 +688,7 @@ impl<'g> RayCaster<'g> {
             words.extend(v.map(f32::to_bits));
         }
         words.extend(self.block_counts.map(|n| n as u32));
-        words.push(0);
+        words.push(self.tf2d_size.0);
         let (lo, hi) = s
             .clip
             .crop

@@ -113,7 +113,7 @@ struct GpuSlot {
     )>,
     caster: Option<(
         Arc<ScalarField>,
-        Arc<Classifier>,
+        (Arc<Classifier>, Option<Arc<GradientClassifier>>),
         crate::gpu::raycast::RayCaster<'static>,
     )>,
 }
@@ -143,33 +143,46 @@ impl GpuSlot {
         }
     }
 
-    /// Ray casting: the volume uploaded once, the LUT and clearances again when the TF
-    /// changes.
+    /// Ray casting: the volume uploaded once, the TF's tables and clearances again when the
+    /// TF (1-D or 2-D) changes.
     fn cast(&mut self, camera: &Camera, pass: &Pass) -> Result<(Image, String), String> {
         use crate::gpu::raycast::RayCaster;
         let gpu = self.device()?;
         let field = &pass.field;
+        let same = |(tf, tf2d): &(Arc<Classifier>, Option<Arc<GradientClassifier>>)| {
+            Arc::ptr_eq(tf, &pass.tf)
+                && match (tf2d, &pass.tf2d) {
+                    (Some(a), Some(b)) => Arc::ptr_eq(a, b),
+                    (None, None) => true,
+                    _ => false,
+                }
+        };
+        let classify = |caster: &mut RayCaster| {
+            caster.set_lut(&pass.tf.lut)?;
+            if let Some(table) = &pass.tf.table {
+                caster.set_table(table)?;
+            }
+            match &pass.tf2d {
+                Some(tf2d) => caster.set_tf2d(tf2d),
+                None => Ok(()),
+            }
+        };
+        let key = (pass.tf.clone(), pass.tf2d.clone());
         match &mut self.caster {
             Some((f, tf, caster)) if Arc::ptr_eq(f, field) => {
-                if !Arc::ptr_eq(tf, &pass.tf) {
-                    let table = pass.tf.table.as_ref();
-                    let set = caster
-                        .set_lut(&pass.tf.lut)
-                        .and_then(|()| table.map_or(Ok(()), |t| caster.set_table(t)));
-                    if let Err(e) = set {
+                if !same(tf) {
+                    if let Err(e) = classify(caster) {
                         return Err(self.failed(gpu, e));
                     }
-                    *tf = pass.tf.clone();
+                    *tf = key;
                 }
             }
             _ => {
                 self.caster = None;
                 let mut caster = RayCaster::new(gpu, field, &pass.tf.lut)
                     .map_err(|e| self.failed(gpu, e))?;
-                if let Some(table) = &pass.tf.table {
-                    caster.set_table(table).map_err(|e| self.failed(gpu, e))?;
-                }
-                self.caster = Some((field.clone(), pass.tf.clone(), caster));
+                classify(&mut caster).map_err(|e| self.failed(gpu, e))?;
+                self.caster = Some((field.clone(), key, caster));
             }
         }
         let Some((_, _, caster)) = &self.caster else {

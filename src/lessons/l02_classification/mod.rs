@@ -516,6 +516,11 @@ pub struct Lut {
 }
 
 impl Lut {
+    /// A LUT of the given entries at s = i/(n−1); `None` for fewer than two.
+    pub fn from_entries(table: Vec<Vec4>) -> Option<Lut> {
+        (table.len() >= 2).then_some(Lut { table })
+    }
+
     /// Number of entries.
     pub fn len(&self) -> usize {
         self.table.len()

@@ -490,6 +490,19 @@ impl Tf2dLut {
         &self.table
     }
 
+    /// Per s column, the largest α over g (colour 0): a 1-D table that is transparent exactly
+    /// where every g is, which empty-space skipping classifies the blocks' s-ranges with.
+    pub fn largest_alpha(&self) -> crate::classification::Lut {
+        let column = |i: usize| {
+            let a = (0..self.n_g)
+                .map(|j| self.table[j * self.n_s + i].w)
+                .fold(0.0f32, f32::max);
+            Vec4::new(0.0, 0.0, 0.0, a)
+        };
+        crate::classification::Lut::from_entries((0..self.n_s).map(column).collect())
+            .expect("a table has at least two columns")
+    }
+
     // ANCHOR: lookup
     /// RGBA at (s, g), each clamped to [0, 1]; NaN s or g is empty (all zero).
     pub fn lookup(&self, s: f32, g: f32) -> Vec4 {
