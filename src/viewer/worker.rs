@@ -113,10 +113,14 @@ struct GpuSlot {
     )>,
     caster: Option<(
         Arc<ScalarField>,
-        (Arc<Classifier>, Option<Arc<GradientClassifier>>),
+        CasterTf,
         crate::gpu::raycast::RayCaster<'static>,
     )>,
 }
+
+/// The classifiers a cached ray caster holds: the 1-D TF's, and the 2-D TF's if one is on.
+#[cfg(feature = "gpu")]
+type CasterTf = (Arc<Classifier>, Option<Arc<GradientClassifier>>);
 
 #[cfg(feature = "gpu")]
 impl GpuSlot {
@@ -149,7 +153,7 @@ impl GpuSlot {
         use crate::gpu::raycast::RayCaster;
         let gpu = self.device()?;
         let field = &pass.field;
-        let same = |(tf, tf2d): &(Arc<Classifier>, Option<Arc<GradientClassifier>>)| {
+        let same = |(tf, tf2d): &CasterTf| {
             Arc::ptr_eq(tf, &pass.tf)
                 && match (tf2d, &pass.tf2d) {
                     (Some(a), Some(b)) => Arc::ptr_eq(a, b),
