@@ -20,9 +20,11 @@ struct Params {
     // xyz: nodes per axis; w: LUT entries.
     dims: vec4<u32>,
     // x: filter (0 nearest, 1 trilinear); y: classification (0 post, 1 pre-classified
-    // volume, 2 pre-integrated); z: the 2-D stack's axis.
+    // volume, 2 pre-integrated, 3 a 2-D TF); z: the 2-D stack's axis; w: the 2-D TF's
+    // entries along g.
     options: vec4<u32>,
-    // x: pre-integrated: the table's segment length d, world units.
+    // x: pre-integrated: the table's segment length d, world units. 2-D TF: y g₉₉.₅ (s per
+    // Δ₀; 0: every g is 0), z the gradient's step h (voxels), w 1 for forward differences.
     table: vec4<f32>,
     // Clipping. xyz: the crop box's low corner (world); w: 1 if there is a crop box.
     crop_lo: vec4<f32>,
@@ -142,6 +144,66 @@ fn classify(s: f32) -> vec4<f32> {
     return a + (x - f32(i)) * (b - a);
 }
 
+// `gradient::gradient` with central or forward differences at voxel position p, in s per
+// world unit; w is 0 where a tap is empty (the CPU's NaN).
+fn gradient(p: vec3<f32>) -> vec4<f32> {
+    let h = params.table.z;
+    let forward = params.table.w > 0.5;
+    var g = vec3<f32>(0.0);
+    var filled = true;
+    for (var axis = 0; axis < 3; axis++) {
+        let top = f32(params.dims[axis] - 1u);
+        let x = clamp(p[axis], 0.0, top);
+        var range = vec2<f32>(max(x - h, 0.0), min(x + h, top));
+        if forward {
+            if x + h <= top {
+                range = vec2<f32>(x, x + h);
+            } else if x - h >= 0.0 {
+                range = vec2<f32>(x - h, x);
+            } else {
+                range = vec2<f32>(0.0, top);
+            }
+        }
+        let dx = (range.y - range.x) * params.spacing[axis];
+        if dx <= 0.0 {
+            continue;
+        }
+        var a = p;
+        var b = p;
+        a[axis] = range.x;
+        b[axis] = range.y;
+        let sa = reconstruct(a).r;
+        let sb = reconstruct(b).r;
+        g[axis] = (sb - sa) / dx;
+        filled = filled && sa >= 0.0 && sb >= 0.0;
+    }
+    return vec4<f32>(g, select(0.0, 1.0, filled));
+}
+
+// `Tf2dLut::lookup` at s for the gradient g (w = 0: empty): g is ‖∇s‖·Δ₀ over g₉₉.₅, clamped
+// to [0, 1]; bilinear in the n_s×n_g table, along s first, lerping as glam does.
+fn classify_2d(s: f32, g: vec4<f32>) -> vec4<f32> {
+    if s < 0.0 || g.w == 0.0 {
+        return vec4<f32>(0.0);
+    }
+    let scale = params.table.y;
+    var gn = 0.0;
+    if scale > 0.0 {
+        gn = clamp(length(g.xyz) * params.normal.w / scale, 0.0, 1.0);
+    }
+    let n_s = params.dims.w;
+    let n_g = params.options.w;
+    let x = clamp(s, 0.0, 1.0) * f32(n_s - 1u);
+    let y = gn * f32(n_g - 1u);
+    let i = min(u32(x), n_s - 2u);
+    let j = min(u32(y), n_g - 2u);
+    let tx = x - f32(i);
+    let ty = y - f32(j);
+    let row0 = textureLoad(lut, vec2<u32>(i, j), 0) * (1.0 - tx) + textureLoad(lut, vec2<u32>(i + 1u, j), 0) * tx;
+    let row1 = textureLoad(lut, vec2<u32>(i, j + 1u), 0) * (1.0 - tx) + textureLoad(lut, vec2<u32>(i + 1u, j + 1u), 0) * tx;
+    return row0 * (1.0 - ty) + row1 * ty;
+}
+
 // ANCHOR: preintegrated
 // The table entry of the segment from s_front to s_back, bilinear between entries (along
 // s_front first, as `PreIntegrated::lookup`); empty if either end is empty.
@@ -215,6 +277,8 @@ fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
     if params.options.y == 1u {
         // Pre-classified: interpolated (α·rgb, α); un-premultiply for the shared path below.
         rgba = vec4<f32>(select(vec3<f32>(0.0), c.rgb / c.a, c.a > 0.0), c.a);
+    } else if params.options.y == 3u {
+        rgba = classify_2d(c.r, gradient(p));
     } else {
         rgba = classify(c.r);
     }

@@ -329,7 +329,8 @@ struct RenderArgs {
     /// A two-dimensional transfer function (a .json list of box and triangle widgets over s and
     /// g, the gradient magnitude over the volume's 99.5th percentile of it) instead of --tf:
     /// boundaries between materials, not only values, get colour and opacity. Composite and
-    /// absorption, post- or pre-classification, on --backend cpu and gpu-raycast.
+    /// absorption, post- or pre-classification, on --backend cpu and gpu-raycast (and gpu-3d,
+    /// post-classification).
     #[arg(long)]
     tf2d: Option<PathBuf>,
     /// Scale opacity by min(1, ‖∇s‖·Δ₀ / G): boundaries stand out, plateaus fade (off by default).
@@ -582,10 +583,13 @@ fn run_render(args: &RenderArgs) -> Result<()> {
         let (slicing, slices) = slicing.zip(slices).expect("gpu backends slice");
         let planes = SlicePlanes::new(slicing, &camera, g.box_max(), g.dims(), slices);
         let classifier = classifier(&tf, args, &settings, Some(planes.spacing / g.delta0()))?;
+        let tf2d = tf2d
+            .as_ref()
+            .map(|tf2d| GradientClassifier::new(tf2d, &field, &settings.gradient));
         return render_gpu(
             args,
             &field,
-            &classifier,
+            (&classifier, tf2d.as_ref()),
             &camera,
             &settings,
             (slicing, slices),
@@ -748,9 +752,9 @@ impl RenderArgs {
                     "--tf2d is the transfer function: drop --tf, --window and --window-preset"
                 );
             }
-            if !matches!(args.backend.as_str(), "cpu" | "gpu-raycast") {
+            if !matches!(args.backend.as_str(), "cpu" | "gpu-raycast" | "gpu-3d") {
                 bail!(
-                    "--backend {} does not read a 2-D transfer function (--tf2d): use --backend cpu or gpu-raycast",
+                    "--backend {} does not read a 2-D transfer function (--tf2d): use --backend cpu, gpu-3d or gpu-raycast",
                     args.backend
                 );
             }
@@ -831,6 +835,9 @@ impl RenderArgs {
                 bail!(
                     "--tf2d classifies --classification post or pre (pre-integration tables are 1-D)"
                 );
+            }
+            if settings.classification == Classification::Pre && args.backend == "gpu-3d" {
+                bail!("--tf2d on --backend gpu-3d classifies --classification post only");
             }
         }
         Ok(RenderPlan {
@@ -1115,7 +1122,7 @@ fn traversal_settings(args: &RenderArgs, filter: Filter, rule: Rule) -> Result<R
 fn render_gpu(
     args: &RenderArgs,
     field: &dvrlab::volume::ScalarField,
-    classifier: &Classifier,
+    (classifier, tf2d): (&Classifier, Option<&GradientClassifier>),
     camera: &Camera,
     settings: &RenderSettings,
     (slicing, slices): (Slicing, u32),
@@ -1132,9 +1139,12 @@ fn render_gpu(
         ..SliceSettings::of(settings, slicing, slices)
     };
     let start = std::time::Instant::now();
-    let renderer = match &classifier.table {
-        Some(table) => SliceRenderer::preintegrated(&gpu, field, table)?,
-        None => SliceRenderer::new(&gpu, field, &classifier.lut, settings.classification)?,
+    let renderer = match (&classifier.table, tf2d) {
+        (_, Some(tf2d)) => SliceRenderer::tf2d(&gpu, field, tf2d, &settings.gradient)?,
+        (Some(table), None) => SliceRenderer::preintegrated(&gpu, field, table)?,
+        (None, None) => {
+            SliceRenderer::new(&gpu, field, &classifier.lut, settings.classification)?
+        }
     };
     let ray_camera = rays.ray_camera(camera);
     let draw = || {
@@ -1178,7 +1188,7 @@ fn save_gpu_image(args: &RenderArgs, image: &dvrlab::render::Image, what: &str) 
 fn render_gpu(
     args: &RenderArgs,
     _: &dvrlab::volume::ScalarField,
-    _: &Classifier,
+    _: (&Classifier, Option<&GradientClassifier>),
     _: &Camera,
     _: &RenderSettings,
     _: (Slicing, u32),

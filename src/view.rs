@@ -195,6 +195,15 @@ impl ViewState {
             {
                 Err("the GPU pre-integrates on view-aligned (3-D) slices only".into())
             }
+            (Sampling::Planes(Slicing::AxisAligned), None) if self.active_tf2d().is_some() => {
+                Err("the GPU reads a 2-D TF on view-aligned (3-D) slices only".into())
+            }
+            (Sampling::Planes(_), None)
+                if self.active_tf2d().is_some()
+                    && self.settings.classification == Classification::Pre =>
+            {
+                Err("the GPU slicer reads a 2-D TF with post-classification only".into())
+            }
             (Sampling::Planes(slicing), None) => Ok(slicing),
         })
     }
@@ -204,9 +213,6 @@ impl ViewState {
     pub fn gpu_draw(&self) -> Option<Result<GpuDraw, String>> {
         match self.backend {
             Backend::Cpu => None,
-            Backend::Gpu if self.active_tf2d().is_some() => Some(Err(
-                "the GPU slicer does not read a 2-D transfer function".into(),
-            )),
             Backend::Gpu => self.gpu_slicing().map(|r| r.map(GpuDraw::Slices)),
             Backend::GpuRaycast => Some(if !cfg!(feature = "gpu") {
                 Err("this build has no GPU support".into())
@@ -545,9 +551,15 @@ impl ViewState {
                 return Ok(self.rays.resolve(&image, camera.width, camera.height));
             }
         };
-        let renderer = match &classifier.table {
-            Some(table) => SliceRenderer::preintegrated(gpu, &field, table)?,
-            None => SliceRenderer::new(gpu, &field, &classifier.lut, settings.classification)?,
+        let tf2d = self
+            .active_tf2d()
+            .map(|tf2d| GradientClassifier::new(tf2d, &field, &settings.gradient));
+        let renderer = match (&classifier.table, &tf2d) {
+            (_, Some(tf2d)) => SliceRenderer::tf2d(gpu, &field, tf2d, &settings.gradient)?,
+            (Some(table), None) => SliceRenderer::preintegrated(gpu, &field, table)?,
+            (None, None) => {
+                SliceRenderer::new(gpu, &field, &classifier.lut, settings.classification)?
+            }
         };
         let s = SliceSettings::of(&settings, slicing, self.slices);
         let (image, _) = renderer.render(&self.rays.ray_camera(&camera), &s)?;

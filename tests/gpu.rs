@@ -491,3 +491,86 @@ fn gpu_slicers_cross_a_slab_as_deep_as_it_is() {
         assert!((v - exact).abs() < 1e-3, "{slicing:?}: {v} vs {exact}");
     }
 }
+
+/// A 2-D TF on the 3-D slicer matches the CPU sampling the same planes with the same TF, to
+/// the 3-D test's tolerances for the same reasons (g from the same central differences on
+/// both sides, the table lerped in the same order): Marschner–Lobb in both projections and
+/// with the nearest filter. The 2-D slicer refuses it, naming it.
+#[test]
+fn a_2d_tf_on_the_3d_slicer_matches_cpu_planes() {
+    use dvrlab::gpu::SliceRenderer;
+    use dvrlab::gradient::GradientSettings;
+    use dvrlab::tf2d::{GradientClassifier, Shape, Tf2d, Widget};
+    let Some(gpu) = gpu() else { return };
+    let field = ml();
+    let tf = Tf2d::new(vec![Widget {
+        shape: Shape::Triangle {
+            s: 0.5,
+            width: 0.6,
+            g: [0.3, 1.0],
+        },
+        rgba: [1.0, 0.7, 0.3, 0.6],
+        soft: 0.5,
+    }])
+    .unwrap();
+    for (projection, filter) in [
+        (Projection::Orthographic, Filter::Trilinear),
+        (Projection::Perspective, Filter::Trilinear),
+        (Projection::Perspective, Filter::Nearest),
+    ] {
+        let gradient = GradientSettings {
+            filter,
+            ..GradientSettings::default()
+        };
+        let classifier = GradientClassifier::new(&tf, &field, &gradient);
+        let cam = camera(&field, projection);
+        let s = SliceSettings {
+            filter,
+            ..settings(Slicing::ViewAligned, 90)
+        };
+        let renderer = SliceRenderer::tf2d(&gpu, &field, &classifier, &gradient).unwrap();
+        let g = renderer.render(&cam, &s).unwrap().0;
+        let planes = SlicePlanes::new(
+            s.slicing,
+            &cam,
+            field.grid().box_max(),
+            field.grid().dims(),
+            s.slices,
+        );
+        let cpu = RenderSettings {
+            filter,
+            gradient,
+            background: s.background,
+            early_termination: 1.0,
+            planes: Some(planes),
+            ..RenderSettings::default()
+        };
+        let c = render(&field, &classifier, &cam, &cpu, &|_| {}).0;
+        let (mean, p99) = error_stats(&g, &c);
+        let name = format!("tf2d-3d-{projection:?}-{}", filter.name());
+        println!("{name}: mean {mean:.4}/255, p99 {p99:.3}/255");
+        if mean > 0.25 || p99 > 1.5 {
+            save_mismatch(&name, &g, &c);
+            panic!("{name}: mean {mean}/255, p99 {p99}/255");
+        }
+        assert!(
+            c.pixels.iter().filter(|p| p.max_element() > 0.3).count() > 500,
+            "a blank image proves nothing"
+        );
+    }
+    let renderer = SliceRenderer::tf2d(
+        &gpu,
+        &field,
+        &GradientClassifier::new(&tf, &field, &GradientSettings::default()),
+        &GradientSettings::default(),
+    )
+    .unwrap();
+    let cam = camera(&field, Projection::Orthographic);
+    let refused = renderer
+        .render(&cam, &settings(Slicing::AxisAligned, 41))
+        .unwrap_err();
+    assert!(
+        refused.to_string().contains("a 2-D TF on the 2-D slicer"),
+        "{refused}"
+    );
+}

@@ -879,9 +879,9 @@ fn the_2d_tf_editor_moves_widgets_and_exports_them() {
     assert!(worst <= 1, "{worst}/255 apart; {args:?}");
 }
 
-/// A 2-D TF on the viewer's GPU ray caster: the frame is the CPU's (to the parity bounds of
-/// `assert_gpu_frame_matches`), and an edit of the TF reaches the cached ray caster; the GPU
-/// slicer falls back to the CPU and says why.
+/// A 2-D TF on the viewer's GPU ray caster and 3-D slicer: each frame is the CPU's (to the
+/// parity bounds of `assert_gpu_frame_matches`), an edit of the TF reaches the cached ray
+/// caster, and the 2-D slicer falls back to the CPU and says why.
 #[test]
 fn a_2d_tf_on_the_gpu_ray_caster_in_the_viewer() {
     use dvrlab::viewer::{Backend, Sampling};
@@ -910,11 +910,18 @@ fn a_2d_tf_on_the_gpu_ray_caster_in_the_viewer() {
             tf.replace(1, w).unwrap();
         }
     }
-    v.state.backend = Backend::Gpu;
+    // The 3-D slicer draws it as the CPU samples the same planes; the 2-D slicer falls back.
     v.state.sampling = Sampling::Planes(dvrlab::slicing::Slicing::ViewAligned);
+    v.state.backend = Backend::Cpu;
+    let (cpu, _) = frame_of(&mut v);
+    v.state.backend = Backend::Gpu;
+    let (gpu, renderer) = frame_of(&mut v);
+    assert!(renderer.starts_with("GPU: "), "{renderer}");
+    assert_gpu_frame_matches(&gpu, &cpu);
+    v.state.sampling = Sampling::Planes(dvrlab::slicing::Slicing::AxisAligned);
     let (_, renderer) = frame_of(&mut v);
     assert!(
-        renderer.starts_with("CPU (the GPU slicer does not read a 2-D transfer function"),
+        renderer.starts_with("CPU (the GPU reads a 2-D TF on view-aligned (3-D) slices only"),
         "{renderer}"
     );
 }

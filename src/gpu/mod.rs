@@ -5,9 +5,11 @@
 
 use crate::camera::{Camera, Projection};
 use crate::classification::{Classify, Lut};
+use crate::gradient::GradientSettings;
 use crate::reconstruction::Filter;
 use crate::render::{Classification, Image};
 use crate::slicing::{SlicePlanes, Slicing};
+use crate::tf2d::GradientClassifier;
 use crate::traversal::Order;
 use crate::volume::ScalarField;
 use glam::{Mat4, Vec3, Vec4};
@@ -393,6 +395,20 @@ const PARAMS_BYTES: u64 = 64 + 4 * 16 + 2 * 16 + 16 + 3 * 16;
 enum Classes<'a> {
     Lut(&'a Lut),
     Table(&'a crate::preintegration::PreIntegrated),
+    /// A 2-D TF's n_s×n_g table and what its g is made with.
+    Tf2d(&'a GradientClassifier, GradientSettings),
+}
+
+/// A 2-D TF on the slicer: its table's entries along g, g₉₉.₅ (0: every g is 0), and the
+/// gradient's step h (voxels) and scheme (forward differences, else central).
+#[derive(Clone, Copy)]
+struct SlicerTf2d {
+    n_g: u32,
+    scale: f32,
+    h: f32,
+    forward: bool,
+    /// The gradient's filter, which must be the render's (the shader has one reconstruction).
+    filter: Filter,
 }
 
 /// A volume and LUT uploaded once, with the slicing pipelines for both blending orders;
@@ -404,6 +420,8 @@ pub struct SliceRenderer<'g> {
     /// Pre-integrated: the table's segment length in world units.
     table_length: f32,
     classification: Classification,
+    /// The 2-D TF that classifies the fragments, if one does.
+    tf2d: Option<SlicerTf2d>,
     uniforms: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
     layout: wgpu::BindGroupLayout,
@@ -456,6 +474,31 @@ impl<'g> SliceRenderer<'g> {
         })
     }
 
+    /// Uploads `field` as s and a 2-D TF bound to it (its n_s×n_g table as the LUT texture)
+    /// for the 3-D slicer: each fragment reconstructs s and its gradient by `gradient` (central
+    /// or forward differences with the render's filter; Sobel is refused) and reads the table
+    /// as the CPU does. Post-classification only.
+    pub fn tf2d(
+        gpu: &'g Gpu,
+        field: &ScalarField,
+        classifier: &GradientClassifier,
+        gradient: &GradientSettings,
+    ) -> Result<SliceRenderer<'g>, GpuError> {
+        if gradient.estimator == crate::gradient::Estimator::Sobel {
+            return Err(GpuError::Unsupported(
+                "Sobel gradients for a 2-D TF (central and forward differences only)".into(),
+            ));
+        }
+        gpu.checked(|| {
+            Self::upload(
+                gpu,
+                field,
+                Classes::Tf2d(classifier, *gradient),
+                Classification::Post,
+            )
+        })
+    }
+
     /// Long because it builds everything a renderer holds at once — the textures, the TF row or
     /// table, the uniforms and both pipelines — from the one layout they share.
     fn upload(
@@ -478,7 +521,30 @@ impl<'g> SliceRenderer<'g> {
                     let data = t.entries().iter().flat_map(|v| v.to_array()).collect();
                     (n, n, data, t.length() * field.grid().delta0())
                 }
+                Classes::Tf2d(c, _) => {
+                    let (n_s, n_g) = c.lut.size();
+                    check_bytes(gpu, "the 2-D TF's table", (n_s * n_g * 16) as u64)?;
+                    if n_g as u32 > gpu.device.limits().max_texture_dimension_2d {
+                        return Err(GpuError::TooWide {
+                            what: "the 2-D TF's table",
+                            size: n_g as u32,
+                            limit: gpu.device.limits().max_texture_dimension_2d,
+                        });
+                    }
+                    let data = c.lut.entries().iter().flat_map(|v| v.to_array()).collect();
+                    (n_s, n_g, data, 0.0)
+                }
             };
+        let tf2d = match classes {
+            Classes::Tf2d(c, g) => Some(SlicerTf2d {
+                n_g: c.lut.size().1 as u32,
+                scale: c.scale.unwrap_or(0.0),
+                h: g.h,
+                forward: g.estimator == crate::gradient::Estimator::Forward,
+                filter: g.filter,
+            }),
+            _ => None,
+        };
         let grid = *field.grid();
         let dims = grid.dims();
         let limits = gpu.device.limits();
@@ -665,6 +731,7 @@ impl<'g> SliceRenderer<'g> {
             lut_len: lut_len as u32,
             table_length,
             classification,
+            tf2d,
             uniforms,
             bind_group,
             layout,
@@ -726,6 +793,16 @@ impl<'g> SliceRenderer<'g> {
                 "changing the classification of an uploaded volume".into(),
             ));
         }
+        if self.tf2d.is_some_and(|t| t.filter != settings.filter) {
+            return Err(GpuError::Unsupported(
+                "a 2-D TF whose gradient filter is not the render's".into(),
+            ));
+        }
+        if self.tf2d.is_some() && settings.slicing == crate::slicing::Slicing::AxisAligned {
+            return Err(GpuError::Unsupported(
+                "a 2-D TF on the 2-D slicer (use 3-D slicing)".into(),
+            ));
+        }
         if self.classification == Classification::PreIntegrated
             && settings.slicing == crate::slicing::Slicing::AxisAligned
         {
@@ -771,16 +848,25 @@ impl<'g> SliceRenderer<'g> {
             dims[2] as u32,
             lut_len,
             (settings.filter == Filter::Trilinear) as u32,
-            match self.classification {
-                Classification::Post => 0,
-                Classification::Pre => 1,
-                Classification::PreIntegrated => 2,
+            match (self.classification, self.tf2d) {
+                (_, Some(_)) => 3,
+                (Classification::Post, None) => 0,
+                (Classification::Pre, None) => 1,
+                (Classification::PreIntegrated, None) => 2,
             },
             planes.snap_axis.unwrap_or(0) as u32,
-            0,
+            self.tf2d.map_or(0, |t| t.n_g),
         ];
         bytes.extend_from_slice(bytemuck::cast_slice(&uints));
-        bytes.extend_from_slice(bytemuck::cast_slice(&[self.table_length, 0.0, 0.0, 0.0]));
+        let (scale, h, forward) = self.tf2d.map_or((0.0, 1.0, 0.0), |t| {
+            (t.scale, t.h, f32::from(u8::from(t.forward)))
+        });
+        bytes.extend_from_slice(bytemuck::cast_slice(&[
+            self.table_length,
+            scale,
+            h,
+            forward,
+        ]));
         // Clipping: fragments outside the crop box or the kept half-space are discarded.
         // The crop box grown by the face margin, as the proxy polygons are (and as the CPU's
         // plane sampling grows it): a slice exactly on a crop face is kept.

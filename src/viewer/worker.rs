@@ -107,7 +107,7 @@ struct GpuSlot {
     gpu: Option<Result<&'static crate::gpu::Gpu, String>>,
     slicers: Vec<(
         Arc<ScalarField>,
-        Arc<Classifier>,
+        CasterTf,
         Classification,
         crate::gpu::SliceRenderer<'static>,
     )>,
@@ -118,9 +118,21 @@ struct GpuSlot {
     )>,
 }
 
-/// The classifiers a cached ray caster holds: the 1-D TF's, and the 2-D TF's if one is on.
+/// The classifiers a cached ray caster or slicer holds: the 1-D TF's, and the 2-D TF's if
+/// one is on.
 #[cfg(feature = "gpu")]
 type CasterTf = (Arc<Classifier>, Option<Arc<GradientClassifier>>);
+
+/// Whether `tf` holds the very classifiers of `pass`.
+#[cfg(feature = "gpu")]
+fn same_tf((tf, tf2d): &CasterTf, pass: &Pass) -> bool {
+    Arc::ptr_eq(tf, &pass.tf)
+        && match (tf2d, &pass.tf2d) {
+            (Some(a), Some(b)) => Arc::ptr_eq(a, b),
+            (None, None) => true,
+            _ => false,
+        }
+}
 
 #[cfg(feature = "gpu")]
 impl GpuSlot {
@@ -153,14 +165,7 @@ impl GpuSlot {
         use crate::gpu::raycast::RayCaster;
         let gpu = self.device()?;
         let field = &pass.field;
-        let same = |(tf, tf2d): &CasterTf| {
-            Arc::ptr_eq(tf, &pass.tf)
-                && match (tf2d, &pass.tf2d) {
-                    (Some(a), Some(b)) => Arc::ptr_eq(a, b),
-                    (None, None) => true,
-                    _ => false,
-                }
-        };
+
         let classify = |caster: &mut RayCaster| {
             caster.set_lut(&pass.tf.lut)?;
             if let Some(table) = &pass.tf.table {
@@ -174,7 +179,7 @@ impl GpuSlot {
         let key = (pass.tf.clone(), pass.tf2d.clone());
         match &mut self.caster {
             Some((f, tf, caster)) if Arc::ptr_eq(f, field) => {
-                if !same(tf) {
+                if !same_tf(tf, pass) {
                     if let Err(e) = classify(caster) {
                         return Err(self.failed(gpu, e));
                     }
@@ -211,22 +216,26 @@ impl GpuSlot {
         use crate::gpu::{SliceRenderer, SliceSettings};
         let gpu = self.device()?;
         let s = &pass.settings;
-        let index = self.slicers.iter().position(|(f, l, c, _)| {
-            Arc::ptr_eq(f, field) && Arc::ptr_eq(l, &pass.tf) && *c == s.classification
+        let index = self.slicers.iter().position(|(f, tf, c, _)| {
+            Arc::ptr_eq(f, field) && same_tf(tf, pass) && *c == s.classification
         });
         let index = match index {
             Some(i) => i,
             None => {
-                let slicer = match &pass.tf.table {
-                    Some(table) => SliceRenderer::preintegrated(gpu, field, table),
-                    None => SliceRenderer::new(gpu, field, &pass.tf.lut, s.classification),
+                let slicer = match (&pass.tf.table, &pass.tf2d) {
+                    (_, Some(tf2d)) => SliceRenderer::tf2d(gpu, field, tf2d, &s.gradient),
+                    (Some(table), None) => SliceRenderer::preintegrated(gpu, field, table),
+                    (None, None) => {
+                        SliceRenderer::new(gpu, field, &pass.tf.lut, s.classification)
+                    }
                 }
                 .map_err(|e| self.failed(gpu, e))?;
                 if self.slicers.len() == 2 {
                     self.slicers.remove(0);
                 }
+                let tf = (pass.tf.clone(), pass.tf2d.clone());
                 self.slicers
-                    .push((field.clone(), pass.tf.clone(), s.classification, slicer));
+                    .push((field.clone(), tf, s.classification, slicer));
                 self.slicers.len() - 1
             }
         };
