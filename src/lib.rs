@@ -61,4 +61,5 @@ pub use lessons::l06_traversal::compositing;
 pub use lessons::l07_hardware as slicing;
 pub use lessons::l08_errors as preintegration;
 pub use lessons::l08_errors::demos;
+pub use lessons::l11_tf2d_shadows::shadows;
 pub use lessons::l11_tf2d_shadows::tf2d;

@@ -336,6 +336,12 @@ struct RenderArgs {
     /// Scale opacity by min(1, ‖∇s‖·Δ₀ / G): boundaries stand out, plateaus fade (off by default).
     #[arg(long)]
     gradient_opacity: Option<f32>,
+    /// Volumetric shadows (with --shading phong): diffuse and specular are scaled by the
+    /// transmittance toward the light, exp(−∫k), from a light volume swept once per frame from
+    /// the light (--light, or the headlight along the view direction); ambient is not
+    /// shadowed. The CPU backend draws them.
+    #[arg(long)]
+    shadows: bool,
     /// Renderer: the CPU ray caster, GPU texture slicing with 2-D (axis-aligned stacks,
     /// bilinear) or 3-D (view-aligned, trilinear) textures, or GPU ray casting. The slicers
     /// composite every slice (composite mode, no shading, no jitter, nearest or trilinear);
@@ -1063,6 +1069,11 @@ fn traversal_settings(args: &RenderArgs, filter: Filter, rule: Rule) -> Result<R
     if args.no_gradient_guard && shading.is_none() {
         bail!("--no-gradient-guard needs --shading phong (the guard only matters for normals)");
     }
+    if args.shadows && (shading.is_none() || mode != Mode::Composite) {
+        bail!(
+            "--shadows needs --shading phong in composite mode (shadows attenuate the light)"
+        );
+    }
     if !(args.gradient_step.is_finite() && args.gradient_step > 0.0) {
         bail!(
             "--gradient-step must be a finite number > 0 (voxels), got {}",
@@ -1113,6 +1124,7 @@ fn traversal_settings(args: &RenderArgs, filter: Filter, rule: Rule) -> Result<R
         } else {
             Buffer::F32
         },
+        shadows: args.shadows,
         ..RenderSettings::default()
     })
 }

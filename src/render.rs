@@ -8,6 +8,7 @@ use crate::gradient::{GradientSettings, gradient, normal};
 use crate::illumination::{Light, Phong};
 use crate::integral::Rule;
 use crate::reconstruction::{Filter, cell_corners, trilinear};
+use crate::shadows::{self, LightVolume};
 use crate::slicing::{FACE_MARGIN, SlicePlanes};
 use crate::tf2d::ClassifyGradient;
 use crate::traversal::{Mode, Order, Segments, jitter_offset};
@@ -92,6 +93,9 @@ pub struct RenderSettings {
     /// The crop box and clipping plane, and whether the plane's cut is capped
     /// ([`crate::clipping`]); `Clip::default()` cuts nothing.
     pub clip: crate::clipping::Clip,
+    /// Volumetric shadows (with shading): diffuse and specular scaled by the transmittance
+    /// toward the light ([`crate::shadows`]).
+    pub shadows: bool,
 }
 
 /// When the transfer function is applied.
@@ -183,6 +187,7 @@ impl Default for RenderSettings {
             buffer: Buffer::F32,
             planes: None,
             clip: crate::clipping::Clip::default(),
+            shadows: false,
         }
     }
 }
@@ -232,6 +237,8 @@ impl RenderSettings {
             Some("--buffer u8")
         } else if self.planes.is_some() {
             Some("--sampling view-planes or axis-planes")
+        } else if self.shadows && self.shading.is_some() {
+            Some("--shadows")
         } else {
             None
         }
@@ -387,28 +394,26 @@ pub struct RayResult {
     pub hit: Option<f32>,
 }
 
-/// The per-sample context shared by the modes.
-struct Sampler<'a, C: ClassifyGradient> {
+/// Where a shaded sample's light transmittance T_L comes from ([`crate::shadows`]).
+#[derive(Clone, Copy)]
+enum Shadow<'a> {
+    /// No shadows: T_L = 1.
+    Off,
+    /// The light volume swept once for the frame.
+    Volume(&'a LightVolume),
+    /// An exact shadow ray per sample (one ray alone has no frame to sweep for).
+    Exact,
+}
+
+/// What classifies a frame's samples: the field, the classifier and the settings (shared
+/// across threads, where a [`Sampler`] is one ray's).
+struct Classifying<'a, C: ClassifyGradient> {
     field: &'a ScalarField,
     tf: &'a C,
     settings: &'a RenderSettings,
-    to_eye: Vec3,
-    delta0: f32,
-    /// The field's zero-gradient guard ([`crate::gradient::zero_gradient`]).
-    zero_gradient: f32,
-    /// Set when the zero-gradient guard kept a sample's unshaded colour.
-    guarded: std::cell::Cell<bool>,
 }
 
-impl<C: ClassifyGradient> Sampler<'_, C> {
-    #[inline]
-    fn s(&self, p_world: Vec3) -> f32 {
-        let g = self.field.grid();
-        self.settings
-            .filter
-            .sample(self.field, g.voxel_from_world(p_world))
-    }
-
+impl<C: ClassifyGradient> Classifying<'_, C> {
     /// Voxel coordinates of a sample; plane sampling of an axis-aligned stack snaps onto the
     /// nearest data slice.
     #[inline]
@@ -433,10 +438,15 @@ impl<C: ClassifyGradient> Sampler<'_, C> {
         }
     }
 
-    /// Non-premultiplied RGBA at a sample, post- or pre-classified.
+    /// Non-premultiplied RGBA at a sample at world point `p_world`, post- or pre-classified.
     #[inline]
     fn rgba(&self, p_world: Vec3) -> Vec4 {
-        let p = self.voxel(p_world);
+        self.rgba_at(self.voxel(p_world))
+    }
+
+    /// [`Classifying::rgba`] at voxel position `p`, which no plane sampling moves.
+    #[inline]
+    fn rgba_at(&self, p: Vec3) -> Vec4 {
         match (self.settings.classification, self.settings.filter) {
             (Classification::Post | Classification::PreIntegrated, filter) => {
                 self.classify(filter.sample(self.field, p), p)
@@ -464,6 +474,59 @@ impl<C: ClassifyGradient> Sampler<'_, C> {
             }
         }
     }
+}
+
+/// The per-sample context shared by the modes.
+struct Sampler<'a, C: ClassifyGradient> {
+    field: &'a ScalarField,
+    tf: &'a C,
+    settings: &'a RenderSettings,
+    to_eye: Vec3,
+    delta0: f32,
+    /// The field's zero-gradient guard ([`crate::gradient::zero_gradient`]).
+    zero_gradient: f32,
+    /// Set when the zero-gradient guard kept a sample's unshaded colour.
+    guarded: std::cell::Cell<bool>,
+    /// The light transmittance's source.
+    shadow: Shadow<'a>,
+}
+
+impl<C: ClassifyGradient> Sampler<'_, C> {
+    #[inline]
+    fn s(&self, p_world: Vec3) -> f32 {
+        let g = self.field.grid();
+        self.settings
+            .filter
+            .sample(self.field, g.voxel_from_world(p_world))
+    }
+
+    /// The classification of this sampler's frame.
+    #[inline]
+    fn classifying(&self) -> Classifying<'_, C> {
+        Classifying {
+            field: self.field,
+            tf: self.tf,
+            settings: self.settings,
+        }
+    }
+
+    /// Voxel coordinates of a sample ([`Classifying::voxel`]).
+    #[inline]
+    fn voxel(&self, p_world: Vec3) -> Vec3 {
+        self.classifying().voxel(p_world)
+    }
+
+    /// The classifier's RGBA for s at voxel position `p` ([`Classifying::classify`]).
+    #[inline]
+    fn classify(&self, s: f32, p: Vec3) -> Vec4 {
+        self.classifying().classify(s, p)
+    }
+
+    /// Non-premultiplied RGBA at a sample ([`Classifying::rgba`]).
+    #[inline]
+    fn rgba(&self, p_world: Vec3) -> Vec4 {
+        self.classifying().rgba(p_world)
+    }
 
     /// Shades `rgb` at `p_world` if shading is on. `Err(())` marks a zero gradient met with
     /// the guard off.
@@ -478,18 +541,38 @@ impl<C: ClassifyGradient> Sampler<'_, C> {
             g.voxel_from_world(p_world),
             &self.settings.gradient,
         );
+        let to_light = shading.light.to_light(self.to_eye);
         match normal(grad, self.zero_gradient) {
-            Some(n) => Ok(shading.phong.shade(
-                rgb,
-                n,
-                shading.light.to_light(self.to_eye),
-                self.to_eye,
-            )),
+            Some(n) => Ok(match self.light_transmittance(p_world, to_light) {
+                None => shading.phong.shade(rgb, n, to_light, self.to_eye),
+                Some(t) => shadows::shade(&shading.phong, rgb, n, to_light, self.to_eye, t),
+            }),
             None if self.settings.gradient_guard => {
                 self.guarded.set(true);
                 Ok(rgb)
             }
             None => Err(()),
+        }
+    }
+
+    /// T_L at `p_world` for a light along `to_light`, or `None` without shadows.
+    fn light_transmittance(&self, p_world: Vec3, to_light: Vec3) -> Option<f32> {
+        match self.shadow {
+            Shadow::Off => None,
+            Shadow::Volume(v) => {
+                Some(v.transmittance(self.field.grid().voxel_from_world(p_world)))
+            }
+            Shadow::Exact => {
+                let grid = self.field.grid();
+                let k_at = |q: Vec3| shadows::extinction(self.rgba(q).w, self.delta0);
+                Some(shadows::exact_transmittance(
+                    grid,
+                    p_world,
+                    to_light,
+                    EXACT_SHADOW_STEP * self.delta0,
+                    k_at,
+                ))
+            }
         }
     }
 
@@ -610,6 +693,32 @@ pub(crate) fn guard_pixel(colour: Vec3, guard_hit: bool, highlight: bool) -> Vec
     }
 }
 
+/// The step of an exact shadow ray, in units of Δ₀ (a quarter: the midpoint rule's error is
+/// then far below the light volume's, which the tests compare it with).
+pub const EXACT_SHADOW_STEP: f32 = 0.25;
+
+/// Integrates one ray through the field, as [`render`] does for each pixel; with shadows,
+/// each shaded sample's light transmittance comes from an exact shadow ray (one ray has no
+/// frame to sweep a light volume for).
+pub fn cast_ray(
+    field: &ScalarField,
+    tf: &impl ClassifyGradient,
+    ray: &Ray,
+    settings: &RenderSettings,
+    offset: f32,
+) -> RayResult {
+    trace(field, tf, ray, settings, offset, exact_shadows(settings))
+}
+
+/// Exact shadow rays where shadows are on (with shading), else none.
+fn exact_shadows(settings: &RenderSettings) -> Shadow<'static> {
+    if settings.shadows && settings.shading.is_some() {
+        Shadow::Exact
+    } else {
+        Shadow::Off
+    }
+}
+
 // ANCHOR: cast_ray
 /// Integrates one ray through the field. The interval inside the box is cut into segments
 /// ([`Segments`]: length Δ, the first ending at `offset`·Δ, the last shorter), each sampled
@@ -618,12 +727,13 @@ pub(crate) fn guard_pixel(colour: Vec3, guard_hit: bool, highlight: bool) -> Vec
 ///
 /// Long because every mode shares the one walk over the segments: side by side, the modes
 /// differ only in what they do with a sample.
-pub fn cast_ray(
+fn trace(
     field: &ScalarField,
     tf: &impl ClassifyGradient,
     ray: &Ray,
     settings: &RenderSettings,
     offset: f32,
+    shadow: Shadow,
 ) -> RayResult {
     let grid = field.grid();
     let (lo, hi) = (Vec3::ZERO, grid.box_max());
@@ -663,6 +773,7 @@ pub fn cast_ray(
         delta0,
         zero_gradient: crate::gradient::zero_gradient(field),
         guarded: Default::default(),
+        shadow,
     };
     // The cap: a ray entering through the clipping plane meets the cut face first, painted
     // opaque with the TF's colour of s there wherever the TF is not transparent.
@@ -939,6 +1050,7 @@ pub fn probe_ray(
         delta0,
         zero_gradient: crate::gradient::zero_gradient(field),
         guarded: Default::default(),
+        shadow: exact_shadows(&settings),
     };
     let table = tf
         .preintegrated()
@@ -1124,6 +1236,8 @@ pub fn render(
     settings: &RenderSettings,
     progress: &(dyn Fn(u64) + Sync),
 ) -> (Image, RenderStats) {
+    let light = light_volume(field, tf, camera, settings);
+    let shadow = light.as_ref().map_or(Shadow::Off, Shadow::Volume);
     let traced = per_pixel_tiled(
         camera.width,
         camera.height,
@@ -1133,7 +1247,7 @@ pub fn render(
             let offset = settings
                 .jitter
                 .map_or(1.0, |seed| jitter_offset(seed, x, y));
-            let r = cast_ray(field, tf, &camera.ray(x, y), settings, offset);
+            let r = trace(field, tf, &camera.ray(x, y), settings, offset, shadow);
             (r.colour, r.samples)
         },
     );
@@ -1147,6 +1261,32 @@ pub fn render(
         pixels: traced.into_iter().map(|(c, _)| c).collect(),
     };
     (image, stats)
+}
+
+/// The light volume of a frame with shadows ([`LightVolume::sweep`]): for a directional
+/// light along its direction, for the headlight along the view direction (a light at
+/// infinity behind the eye: exact for orthographic views, and in perspective the direction
+/// of the central ray); `None` without shadows.
+pub fn light_volume(
+    field: &ScalarField,
+    tf: &impl ClassifyGradient,
+    camera: &Camera,
+    settings: &RenderSettings,
+) -> Option<LightVolume> {
+    let shading = settings.shading.filter(|_| settings.shadows)?;
+    let to_light = match shading.light {
+        crate::illumination::Light::Directional(d) => d,
+        crate::illumination::Light::Headlight => -camera.forward,
+    };
+    let classifying = Classifying {
+        field,
+        tf,
+        settings,
+    };
+    let delta0 = field.grid().delta0();
+    LightVolume::sweep(field.grid(), to_light, |p| {
+        shadows::extinction(classifying.rgba_at(p).w, delta0)
+    })
 }
 
 /// `trace(state, x, y)` for every pixel of a `w`×`h` image, row-major, computed in parallel

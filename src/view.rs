@@ -336,6 +336,9 @@ impl ViewState {
             } else if s.highlight_guarded {
                 a.push("--highlight-guarded".into());
             }
+            if s.shadows && s.mode == Mode::Composite {
+                a.push("--shadows".into());
+            }
         }
         if shaded {
             let mut push = |flag: &str, value: String| {

@@ -158,11 +158,106 @@ fn the_cli_renders_and_refuses_with_one_line() {
             "--tf2d classifies --classification post or pre",
         ),
         (
-            &["--tf2d", tf, "--backend", "gpu-raycast"],
+            &["--tf2d", tf, "--backend", "gpu-2d"],
             "does not read a 2-D transfer function (--tf2d)",
+        ),
+        (
+            &[
+                "--tf2d",
+                tf,
+                "--backend",
+                "gpu-3d",
+                "--classification",
+                "pre",
+            ],
+            "--tf2d on --backend gpu-3d classifies --classification post only",
         ),
     ] {
         let o = run(extra);
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{extra:?}: {stderr}");
+        assert!(stderr.contains(needle), "{extra:?}: {stderr}");
+        assert_eq!(stderr.trim_end().lines().count(), 1, "{extra:?}: {stderr}");
+    }
+}
+
+/// `dvrlab render --shadows` darkens a Phong-shaded image under an oblique light and
+/// never brightens it, and is refused without shading, outside composite mode and on the GPU,
+/// with one line naming the flag.
+#[test]
+fn the_cli_draws_shadows_and_refuses_them_with_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = |name: &str| dir.path().join(name).to_str().unwrap().to_string();
+    let base = |out: &str| {
+        vec![
+            "render".to_string(),
+            "--volume".into(),
+            "marschner-lobb:33".into(),
+            "--tf".into(),
+            "ramp".into(),
+            "--size".into(),
+            "48x48".into(),
+            "--quiet".into(),
+            "--out".into(),
+            out.to_string(),
+            "--shading".into(),
+            "phong".into(),
+            "--light".into(),
+            "1,0.2,0.8".into(),
+        ]
+    };
+    let run = |args: Vec<String>| {
+        Command::new(env!("CARGO_BIN_EXE_dvrlab"))
+            .args(&args)
+            .output()
+            .expect("the binary runs")
+    };
+    let (lit, dark) = (path("lit.png"), path("dark.png"));
+    assert!(run(base(&lit)).status.success());
+    let mut shadowed = base(&dark);
+    shadowed.push("--shadows".into());
+    let out = run(shadowed);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let (a, b) = (
+        image::open(&lit).unwrap().to_rgb8(),
+        image::open(&dark).unwrap().to_rgb8(),
+    );
+    let darker = a
+        .pixels()
+        .zip(b.pixels())
+        .filter(|(p, q)| {
+            q.0.iter().map(|&c| c as u32).sum::<u32>()
+                < p.0.iter().map(|&c| c as u32).sum::<u32>()
+        })
+        .count();
+    // Rounding to 8 bits may lift a channel by 1/255 where the light volume's T_L is 1.
+    let brighter = a
+        .pixels()
+        .zip(b.pixels())
+        .flat_map(|(p, q)| (0..3).map(move |c| q[c] as i32 - p[c] as i32))
+        .max()
+        .unwrap();
+    assert!(darker > 200, "only {darker} pixels darkened");
+    assert!(brighter <= 1, "a channel brightened by {brighter}/255");
+    for (extra, needle) in [
+        (vec!["--shadows"], "--shadows needs --shading phong"),
+        (
+            vec!["--shadows", "--mode", "threshold", "--iso", "0.5"],
+            "--shadows needs --shading phong in composite mode",
+        ),
+        (vec!["--shadows", "--backend", "gpu-raycast"], "--shadows"),
+    ] {
+        let mut args = base(&path("x.png"));
+        if extra.len() == 1 {
+            // Without shading: drop --shading phong --light DX,DY,DZ.
+            args.truncate(args.len() - 4);
+        }
+        args.extend(extra.iter().map(|s| s.to_string()));
+        let o = run(args);
         let stderr = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(1), "{extra:?}: {stderr}");
         assert!(stderr.contains(needle), "{extra:?}: {stderr}");

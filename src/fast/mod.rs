@@ -102,6 +102,7 @@ pub fn supports(settings: &RenderSettings) -> bool {
         && s.buffer == Buffer::F32
         && s.opacity_correction
         && (s.mode == Mode::Composite || s.shading.is_none())
+        && !(s.shadows && s.shading.is_some())
 }
 
 /// Renders like [`crate::render::render`], faster, where [`supports`] says so; `None`

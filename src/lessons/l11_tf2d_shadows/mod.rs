@@ -7,6 +7,7 @@ pub mod figures;
 pub mod panel;
 #[cfg(test)]
 mod properties;
+pub mod shadows;
 pub mod tf2d;
 
 use crate::lesson::{Figure, Lesson, Stage, Toggle};

@@ -263,3 +263,203 @@ fn a_high_gradient_box_selects_the_boundary() {
     }
     assert!(near > 500 && far > 2000, "{near} near, {far} far");
 }
+
+mod shadows {
+    use crate::camera::{Camera, Projection, View};
+    use crate::classification::{ControlPoint, TransferFunction};
+    use crate::illumination::{Light, Phong};
+    use crate::lessons::strategies::*;
+    use crate::render::{RenderSettings, Shading, render};
+    use crate::shadows::{LightVolume, exact_transmittance, extinction};
+    use crate::volume::{Grid, ScalarField};
+    use glam::Vec3;
+    use proptest::prelude::*;
+
+    /// A homogeneous slab lit along its normal passes e^(−kd) of the light to depth d, to
+    /// 10⁻³ (the bound): along an axis every step looks back onto a node, so the sweep
+    /// multiplies exact factors e^(−kℓ) (f32 rounding only), and between nodes the trilinear
+    /// read of an exponential errs by at most (kℓ)²/8 ≈ 5·10⁻⁴ at kℓ = 0.06.
+    #[test]
+    fn a_homogeneous_slab_passes_e_to_the_minus_kd() {
+        let n = 24;
+        let grid = Grid::new([6, 5, n], Vec3::new(1.0, 1.0, 0.5)).unwrap();
+        let alpha = 0.03; // per Δ₀ = 0.5: k = −ln(0.97)/0.5 ≈ 0.061 per world unit
+        let k = extinction(alpha, grid.delta0());
+        let volume = LightVolume::sweep(&grid, Vec3::Z, |_| k).unwrap();
+        let top = grid.box_max().z;
+        for step in 0..(2 * n - 1) {
+            let z = step as f32 * 0.5; // nodes and the midpoints between them
+            let p = Vec3::new(2.5, 1.5, z);
+            let want = (-k * (top - z * 0.5)).exp();
+            let got = volume.transmittance(p);
+            assert!(
+                (got - want).abs() < 1e-3,
+                "depth {}: {got} against {want}",
+                top - z * 0.5
+            );
+        }
+        // The exact shadow ray agrees too (the midpoint rule is exact for a constant k).
+        let exact = exact_transmittance(&grid, Vec3::new(2.0, 2.0, 1.0), Vec3::Z, 0.1, |_| k);
+        assert!((exact - (-k * (top - 1.0)).exp()).abs() < 1e-5);
+    }
+
+    /// The worst and the mean |T_L| error of the sweep against exact shadow rays at 7³
+    /// points across the box, for the smooth test field on n³ nodes over a box of side 2 and
+    /// extinction k = 1.5·s per world unit (an optical depth of about 3 across the box).
+    fn sweep_error(n: usize, to_light: Vec3) -> (f32, f32) {
+        let h = 2.0 / (n - 1) as f32;
+        let field = ScalarField::from_fn([n, n, n], Vec3::splat(h), |i, j, k| {
+            let p = crate::synthetic::unit_cube_from_voxel(
+                n,
+                Vec3::new(i as f32, j as f32, k as f32),
+            );
+            crate::synthetic::smooth(p) as f32
+        })
+        .unwrap();
+        let g = *field.grid();
+        let k_voxel =
+            |p: Vec3| 1.5 * crate::reconstruction::Filter::Trilinear.sample(&field, p);
+        let volume = LightVolume::sweep(&g, to_light, k_voxel).unwrap();
+        let (mut worst, mut sum) = (0.0f32, 0.0f32);
+        let at = |i: usize| 0.05 + 0.15 * i as f32;
+        for (i, j, l) in
+            (0..7).flat_map(|i| (0..7).flat_map(move |j| (0..7).map(move |l| (i, j, l))))
+        {
+            let p = g.box_max() * Vec3::new(at(i), at(j), at(l));
+            let exact =
+                exact_transmittance(&g, p, to_light, 0.01, |q| k_voxel(g.voxel_from_world(q)));
+            let e = (volume.transmittance(g.voxel_from_world(p)) - exact).abs();
+            worst = worst.max(e);
+            sum += e;
+        }
+        (worst, sum / 343.0)
+    }
+
+    /// The sweep against exact shadow rays (the oracle: the midpoint rule at a hundredth of a
+    /// world unit, its error far below the sweep's), for a light along an axis, a diagonal and
+    /// an oblique direction. The sweep is first order: where a step's back point falls between
+    /// nodes, the bilinear read of T blurs it a little at every slice (numerical diffusion),
+    /// and near the planes through the box's lit edges, where T has a kink (the light switches
+    /// from one entry face to another), the trilinear read of T errs to first order. Measured
+    /// at 17³: worst 0.12 and mean 0.022 (oblique), 0.002 and 0.0007 (axis, where every back
+    /// point is a node). The test holds the worst to 0.15 and the mean to 0.03 at 17³, and
+    /// doubling the resolution to divide the worst by at least 1.5 and the mean by 1.8 (first
+    /// order gives 2).
+    #[test]
+    fn the_sweep_converges_to_exact_shadow_rays() {
+        for to_light in [Vec3::Z, Vec3::ONE, Vec3::new(0.3, -1.0, 0.6)] {
+            let (coarse, coarse_mean) = sweep_error(17, to_light);
+            let (fine, fine_mean) = sweep_error(33, to_light);
+            eprintln!(
+                "light {to_light}: 17³ worst {coarse} mean {coarse_mean}; 33³ worst {fine} mean {fine_mean}"
+            );
+            assert!(
+                coarse < 0.15 && coarse_mean < 0.03,
+                "light {to_light}: 17³ worst {coarse}, mean {coarse_mean}"
+            );
+            assert!(
+                fine * 1.5 <= coarse,
+                "light {to_light}: worst {coarse} at 17³, {fine} at 33³"
+            );
+            assert!(
+                fine_mean * 1.8 <= coarse_mean,
+                "light {to_light}: mean {coarse_mean} at 17³, {fine_mean} at 33³"
+            );
+        }
+    }
+
+    fn shaded(light: Light, shadows: bool) -> RenderSettings {
+        RenderSettings {
+            shading: Some(Shading {
+                phong: Phong::default(),
+                light,
+            }),
+            shadows,
+            ..RenderSettings::default()
+        }
+    }
+
+    fn light() -> impl Strategy<Value = Light> {
+        prop_oneof![
+            Just(Light::Headlight),
+            (-1.0f32..1.0, -1.0f32..1.0, -1.0f32..1.0)
+                .prop_filter("a direction", |(x, y, z)| x * x + y * y + z * z > 0.01)
+                .prop_map(|(x, y, z)| Light::Directional(Vec3::new(x, y, z))),
+        ]
+    }
+
+    fn image(
+        field: &ScalarField,
+        tf: &TransferFunction,
+        settings: &RenderSettings,
+    ) -> Vec<Vec3> {
+        let g = field.grid();
+        let view = View::Orbit {
+            azimuth: 30.0,
+            elevation: 20.0,
+        };
+        let cam = Camera::fit(
+            view,
+            Projection::Perspective,
+            g.box_max(),
+            g.spacing(),
+            16,
+            16,
+        );
+        render(field, &tf.lut(256), &cam, settings, &|_| {})
+            .0
+            .pixels
+    }
+
+    /// `tf` with every α scaled by `f`.
+    fn thinner(tf: &TransferFunction, f: f32) -> TransferFunction {
+        let points = tf
+            .points()
+            .iter()
+            .map(|p| ControlPoint {
+                s: p.s,
+                rgba: [p.rgba[0], p.rgba[1], p.rgba[2], p.rgba[3] * f],
+            })
+            .collect();
+        TransferFunction::new(points).unwrap()
+    }
+
+    proptest! {
+        #![proptest_config(config())]
+
+        /// Shadows never brighten a pixel: T_L ≤ 1 scales only the non-negative diffuse and
+        /// specular terms, the clamp and the compositing are monotone, so each channel is at
+        /// most the unshadowed image's (1e-6: f32 rounding of equal sums).
+        #[test]
+        fn shadows_never_brighten(field in small_field(), tf in transfer_function(), light in light()) {
+            let lit = image(&field, &tf, &shaded(light, false));
+            let shadowed = image(&field, &tf, &shaded(light, true));
+            for (i, (a, b)) in shadowed.iter().zip(&lit).enumerate() {
+                prop_assert!((*a - *b).max_element() <= 1e-6, "pixel {i}: {a} against {b}");
+            }
+        }
+
+        /// As k → 0 the shadowed image tends to the unshadowed one: with every α scaled by
+        /// f, T_L ≥ e^(−k_max·D) (D the box's diagonal), so the light-dependent part of a
+        /// pixel loses at most 1 − e^(−k_max·D) ≤ k_max·D of itself; the difference is held to
+        /// that bound times the unshadowed pixel, and shrinks as f does.
+        #[test]
+        fn thin_media_cast_no_shadows(field in small_field(), tf in transfer_function(), light in light()) {
+            let g = field.grid();
+            let diagonal = g.box_max().length();
+            let mut last = f32::INFINITY;
+            for f in [0.1f32, 0.01, 0.001] {
+                let tf = thinner(&tf, f);
+                let a_max = tf.points().iter().map(|p| p.rgba[3]).fold(0.0f32, f32::max);
+                let bound = extinction(a_max, g.delta0()) * diagonal;
+                let lit = image(&field, &tf, &shaded(light, false));
+                let shadowed = image(&field, &tf, &shaded(light, true));
+                let worst = lit.iter().zip(&shadowed).map(|(a, b)| (*a - *b).max_element()).fold(0.0f32, f32::max);
+                let top = lit.iter().map(|p| p.max_element()).fold(0.0f32, f32::max);
+                prop_assert!(worst <= bound * top + 1e-6, "f = {f}: {worst} above {bound}·{top}");
+                prop_assert!(worst <= last, "f = {f}: {worst} grew from {last}");
+                last = worst;
+            }
+        }
+    }
+}
