@@ -50,7 +50,7 @@ pub enum Stage {
     /// early termination and empty-space skipping on the GPU (`gpu::raycast`).
     RayCasting,
     /// Beyond the lecture's classification and light: 2-D transfer functions over value and
-    /// gradient magnitude (`tf2d`).
+    /// gradient magnitude (`tf2d`), volumetric shadows (`shadows`).
     Tf2dShadows,
 }
 

@@ -1237,7 +1237,21 @@ pub fn render(
     progress: &(dyn Fn(u64) + Sync),
 ) -> (Image, RenderStats) {
     let light = light_volume(field, tf, camera, settings);
-    let shadow = light.as_ref().map_or(Shadow::Off, Shadow::Volume);
+    render_lit(field, tf, camera, settings, light.as_ref(), progress)
+}
+
+/// [`render`] with the frame's light volume given (a viewer keeps it while only the camera
+/// moves): `light` must be [`light_volume`]'s for these arguments, or `None` without
+/// shadows.
+pub fn render_lit(
+    field: &ScalarField,
+    tf: &impl ClassifyGradient,
+    camera: &Camera,
+    settings: &RenderSettings,
+    light: Option<&LightVolume>,
+    progress: &(dyn Fn(u64) + Sync),
+) -> (Image, RenderStats) {
+    let shadow = light.map_or(Shadow::Off, Shadow::Volume);
     let traced = per_pixel_tiled(
         camera.width,
         camera.height,
@@ -1263,6 +1277,16 @@ pub fn render(
     (image, stats)
 }
 
+/// The direction toward the light that a frame's light volume is swept for
+/// ([`light_volume`]), or `None` without shadows.
+pub fn shadow_light(camera: &Camera, settings: &RenderSettings) -> Option<Vec3> {
+    let shading = settings.shading.filter(|_| settings.shadows)?;
+    Some(match shading.light {
+        crate::illumination::Light::Directional(d) => d,
+        crate::illumination::Light::Headlight => -camera.forward,
+    })
+}
+
 /// The light volume of a frame with shadows ([`LightVolume::sweep`]): for a directional
 /// light along its direction, for the headlight along the view direction (a light at
 /// infinity behind the eye: exact for orthographic views, and in perspective the direction
@@ -1273,11 +1297,7 @@ pub fn light_volume(
     camera: &Camera,
     settings: &RenderSettings,
 ) -> Option<LightVolume> {
-    let shading = settings.shading.filter(|_| settings.shadows)?;
-    let to_light = match shading.light {
-        crate::illumination::Light::Directional(d) => d,
-        crate::illumination::Light::Headlight => -camera.forward,
-    };
+    let to_light = shadow_light(camera, settings)?;
     let classifying = Classifying {
         field,
         tf,

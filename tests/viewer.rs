@@ -798,7 +798,7 @@ fn the_2d_tf_editor_moves_widgets_and_exports_them() {
     h.get_by_label(&format!("{}. {}", LESSONS[0].number, LESSONS[0].title))
         .click();
     h.run();
-    h.get_by_label("11. Two-dimensional transfer functions")
+    h.get_by_label(&format!("{}. {}", LESSONS[10].number, LESSONS[10].title))
         .click();
     h.run();
     h.get_by_label(TF2D.label).click();
@@ -924,4 +924,60 @@ fn a_2d_tf_on_the_gpu_ray_caster_in_the_viewer() {
         renderer.starts_with("CPU (the GPU reads a 2-D TF on view-aligned (3-D) slices only"),
         "{renderer}"
     );
+}
+
+/// Shadows in the viewer: the frame is darker than without them, and after the camera turns
+/// (the light volume kept, a directional light's does not move with the camera) the frame is
+/// still the one `Copy command` reproduces on the CLI, to 1/255.
+#[test]
+fn shadows_in_the_viewer_keep_their_light_volume() {
+    use dvrlab::illumination::{Light, Phong};
+    use dvrlab::render::Shading;
+    let mut v = viewer();
+    v.state.settings.shading = Some(Shading {
+        phong: Phong::default(),
+        light: Light::Directional(dvrlab::lessons::l11_tf2d_shadows::figures::OBLIQUE_LIGHT),
+    });
+    v.update_frames();
+    let lit = v.frame.as_ref().unwrap().image.to_rgb8();
+    v.state.settings.shadows = true;
+    v.update_frames();
+    let dark = v.frame.as_ref().unwrap().image.to_rgb8();
+    let sum = |img: &image::RgbImage| {
+        img.pixels()
+            .map(|p| p.0.iter().map(|&c| c as u64).sum::<u64>())
+            .sum::<u64>()
+    };
+    assert!(
+        sum(&dark) * 20 < sum(&lit) * 19,
+        "shadows darkened the frame by less than 5 %"
+    );
+    v.state.azimuth += 40.0;
+    v.update_frames();
+    let frame = v.frame.as_ref().unwrap().image.to_rgb8();
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("shadows.png");
+    let mut args = vec!["render".to_string(), "--quiet".to_string()];
+    args.extend(
+        v.state
+            .command_line(out.to_str().unwrap(), dvrlab::viewer::FULL_SIZE),
+    );
+    assert!(args.iter().any(|a| a == "--shadows"), "{args:?}");
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_dvrlab"))
+        .args(&args)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let cli = image::open(&out).unwrap().to_rgb8();
+    let worst = cli
+        .pixels()
+        .zip(frame.pixels())
+        .flat_map(|(a, b)| (0..3).map(move |c| a[c].abs_diff(b[c])))
+        .max()
+        .unwrap();
+    assert!(worst <= 1, "{worst}/255 apart; {args:?}");
 }

@@ -95,6 +95,54 @@ pub(super) struct Worker {
     gpu: GpuSlot,
     /// The min–max blocks of the last volume the fast path drew.
     blocks: Option<(Arc<ScalarField>, Arc<crate::fast::Blocks>)>,
+    /// The light volume of the last frame with shadows, and what it was swept for.
+    light: Option<(LightKey, Arc<crate::shadows::LightVolume>)>,
+}
+
+/// What a light volume depends on: the volume, the classifiers, what classifies a sample
+/// (classification, filter, gradient for a 2-D TF) and the light's direction.
+#[derive(Clone)]
+struct LightKey {
+    field: Arc<ScalarField>,
+    tf: Arc<Classifier>,
+    tf2d: Option<Arc<GradientClassifier>>,
+    classification: crate::render::Classification,
+    filter: crate::reconstruction::Filter,
+    gradient: crate::gradient::GradientSettings,
+    to_light: glam::Vec3,
+}
+
+impl LightKey {
+    fn of(pass: &Pass, to_light: glam::Vec3) -> LightKey {
+        let s = &pass.settings;
+        LightKey {
+            field: pass.field.clone(),
+            tf: pass.tf.clone(),
+            tf2d: pass.tf2d.clone(),
+            classification: s.classification,
+            filter: s.filter,
+            gradient: s.gradient,
+            to_light,
+        }
+    }
+}
+
+impl PartialEq for LightKey {
+    /// The same volume and classifiers (the very same allocations) and equal settings.
+    fn eq(&self, other: &LightKey) -> bool {
+        let same_tf2d = match (&self.tf2d, &other.tf2d) {
+            (Some(a), Some(b)) => Arc::ptr_eq(a, b),
+            (None, None) => true,
+            _ => false,
+        };
+        Arc::ptr_eq(&self.field, &other.field)
+            && Arc::ptr_eq(&self.tf, &other.tf)
+            && same_tf2d
+            && self.classification == other.classification
+            && self.filter == other.filter
+            && self.gradient == other.gradient
+            && self.to_light == other.to_light
+    }
 }
 
 /// The GPU device, the slicers of the last two (volume, LUT, classification) uploads and the
@@ -297,14 +345,8 @@ impl Worker {
         }
         if let Some(tf2d) = &pass.tf2d {
             // The fast path's corrected table is one-dimensional: the reference draws it.
-            let (image, stats) = render_sampled(
-                &pass.field,
-                tf2d.as_ref(),
-                camera,
-                &pass.settings,
-                pass.rays,
-                &|_| {},
-            );
+            let tf2d = tf2d.clone();
+            let (image, stats) = self.reference(camera, pass, tf2d.as_ref());
             return (
                 image,
                 stats,
@@ -331,15 +373,40 @@ impl Worker {
                 return (image, stats, format!("{renderer}, fast path"));
             }
         }
-        let (image, stats) = render_sampled(
-            &pass.field,
-            pass.tf.as_ref(),
-            camera,
-            &pass.settings,
-            pass.rays,
-            &|_| {},
-        );
+        let tf = pass.tf.clone();
+        let (image, stats) = self.reference(camera, pass, tf.as_ref());
         (image, stats, renderer)
+    }
+
+    /// The reference's frame of `pass` classified by `tf`; with shadows and one ray per
+    /// pixel, the light volume is kept while only the camera moves (a directional light's
+    /// does not change with it).
+    fn reference(
+        &mut self,
+        camera: &Camera,
+        pass: &Pass,
+        tf: &impl crate::tf2d::ClassifyGradient,
+    ) -> (Image, RenderStats) {
+        let settings = &pass.settings;
+        let sampled = || render_sampled(&pass.field, tf, camera, settings, pass.rays, &|_| {});
+        let Some(to_light) = crate::render::shadow_light(camera, settings)
+            .filter(|_| pass.rays == RaySampling::PerPixel)
+        else {
+            return sampled();
+        };
+        let key = LightKey::of(pass, to_light);
+        let light = match &self.light {
+            Some((k, light)) if *k == key => light.clone(),
+            _ => match crate::render::light_volume(&pass.field, tf, camera, settings) {
+                Some(light) => {
+                    let light = Arc::new(light);
+                    self.light = Some((key, light.clone()));
+                    light
+                }
+                None => return sampled(),
+            },
+        };
+        crate::render::render_lit(&pass.field, tf, camera, settings, Some(&light), &|_| {})
     }
 
     /// Runs one task, handing each reply to `reply`.

@@ -9,24 +9,67 @@ use crate::render::{RenderSettings, render};
 use crate::tf2d::{self, GradientClassifier, Shape, Tf2d, Widget};
 use crate::volume::ScalarField;
 
-/// Lesson 11's figures; the engine CT comes from the data folder, without which the figure is
+/// Lesson 11's figures; the engine CT comes from the data folder, without which they are
 /// [`Unavailable`].
 pub fn draw() -> Vec<Result<image::RgbImage, Unavailable>> {
-    vec![engine().map(|field| boundaries(&field, 240))]
+    match engine() {
+        Ok(field) => vec![Ok(boundaries(&field, 240)), Ok(shadows(&field, 220))],
+        Err(reason) => super::LESSON
+            .figures
+            .iter()
+            .map(|f| {
+                Err(Unavailable {
+                    file: f.file.into(),
+                    reason: reason.clone(),
+                })
+            })
+            .collect(),
+    }
 }
 
-/// The engine CT from the data folder.
-fn engine() -> Result<ScalarField, Unavailable> {
-    let unavailable = |reason: String| Unavailable {
-        file: super::LESSON.figures[0].file.into(),
-        reason,
+/// The oblique light of the shadow figure: from above and to the viewer's right, so that the
+/// engine's ribs and bosses cast shadows across its faces and into its bores.
+pub const OBLIQUE_LIGHT: glam::Vec3 = glam::Vec3::new(1.0, -0.4, 0.8);
+
+/// Marschner–Lobb 41³ (the `spectrum` preset) and the engine (the `ct` preset), Phong-shaded
+/// under [`OBLIQUE_LIGHT`], without and with shadows, each at `size`² from the default view.
+fn shadows(engine: &ScalarField, size: u32) -> image::RgbImage {
+    use crate::illumination::{Light, Phong};
+    use crate::render::Shading;
+    let ml = crate::synthetic::marschner_lobb_field(crate::synthetic::ML_DEFAULT_N);
+    let lit = |shadows: bool| RenderSettings {
+        shading: Some(Shading {
+            phong: Phong::default(),
+            light: Light::Directional(OBLIQUE_LIGHT),
+        }),
+        shadows,
+        ..RenderSettings::default()
     };
+    let draw = |field: &ScalarField, tf: &str, shadows: bool| {
+        let cam = Camera::default_view(field.grid(), size, size);
+        let lut = preset(tf).expect("exists").lut(1024);
+        render(field, &lut, &cam, &lit(shadows), &|_| {})
+            .0
+            .to_rgb8()
+    };
+    plot::stack(&[
+        plot::panels(&[
+            ("Marschner-Lobb, Phong".into(), draw(&ml, "spectrum", false)),
+            ("with shadows".into(), draw(&ml, "spectrum", true)),
+        ]),
+        plot::panels(&[
+            ("engine, Phong".into(), draw(engine, "ct", false)),
+            ("with shadows".into(), draw(engine, "ct", true)),
+        ]),
+    ])
+}
+
+/// The engine CT from the data folder, or why it cannot be had.
+fn engine() -> Result<ScalarField, String> {
     let spec = crate::io::VolumeSpec::Data("engine.nrrd".into());
     let (volume, _) = crate::io::load(&spec, &crate::io::LoadOptions::default())
-        .map_err(|e| unavailable(e.to_string()))?;
-    volume
-        .normalized(None)
-        .map_err(|e| unavailable(e.to_string()))
+        .map_err(|e| e.to_string())?;
+    volume.normalized(None).map_err(|e| e.to_string())
 }
 
 // ANCHOR: engine_boundaries

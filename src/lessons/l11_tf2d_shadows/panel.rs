@@ -1,10 +1,12 @@
-//! Lesson 11's viewer panel: the 2-D transfer function's toggle and its editor over the
-//! volume's joint (s, g) histogram.
+//! Lesson 11's viewer panel: volumetric shadows with the light's direction, and the 2-D
+//! transfer function's toggle with its editor over the volume's joint (s, g) histogram.
 
-use super::TF2D;
 use super::tf2d::{self, Shape, Tf2d, Widget};
+use super::{SHADOWS, TF2D};
 use crate::gradient::GradientSettings;
+use crate::illumination::Light;
 use crate::panel::{LessonPanel, PanelView};
+use crate::traversal::Mode;
 use std::path::Path;
 
 /// The editor's side in points: s across, g up.
@@ -67,6 +69,8 @@ impl Default for Panel {
 
 impl LessonPanel for Panel {
     fn ui(&mut self, ui: &mut egui::Ui, view: &mut PanelView<'_>) {
+        shadows_ui(ui, view);
+        ui.separator();
         let state = &mut *view.state;
         let mut on = state.tf2d.is_some();
         if ui.checkbox(&mut on, TF2D.label).changed() {
@@ -91,6 +95,45 @@ impl LessonPanel for Panel {
         if let Some(tf) = &view.state.tf2d {
             self.kept = tf.clone();
         }
+    }
+}
+
+/// The shadows' toggle and the light's direction, as azimuth and elevation (degrees, like
+/// the camera's), or the headlight.
+fn shadows_ui(ui: &mut egui::Ui, view: &mut PanelView<'_>) {
+    let s = &mut view.state.settings;
+    ui.checkbox(&mut s.shadows, SHADOWS.label).on_hover_text(
+        "diffuse and specular light attenuated by the medium between each sample and the light",
+    );
+    if !s.shadows {
+        return;
+    }
+    let Some(shading) = s.shading.as_mut().filter(|_| s.mode == Mode::Composite) else {
+        ui.colored_label(
+            egui::Color32::from_rgb(230, 160, 40),
+            "shadows need Phong shading (lesson 5) in composite mode",
+        );
+        return;
+    };
+    let mut head = shading.light == Light::Headlight;
+    ui.checkbox(&mut head, "headlight (the light at the eye)");
+    if head {
+        shading.light = Light::Headlight;
+        return;
+    }
+    let d = match shading.light {
+        Light::Directional(d) => d.try_normalize().unwrap_or(glam::Vec3::Z),
+        Light::Headlight => super::figures::OBLIQUE_LIGHT.normalize(),
+    };
+    let mut azimuth = d.y.atan2(d.x).to_degrees();
+    let mut elevation = d.z.clamp(-1.0, 1.0).asin().to_degrees();
+    ui.add(egui::Slider::new(&mut azimuth, -180.0..=180.0).text("light azimuth°"));
+    ui.add(egui::Slider::new(&mut elevation, -90.0..=90.0).text("light elevation°"));
+    let (a, e) = (azimuth.to_radians(), elevation.to_radians());
+    let dir = glam::Vec3::new(e.cos() * a.cos(), e.cos() * a.sin(), e.sin());
+    // Only a moved slider changes the light (a round trip through degrees would nudge it).
+    if (dir - d).length() > 1e-4 || shading.light == Light::Headlight {
+        shading.light = Light::Directional(dir);
     }
 }
 
