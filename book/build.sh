@@ -13,6 +13,9 @@ cd "$(dirname "$0")/.."
 students=false
 [ "${1:-}" = "--students" ] && students=true
 KATEX_VERSION=0.16.4
+# The figures read the repository's data/ (a binary built elsewhere, as the packaged crate's
+# is, would look in its own source tree).
+export DVRLAB_DATA="${DVRLAB_DATA:-$(pwd)/data}"
 # DVRLAB names an already built binary (CI passes its debug build); else build a release one.
 if [ -n "${DVRLAB:-}" ]; then
   "$DVRLAB" figures --out book/src/figures

@@ -564,7 +564,12 @@ impl<C: ClassifyGradient> Sampler<'_, C> {
             }
             Shadow::Exact => {
                 let grid = self.field.grid();
-                let k_at = |q: Vec3| shadows::extinction(self.rgba(q).w, self.delta0);
+                // The light's path is classified where it runs, as the sweep classifies it.
+                let classifying = self.classifying();
+                let k_at = |q: Vec3| {
+                    let alpha = classifying.rgba_at(grid.voxel_from_world(q)).w;
+                    shadows::extinction(alpha, self.delta0)
+                };
                 Some(shadows::exact_transmittance(
                     grid,
                     p_world,

@@ -376,7 +376,7 @@ impl Lab {
 }
 
 /// The labs' own sources, compiled in, where each trait declares its method.
-const LAB_SOURCES: [&str; 8] = [
+const LAB_SOURCES: [&str; 9] = [
     include_str!("../lessons/l01_integral/lab.rs"),
     include_str!("../lessons/l02_classification/lab.rs"),
     include_str!("../lessons/l03_reconstruction/lab.rs"),
@@ -385,4 +385,5 @@ const LAB_SOURCES: [&str; 8] = [
     include_str!("../lessons/l06_traversal/lab.rs"),
     include_str!("../lessons/l06_traversal/lab_crop.rs"),
     include_str!("../lessons/l10_raycasting/lab.rs"),
+    include_str!("../lessons/l11_tf2d_shadows/lab.rs"),
 ];

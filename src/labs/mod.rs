@@ -4,7 +4,8 @@
 //! the front-to-back step, and as lesson 6's bonus the crop box's slab test — behind a
 //! trait, and the checks here hold it to the laws the crate's own implementation obeys
 //! ([`Reference`] is the crate's). Lesson 10's lab is written in WGSL: the GPU ray caster's
-//! march loop, drawn on the GPU and held to the CPU reference.
+//! march loop, drawn on the GPU and held to the CPU reference; lesson 11's is the 2-D
+//! transfer function's table lookup.
 //!
 //! A check does not stop at "wrong": where it fails it says what it saw, labelled *yours*
 //! and *expected*, and names the typical mistake that produces what it saw (each lesson's
@@ -30,6 +31,7 @@ pub use crate::lessons::l05_illumination::lab::{PhongShading, phong_properties};
 pub use crate::lessons::l06_traversal::lab::{FrontToBack, compositing_properties};
 pub use crate::lessons::l06_traversal::lab_crop::{CropRay, crop_properties};
 pub use crate::lessons::l10_raycasting::lab::{MarchLoop, march_properties};
+pub use crate::lessons::l11_tf2d_shadows::lab::{Tf2dLookup, lookup_2d_properties};
 pub use check::{
     CheckResult, Lab, Outcome, Property, Reference, Shader, check_all, check_one,
     student_shader,

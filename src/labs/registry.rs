@@ -11,10 +11,11 @@ use crate::lessons::l05_illumination::lab::phong_properties;
 use crate::lessons::l06_traversal::lab::compositing_properties;
 use crate::lessons::l06_traversal::lab_crop::crop_properties;
 use crate::lessons::l10_raycasting::lab::march_properties;
+use crate::lessons::l11_tf2d_shadows::lab::lookup_2d_properties;
 use std::process::ExitCode;
 
 /// Every lab, in the lecture's order.
-pub const LABS: [Lab; 8] = [
+pub const LABS: [Lab; 9] = [
     crate::lessons::l01_integral::lab::LAB,
     crate::lessons::l02_classification::lab::LAB,
     crate::lessons::l03_reconstruction::lab::LAB,
@@ -23,6 +24,7 @@ pub const LABS: [Lab; 8] = [
     crate::lessons::l06_traversal::lab::LAB,
     crate::lessons::l06_traversal::lab_crop::LAB,
     crate::lessons::l10_raycasting::lab::LAB,
+    crate::lessons::l11_tf2d_shadows::lab::LAB,
 ];
 
 /// The lab whose crate is called `crate_name`.
@@ -44,13 +46,14 @@ pub fn property_names(lab: &Lab) -> Vec<(&'static str, &'static str)> {
         "compositing_properties" => names(compositing_properties()),
         "crop_properties" => names(crop_properties()),
         "march_properties" => names(march_properties()),
+        "lookup_2d_properties" => names(lookup_2d_properties()),
         _ => Vec::new(),
     }
 }
 
 /// The crate's sources, compiled in, so an export needs no checkout (the solutions are these
 /// files' anchored bodies).
-const SOURCES: [(&str, &str); 8] = [
+const SOURCES: [(&str, &str); 9] = [
     (
         "src/lessons/l01_integral/mod.rs",
         include_str!("../lessons/l01_integral/mod.rs"),
@@ -79,6 +82,10 @@ const SOURCES: [(&str, &str); 8] = [
     (
         "src/lessons/l10_raycasting/march.wgsl",
         include_str!("../lessons/l10_raycasting/march.wgsl"),
+    ),
+    (
+        "src/lessons/l11_tf2d_shadows/tf2d.rs",
+        include_str!("../lessons/l11_tf2d_shadows/tf2d.rs"),
     ),
 ];
 

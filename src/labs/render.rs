@@ -17,6 +17,7 @@ use crate::lessons::l05_illumination::lab::PhongShading;
 use crate::lessons::l06_traversal::lab::FrontToBack;
 use crate::lessons::l06_traversal::lab_crop::CropRay;
 use crate::lessons::l10_raycasting::lab::MarchLoop;
+use crate::lessons::l11_tf2d_shadows::lab::Tf2dLookup;
 use crate::reconstruction::{self, cell_corners};
 use crate::render::Image;
 use crate::volume::ScalarField;
@@ -43,6 +44,9 @@ pub struct Stages {
     /// Lab 10: the GPU ray caster's march loop (where it is given, frames are drawn on the
     /// GPU with it, the other stages aside).
     pub march: Option<Arc<dyn MarchLoop + Send + Sync>>,
+    /// Lab 11: the 2-D transfer function's lookup (its picture; the labs' renderer classifies
+    /// with a 1-D TF).
+    pub lookup_2d: Option<Arc<dyn Tf2dLookup + Send + Sync>>,
 }
 
 impl Stages {
@@ -57,6 +61,7 @@ impl Stages {
             self.compositing.is_some(),
             self.crop.is_some(),
             self.march.is_some(),
+            self.lookup_2d.is_some(),
         ];
         LABS.iter()
             .zip(on)
@@ -382,8 +387,8 @@ fn psnr(a: &Image, b: &Image) -> f64 {
 /// with the PSNR between them and the pass level ([`PASS_PSNR`]) printed:
 /// lab 1 at a coarse step beside the crate's and the converged image, lab 3 a zoomed slice
 /// (contrast-stretched, and the difference magnified),
-/// lab 4 the 8-bit ball with the guard's pixels, the others Marschner–Lobb 41³ (shaded for
-/// lab 5, cut by [`LAB_CROP`] for the crop box).
+/// lab 4 the 8-bit ball with the guard's pixels, lab 11 a 2-D TF over the (s, g) square,
+/// the others Marschner–Lobb 41³ (shaded for lab 5, cut by [`LAB_CROP`] for the crop box).
 pub fn run_lab(crate_name: &str, stages: Stages) -> anyhow::Result<()> {
     let lab = lab(crate_name).ok_or_else(|| anyhow::anyhow!("no lab {crate_name:?}"))?;
     let lut = crate::classification::preset(crate::classification::DEFAULT_PRESET)
@@ -485,6 +490,19 @@ pub fn run_lab(crate_name: &str, stages: Stages) -> anyhow::Result<()> {
             (panels, report)
         }
         "march" => march_picture(&field, &lut, &camera, &stages)?,
+        "lookup_2d" => {
+            let yours = tf2d_square(&stages, 256);
+            let theirs = tf2d_square(&crates, 256);
+            let report = format!(
+                "the chapter's 2-D TF read over the (s, g) square from a 33 × 17 table: PSNR {:.1} dB against the crate's (a pass is {PASS_PSNR} dB or more)",
+                psnr(&yours, &theirs)
+            );
+            let panels = vec![
+                ("yours, (s, g) square".to_string(), rgb(&yours)),
+                ("the crate's".to_string(), rgb(&theirs)),
+            ];
+            (panels, report)
+        }
         _ => {
             let yours = render_with(&field, &lut, &camera, &view, &stages);
             let theirs = render_with(&field, &lut, &camera, &view, &crates);
@@ -504,6 +522,40 @@ pub fn run_lab(crate_name: &str, stages: Stages) -> anyhow::Result<()> {
     image.save_with_format(&out, image::ImageFormat::Png)?;
     println!("wrote {out}: {report}");
     Ok(())
+}
+
+/// Lab 11's picture: the engine figure's 2-D TF ([`engine_boundaries`]) tabulated at 33 × 17
+/// entries (coarse, so that reading between them shows), read at every pixel of a `side`²
+/// picture of the (s, g) square (s right, g up) by `stages`' lookup: the colour, dimmed
+/// where α is low, black where the TF is transparent.
+///
+/// [`engine_boundaries`]: crate::lessons::l11_tf2d_shadows::figures::engine_boundaries
+fn tf2d_square(stages: &Stages, side: u32) -> Image {
+    use crate::lessons::l11_tf2d_shadows::figures::engine_boundaries;
+    let (n_s, n_g) = (33, 17);
+    let lut = engine_boundaries().lut(n_s, n_g);
+    let read = |s: f32, g: f32| match &stages.lookup_2d {
+        Some(l) => l.lookup_2d(lut.entries(), n_s, n_g, s, g),
+        None => lut.lookup(s, g),
+    };
+    let pixels = (0..side * side)
+        .map(|n| {
+            let (x, y) = (n % side, n / side);
+            let s = (x as f32 + 0.5) / side as f32;
+            let g = 1.0 - (y as f32 + 0.5) / side as f32;
+            let v = read(s, g);
+            if v.w > 0.0 {
+                v.truncate() * (0.35 + 0.65 * v.w)
+            } else {
+                Vec3::ZERO
+            }
+        })
+        .collect();
+    Image {
+        width: side,
+        height: side,
+        pixels,
+    }
 }
 
 /// Lab 10's picture: the student's march loop on the GPU, the CPU reference and their

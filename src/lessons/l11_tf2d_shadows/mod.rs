@@ -4,6 +4,7 @@
 //! shadows, light attenuated on its way to each sample ([`shadows`]).
 
 pub mod figures;
+pub mod lab;
 #[cfg(feature = "viewer")]
 pub mod panel;
 #[cfg(test)]

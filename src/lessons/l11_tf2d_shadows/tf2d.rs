@@ -503,24 +503,35 @@ impl Tf2dLut {
             .expect("a table has at least two columns")
     }
 
-    // ANCHOR: lookup
-    /// RGBA at (s, g), each clamped to [0, 1]; NaN s or g is empty (all zero).
+    /// RGBA at (s, g), each clamped to [0, 1]; NaN s or g is empty (all zero)
+    /// ([`tf2d_lookup`]).
     pub fn lookup(&self, s: f32, g: f32) -> Vec4 {
-        if s.is_nan() || g.is_nan() {
-            return Vec4::ZERO;
-        }
-        let x = s.clamp(0.0, 1.0) * (self.n_s - 1) as f32;
-        let y = g.clamp(0.0, 1.0) * (self.n_g - 1) as f32;
-        let i = (x as usize).min(self.n_s - 2);
-        let j = (y as usize).min(self.n_g - 2);
-        let row = |j: usize| {
-            let at = |i: usize| self.table[j * self.n_s + i];
-            at(i).lerp(at(i + 1), x - i as f32)
-        };
-        row(j).lerp(row(j + 1), y - j as f32)
+        tf2d_lookup(&self.table, self.n_s, self.n_g, s, g)
     }
-    // ANCHOR_END: lookup
 }
+
+// ANCHOR: tf2d_lookup
+/// Reads a table of `n_s`×`n_g` entries (each ≥ 2; s fastest: entry (i, j) at
+/// `table[j·n_s + i]`, at s = i/(n_s − 1), g = j/(n_g − 1)) the way a GPU's filtered 2-D
+/// texture does: s and g clamped to [0, 1], bilinear between the four entries around them,
+/// along s first; NaN s or g is empty (all zero). Lab 11's solution.
+pub fn tf2d_lookup(table: &[Vec4], n_s: usize, n_g: usize, s: f32, g: f32) -> Vec4 {
+    // ANCHOR: lab_lookup_2d
+    if s.is_nan() || g.is_nan() {
+        return Vec4::ZERO;
+    }
+    let x = s.clamp(0.0, 1.0) * (n_s - 1) as f32;
+    let y = g.clamp(0.0, 1.0) * (n_g - 1) as f32;
+    let i = (x as usize).min(n_s - 2);
+    let j = (y as usize).min(n_g - 2);
+    let row = |j: usize| {
+        let at = |i: usize| table[j * n_s + i];
+        at(i).lerp(at(i + 1), x - i as f32)
+    };
+    row(j).lerp(row(j + 1), y - j as f32)
+    // ANCHOR_END: lab_lookup_2d
+}
+// ANCHOR_END: tf2d_lookup
 
 /// ‖∇s‖·Δ₀ at voxel position `p`: the gradient magnitude in s per reference length, by the
 /// render's estimator; what a 2-D TF's g is made from. NaN where a tap is empty.
