@@ -112,6 +112,18 @@ pub fn sphere_volume(n: usize) -> Volume {
     sample_unit_cube(n, |p| p.length())
 }
 
+/// A sphere's indicator blurred across its surface: s = ½·erfc((ρ − r)/(√2·σ)) on an `n`³
+/// grid of unit spacing, ρ the distance from the grid's centre (voxels), so s ≈ 1 inside,
+/// 0 outside, and ‖∇s‖ = exp(−(ρ − r)²/(2σ²))/(σ·√(2π)), largest on the surface: the test
+/// field of 2-D transfer functions. `None` for n = 0.
+pub fn blurred_sphere(n: usize, r: f64, sigma: f64) -> Option<crate::volume::ScalarField> {
+    let c = 0.5 * n.saturating_sub(1) as f64;
+    crate::volume::ScalarField::from_fn([n, n, n], Vec3::ONE, |i, j, k| {
+        let rho = DVec3::new(i as f64 - c, j as f64 - c, k as f64 - c).length();
+        (0.5 * libm::erfc((rho - r) / (std::f64::consts::SQRT_2 * sigma))) as f32
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -7,20 +7,7 @@ use dvrlab::gradient::GradientSettings;
 use dvrlab::render::{RenderSettings, render};
 use dvrlab::tf2d::{GradientClassifier, Shape, Tf2d, Widget};
 use dvrlab::volume::ScalarField;
-use glam::Vec3;
 use std::process::{Command, Output};
-
-/// A sphere's indicator blurred across its surface: s = ½·erfc((ρ − r)/(√2·σ)) on an `n`³
-/// grid, s ≈ 1 inside, 0 outside, and ‖∇s‖ large only within about σ of the surface.
-fn blurred_sphere(n: usize, r: f64, sigma: f64) -> ScalarField {
-    let c = 0.5 * (n - 1) as f64;
-    ScalarField::from_fn([n, n, n], Vec3::ONE, |i, j, k| {
-        let rho =
-            ((i as f64 - c).powi(2) + (j as f64 - c).powi(2) + (k as f64 - c).powi(2)).sqrt();
-        (0.5 * libm::erfc((rho - r) / (std::f64::consts::SQRT_2 * sigma))) as f32
-    })
-    .unwrap()
-}
 
 fn white_box(g: [f32; 2]) -> Tf2d {
     Tf2d::new(vec![Widget {
@@ -62,7 +49,7 @@ fn centre_row(field: &ScalarField, tf: &Tf2d) -> Vec<f32> {
 /// ball's middle. Either box ignoring g would draw the other's image.
 #[test]
 fn the_renderer_reads_the_gradient_where_it_samples() {
-    let field = blurred_sphere(33, 9.0, 1.5);
+    let field = dvrlab::synthetic::blurred_sphere(33, 9.0, 1.5).unwrap();
     let shell = centre_row(&field, &white_box([0.5, 1.0]));
     let (rim, middle, outside) = (
         shell.iter().copied().fold(0.0, f32::max),

@@ -196,30 +196,40 @@ fn exported_command_line_reproduces_the_frame() {
         v.update_frames();
         let frame = v.frame.as_ref().unwrap().image.to_rgb8();
         let out = dir.path().join(format!("cli{i}.png"));
-        let mut args = vec!["render".to_string(), "--quiet".to_string()];
-        args.extend(
-            v.state
-                .command_line(out.to_str().unwrap(), dvrlab::viewer::FULL_SIZE),
-        );
-        let run = std::process::Command::new(env!("CARGO_BIN_EXE_dvrlab"))
-            .args(&args)
-            .output()
-            .unwrap();
-        assert!(
-            run.status.success(),
-            "{args:?}: {}",
-            String::from_utf8_lossy(&run.stderr)
-        );
-        let cli = image::open(&out).unwrap().to_rgb8();
-        assert_eq!(cli.dimensions(), frame.dimensions());
-        let worst = cli
-            .pixels()
-            .zip(frame.pixels())
-            .flat_map(|(a, b)| (0..3).map(move |c| a[c].abs_diff(b[c])))
-            .max()
-            .unwrap();
-        assert!(worst <= 1, "state {i}: {worst}/255 apart; {args:?}");
+        eprintln!("state {i}");
+        assert_cli_reproduces(&v.state, &frame, out.to_str().unwrap());
     }
+}
+
+/// Runs `dvrlab render` with `state`'s exported command into `out`, and holds its image to
+/// the viewer's `frame` within 1/255 per channel (the same renderer, rounded to 8 bits once on
+/// each side). Returns the command's arguments.
+fn assert_cli_reproduces(
+    state: &dvrlab::viewer::ViewState,
+    frame: &image::RgbImage,
+    out: &str,
+) -> Vec<String> {
+    let mut args = vec!["render".to_string(), "--quiet".to_string()];
+    args.extend(state.command_line(out, dvrlab::viewer::FULL_SIZE));
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_dvrlab"))
+        .args(&args)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let cli = image::open(out).unwrap().to_rgb8();
+    assert_eq!(cli.dimensions(), frame.dimensions());
+    let worst = cli
+        .pixels()
+        .zip(frame.pixels())
+        .flat_map(|(a, b)| (0..3).map(move |c| a[c].abs_diff(b[c])))
+        .max()
+        .unwrap();
+    assert!(worst <= 1, "{worst}/255 apart; {args:?}");
+    args
 }
 
 /// The TF editor: a click off the points adds a control point there and makes the TF
@@ -857,26 +867,8 @@ fn the_2d_tf_editor_moves_widgets_and_exports_them() {
         file.display()
     );
     std::fs::write(&file, text).unwrap();
-    let mut args = vec!["render".to_string(), "--quiet".to_string()];
-    args.extend(v.state.command_line(out, dvrlab::viewer::FULL_SIZE));
+    let args = assert_cli_reproduces(&v.state, &frame, out);
     assert!(args.iter().any(|a| a == "--tf2d"), "{args:?}");
-    let run = std::process::Command::new(env!("CARGO_BIN_EXE_dvrlab"))
-        .args(&args)
-        .output()
-        .unwrap();
-    assert!(
-        run.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&run.stderr)
-    );
-    let cli = image::open(out).unwrap().to_rgb8();
-    let worst = cli
-        .pixels()
-        .zip(frame.pixels())
-        .flat_map(|(a, b)| (0..3).map(move |c| a[c].abs_diff(b[c])))
-        .max()
-        .unwrap();
-    assert!(worst <= 1, "{worst}/255 apart; {args:?}");
 }
 
 /// A 2-D TF on the viewer's GPU ray caster and 3-D slicer: each frame is the CPU's (to the
@@ -957,27 +949,6 @@ fn shadows_in_the_viewer_keep_their_light_volume() {
     let frame = v.frame.as_ref().unwrap().image.to_rgb8();
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("shadows.png");
-    let mut args = vec!["render".to_string(), "--quiet".to_string()];
-    args.extend(
-        v.state
-            .command_line(out.to_str().unwrap(), dvrlab::viewer::FULL_SIZE),
-    );
+    let args = assert_cli_reproduces(&v.state, &frame, out.to_str().unwrap());
     assert!(args.iter().any(|a| a == "--shadows"), "{args:?}");
-    let run = std::process::Command::new(env!("CARGO_BIN_EXE_dvrlab"))
-        .args(&args)
-        .output()
-        .unwrap();
-    assert!(
-        run.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&run.stderr)
-    );
-    let cli = image::open(&out).unwrap().to_rgb8();
-    let worst = cli
-        .pixels()
-        .zip(frame.pixels())
-        .flat_map(|(a, b)| (0..3).map(move |c| a[c].abs_diff(b[c])))
-        .max()
-        .unwrap();
-    assert!(worst <= 1, "{worst}/255 apart; {args:?}");
 }

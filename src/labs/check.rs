@@ -212,6 +212,22 @@ pub(crate) fn vec3(v: glam::Vec3) -> String {
     )
 }
 
+/// An RGBA value to four significant digits per component.
+pub(crate) fn vec4(v: glam::Vec4) -> String {
+    format!(
+        "({}, {}, {}, {})",
+        num(v.x as f64),
+        num(v.y as f64),
+        num(v.z as f64),
+        num(v.w as f64)
+    )
+}
+
+/// Whether two RGBA values agree to 1e-5 per channel (a table lookup's f32 rounding).
+pub(crate) fn same_rgba(a: glam::Vec4, b: glam::Vec4) -> bool {
+    (a - b).abs().max_element() < 1e-5
+}
+
 /// Whether `a` and `b` agree to a relative `tol` (with `tol` as the absolute floor).
 pub(crate) fn close(a: f64, b: f64, tol: f64) -> bool {
     (a - b).abs() <= tol * (1.0 + b.abs())

@@ -1,7 +1,9 @@
 //! Lab 2: reading a transfer function's lookup table.
 
 use crate::classification::lut_lookup;
-use crate::labs::check::{Lab, Property, Reference, call, cases, fail, num};
+use crate::labs::check::{
+    Lab, Property, Reference, call, cases, fail, num, same_rgba as same, vec4 as v4,
+};
 use glam::Vec4;
 use proptest::prelude::*;
 
@@ -45,20 +47,6 @@ pub const LAB: Lab = Lab {
     checks: "lookup_properties",
     shader: None,
 };
-
-fn v4(v: Vec4) -> String {
-    format!(
-        "({}, {}, {}, {})",
-        num(v.x as f64),
-        num(v.y as f64),
-        num(v.z as f64),
-        num(v.w as f64)
-    )
-}
-
-fn same(a: Vec4, b: Vec4) -> bool {
-    (a - b).abs().max_element() < 1e-5
-}
 
 /// Five entries whose every channel differs, so that a value names the entries it came from.
 fn probe_table() -> Vec<Vec4> {

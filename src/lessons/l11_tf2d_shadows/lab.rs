@@ -1,7 +1,9 @@
 //! Lab 11: reading a 2-D transfer function's table.
 
 use crate::classification::lut_lookup;
-use crate::labs::check::{Lab, Property, Reference, call, cases, fail, num};
+use crate::labs::check::{
+    Lab, Property, Reference, call, cases, fail, num, same_rgba as same, vec4 as v4,
+};
 use crate::tf2d::tf2d_lookup;
 use glam::Vec4;
 use proptest::prelude::*;
@@ -49,20 +51,6 @@ pub const LAB: Lab = Lab {
     checks: "lookup_2d_properties",
     shader: None,
 };
-
-fn v4(v: Vec4) -> String {
-    format!(
-        "({}, {}, {}, {})",
-        num(v.x as f64),
-        num(v.y as f64),
-        num(v.z as f64),
-        num(v.w as f64)
-    )
-}
-
-fn same(a: Vec4, b: Vec4) -> bool {
-    (a - b).abs().max_element() < 1e-5
-}
 
 /// A table of 5 × 4 entries whose every channel differs, so that a value names the entries
 /// it came from.

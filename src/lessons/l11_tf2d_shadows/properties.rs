@@ -6,7 +6,6 @@ use crate::gradient::GradientSettings;
 use crate::lessons::strategies::*;
 use crate::render::{RenderSettings, render};
 use crate::tf2d::{GradientClassifier, Shape, Tf2d, Widget, gradient_per_delta0};
-use crate::volume::ScalarField;
 use glam::{Vec3, Vec4};
 use proptest::prelude::*;
 
@@ -67,19 +66,6 @@ fn one_dimensional(tf: &Tf2d) -> TransferFunction {
     // A box ends at s1 inclusive: the stretch after it starts just past its edge, which lies
     // between nodes, so the step's side at the edge itself is never read at a node.
     TransferFunction::new(points).unwrap()
-}
-
-/// The blurred indicator of a sphere of radius `r` (voxels) about the centre of an `n`³ grid:
-/// s = ½·erfc((ρ − r)/(√2·σ)), a step smoothed by a Gaussian of width σ (voxels) across the
-/// surface, and ‖∇s‖ = exp(−(ρ − r)²/(2σ²))/(σ·√(2π)), largest on the surface.
-fn blurred_sphere(n: usize, r: f64, sigma: f64) -> ScalarField {
-    let c = 0.5 * (n - 1) as f64;
-    ScalarField::from_fn([n, n, n], Vec3::ONE, |i, j, k| {
-        let rho =
-            ((i as f64 - c).powi(2) + (j as f64 - c).powi(2) + (k as f64 - c).powi(2)).sqrt();
-        (0.5 * libm::erfc((rho - r) / (std::f64::consts::SQRT_2 * sigma))) as f32
-    })
-    .unwrap()
 }
 
 /// The property tests' own reading of one widget at (s, g), from its definition and not from
@@ -222,7 +208,7 @@ proptest! {
 #[test]
 fn a_high_gradient_box_selects_the_boundary() {
     let (n, r, sigma) = (32usize, 8.0f64, 1.5f64);
-    let field = blurred_sphere(n, r, sigma);
+    let field = crate::synthetic::blurred_sphere(n, r, sigma).unwrap();
     let settings = GradientSettings::default();
     let tf = Tf2d::new(vec![Widget {
         shape: Shape::Box {
