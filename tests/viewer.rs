@@ -466,6 +466,13 @@ fn moving_shows_coarse_frames_then_the_full_one() {
 
 /// A GPU frame against the CPU's, 8-bit per channel: mean ≤ 0.25 and p99 ≤ 1 levels (the
 /// parity tests' bounds, the same float paths), and not black.
+/// The frame of the viewer's current state, drawn now, and the line naming its renderer.
+fn frame_of(v: &mut Viewer) -> (image::RgbImage, String) {
+    v.update_frames();
+    let f = v.frame.as_ref().unwrap();
+    (f.image.to_rgb8(), f.renderer.clone())
+}
+
 fn assert_gpu_frame_matches(gpu: &image::RgbImage, cpu: &image::RgbImage) {
     let mut d: Vec<u8> = gpu
         .pixels()
@@ -533,11 +540,6 @@ fn gpu_raycasting_in_the_viewer() {
         return;
     }
     let mut v = viewer();
-    let frame_of = |v: &mut dvrlab::viewer::Viewer| {
-        v.update_frames();
-        let f = v.frame.as_ref().unwrap();
-        (f.image.to_rgb8(), f.renderer.clone())
-    };
     let (cpu, renderer) = frame_of(&mut v);
     assert!(renderer.starts_with("CPU"), "{renderer}");
     v.state.backend = Backend::GpuRaycast;
@@ -881,11 +883,6 @@ fn a_2d_tf_on_the_gpu_ray_caster_in_the_viewer() {
         return;
     }
     let mut v = viewer();
-    let frame_of = |v: &mut dvrlab::viewer::Viewer| {
-        v.update_frames();
-        let f = v.frame.as_ref().unwrap();
-        (f.image.to_rgb8(), f.renderer.clone())
-    };
     v.state.tf2d = Some(dvrlab::lessons::l11_tf2d_shadows::figures::engine_boundaries());
     for edit in 0..2 {
         v.state.backend = Backend::Cpu;
