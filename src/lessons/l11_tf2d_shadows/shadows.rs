@@ -204,7 +204,12 @@ pub fn exact_transmittance(
         return 1.0;
     };
     let ray = crate::camera::Ray { origin: p, dir };
-    let Some((_, t_exit)) = ray.box_interval(Vec3::ZERO, grid.box_max()) else {
+    // A point on the face the light enters through has no medium before it (and no step to
+    // weigh an opaque k by).
+    let Some((_, t_exit)) = ray
+        .box_interval(Vec3::ZERO, grid.box_max())
+        .filter(|&(_, t)| t > 0.0)
+    else {
         return 1.0;
     };
     let n = (t_exit / step).ceil().max(1.0) as usize;
