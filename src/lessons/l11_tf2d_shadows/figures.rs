@@ -125,25 +125,10 @@ fn boundaries(field: &ScalarField, size: u32) -> image::RgbImage {
 
 /// A widget's outline, closed, in a `w`×`h` picture of the (s, g) plane (s right, g up).
 fn outline(widget: &Widget, w: f32, h: f32) -> Vec<(f32, f32)> {
-    let at = |s: f32, g: f32| (s * w, (1.0 - g) * h);
-    match widget.shape {
-        Shape::Box {
-            s: [s0, s1],
-            g: [g0, g1],
-        } => vec![at(s0, g0), at(s1, g0), at(s1, g1), at(s0, g1), at(s0, g0)],
-        Shape::Triangle {
-            s,
-            width,
-            g: [g0, g1],
-        } => {
-            let half = |g: f32| 0.5 * width * g / g1;
-            vec![
-                at(s - half(g0), g0),
-                at(s + half(g0), g0),
-                at(s + half(g1), g1),
-                at(s - half(g1), g1),
-                at(s - half(g0), g0),
-            ]
-        }
-    }
+    let corners = widget.corners();
+    corners
+        .iter()
+        .chain(&corners[..1])
+        .map(|&(s, g)| (s * w, (1.0 - g) * h))
+        .collect()
 }

@@ -202,7 +202,7 @@ impl Panel {
             let q = |v: f32| (v * 255.0).round() as u8;
             let colour = egui::Color32::from_rgb(q(w.rgba[0]), q(w.rgba[1]), q(w.rgba[2]));
             let outline: Vec<egui::Pos2> =
-                corners(w).iter().map(|&(s, g)| to_screen(s, g)).collect();
+                w.corners().iter().map(|&(s, g)| to_screen(s, g)).collect();
             painter.add(egui::Shape::convex_polygon(
                 outline.clone(),
                 colour.gamma_multiply(0.25),
@@ -331,29 +331,6 @@ impl Panel {
                 }
             }
         });
-    }
-}
-
-/// The widget's outline as (s, g) corners, counter-clockwise from the bottom left.
-fn corners(w: &Widget) -> [(f32, f32); 4] {
-    match w.shape {
-        Shape::Box {
-            s: [s0, s1],
-            g: [g0, g1],
-        } => [(s0, g0), (s1, g0), (s1, g1), (s0, g1)],
-        Shape::Triangle {
-            s,
-            width,
-            g: [g0, g1],
-        } => {
-            let half = |g: f32| 0.5 * width * g / g1;
-            [
-                (s - half(g0), g0),
-                (s + half(g0), g0),
-                (s + half(g1), g1),
-                (s - half(g1), g1),
-            ]
-        }
     }
 }
 

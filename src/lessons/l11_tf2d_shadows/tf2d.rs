@@ -249,6 +249,30 @@ impl Widget {
         Ok(())
     }
 
+    /// The widget's outline in the (s, g) square, counter-clockwise from the bottom left: a
+    /// box's corners, or a triangle's cut-off edge and its top (where g = g0 and g = g1).
+    pub fn corners(&self) -> [(f32, f32); 4] {
+        match self.shape {
+            Shape::Box {
+                s: [s0, s1],
+                g: [g0, g1],
+            } => [(s0, g0), (s1, g0), (s1, g1), (s0, g1)],
+            Shape::Triangle {
+                s,
+                width,
+                g: [g0, g1],
+            } => {
+                let half = |g: f32| 0.5 * width * g / g1;
+                [
+                    (s - half(g0), g0),
+                    (s + half(g0), g0),
+                    (s + half(g1), g1),
+                    (s - half(g1), g1),
+                ]
+            }
+        }
+    }
+
     // ANCHOR: weight
     /// The factor on the widget's α at (s, g): 0 outside, 1 inside, and inside the soft rim
     /// the distance from the nearest edge over the rim's width, e times the half-extent. A
@@ -799,6 +823,16 @@ mod tests {
         assert_eq!(w.weight(0.59, 0.5), 1.0);
         assert_eq!(w.weight(0.61, 0.5), 0.0);
         assert_eq!(w.weight(0.5, 0.19), 0.0);
+        // Its outline: the cut-off edge at g0 (0.08 wide), the top at g1 (0.4 wide).
+        let [a, b, c, d] = w.corners();
+        assert!(
+            (b.0 - a.0 - 0.08).abs() < 1e-6 && a.1 == 0.2 && b.1 == 0.2,
+            "{a:?} {b:?}"
+        );
+        assert!(
+            (c.0 - d.0 - 0.4).abs() < 1e-6 && c.1 == 1.0 && d.1 == 1.0,
+            "{c:?} {d:?}"
+        );
         // soft ½: across s the weight falls linearly from the inner half to the edge; the
         // top, g = 1 on the square's border, and the cut-off are hard.
         let soft = Widget { soft: 0.5, ..w };
