@@ -7,8 +7,9 @@
 //! light, k = −ln(1 − α)/Δ₀ the extinction the TF gives (α per Δ₀). The ambient term, the
 //! lecture's emission, is not shadowed.
 //!
-//! The reference computes T_L at every node once per light, TF and volume by sweeping slices
-//! from the light ([`LightVolume::sweep`]), and reads it trilinearly at the samples. The
+//! The reference computes T_L at every node once per frame by sweeping slices from the light
+//! ([`LightVolume::sweep`]; the viewer keeps it while only the camera moves, since it depends
+//! only on the light, the TF and the volume), and reads it trilinearly at the samples. The
 //! exact shadow ray ([`exact_transmittance`]) is the oracle the sweep is tested against.
 
 use crate::illumination::Phong;
