@@ -74,6 +74,9 @@ fn gpu_tables(field: &dvrlab::volume::ScalarField, cam: &Camera) {
             background: glam::Vec3::ZERO,
             target: dvrlab::gpu::Target::Float,
             clip: dvrlab::clipping::Clip::default(),
+            shading: None,
+            gradient: Default::default(),
+            shadows: false,
         };
         let img = match render_slices(&gpu, field, &lut, cam, &s) {
             Ok((img, _)) => img,

@@ -436,36 +436,10 @@ fn gradient(p: vec3<f32>) -> vec4<f32> {
     return vec4<f32>(g, select(0.0, 1.0, filled));
 }
 
-// glam's `try_normalize`: v scaled by 1/‖v‖ where that is finite and positive, else zero.
-fn try_normalize(v: vec3<f32>) -> vec3<f32> {
-    let rcp = 1.0 / length(v);
-    if rcp > 0.0 && rcp < 3.0e38 {
-        return v * rcp;
-    }
-    return vec3<f32>(0.0);
-}
-
-// `phong_terms` and `Phong::shade`: rgb·(ambient + diffuse) + specular, clamped to [0, 1].
+// `Phong::shade` with this frame's coefficients ([`phong_terms`] in phong.wgsl).
 fn phong(rgb: vec3<f32>, normal: vec3<f32>, to_light: vec3<f32>, to_eye: vec3<f32>) -> vec3<f32> {
-    let ambient = params.phong.x * params.phong.z;
-    var n = try_normalize(normal);
-    let l = try_normalize(to_light);
-    let v = try_normalize(to_eye);
-    var diffuse = 0.0;
-    var specular = 0.0;
-    if any(n != vec3<f32>(0.0)) && any(l != vec3<f32>(0.0)) && any(v != vec3<f32>(0.0)) {
-        if TWO_SIDED && dot(n, v) < 0.0 {
-            n = -n;
-        }
-        let n_dot_l = dot(n, l);
-        if n_dot_l > 0.0 {
-            // R is L mirrored about N.
-            let r = 2.0 * n_dot_l * n - l;
-            diffuse = params.phong.y * params.phong.z * n_dot_l;
-            specular = params.phong.y * params.phong.w * pow(max(dot(r, v), 0.0), params.shading.x);
-        }
-    }
-    return clamp(rgb * (ambient + diffuse) + vec3<f32>(specular), vec3<f32>(0.0), vec3<f32>(1.0));
+    let t = phong_terms(params.phong, params.shading.x, TWO_SIDED, normal, to_light, to_eye);
+    return phong_shade(rgb, t, 1.0);
 }
 
 // A shaded sample's colour (`Sampler::shade`), or the unshaded colour where the gradient has

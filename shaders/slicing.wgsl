@@ -32,6 +32,22 @@ struct Params {
     crop_hi: vec4<f32>,
     // xyz: the plane's unit normal N; w: D. The half-space N·x ≤ D is kept.
     clip_plane: vec4<f32>,
+    // Half-angle slicing: the light buffer's clip transform, an orthographic view along the
+    // light's direction of travel.
+    light_clip_from_world: mat4x4<f32>,
+    // The light buffer's texel coordinates of a world point x, dot(xyz, x) + w, along its
+    // width (u) and its height (v); texel centres at whole numbers.
+    light_u: vec4<f32>,
+    light_v: vec4<f32>,
+    // xyz: the direction toward a directional light; w: 1 for it, 0 for the headlight.
+    light: vec4<f32>,
+    // Phong's I_a, I_p, k_d, k_s.
+    phong: vec4<f32>,
+    // x: Phong's n; y: the zero-gradient guard (s per world unit); z: the light's path through
+    // one slab, ℓ_L = spacing / |n·L|, over Δ₀.
+    shading: vec4<f32>,
+    // x: 1 to shade (Phong); y: 1 for shadows (read the light buffer); z: 1 for two-sided.
+    lighting: vec4<u32>,
 };
 
 @group(0) @binding(0) var<uniform> params: Params;
@@ -43,6 +59,9 @@ struct Params {
 // 2-D slicing: the stack of 2-D slices along `options.z` (layer k = data slice k; texel
 // (x, y) = the node at the two other axes in increasing order). A 1×1×1 dummy otherwise.
 @group(0) @binding(3) var stack: texture_2d_array<f32>;
+// Half-angle slicing's light buffer: α accumulated from the light by the slices drawn so far
+// (a 1×1 stand-in otherwise, and while the light pass draws into it).
+@group(0) @binding(4) var light_buffer: texture_2d<f32>;
 
 struct VertexOut {
     @builtin(position) clip: vec4<f32>,
@@ -61,6 +80,16 @@ fn vs_main(@location(0) world: vec3<f32>, @location(1) weight: f32) -> VertexOut
     return out;
 }
 // ANCHOR_END: vertex
+
+// The light pass draws the same polygons as seen from the light.
+@vertex
+fn vs_light(@location(0) world: vec3<f32>, @location(1) weight: f32) -> VertexOut {
+    var out: VertexOut;
+    out.clip = params.light_clip_from_world * vec4<f32>(world, 1.0);
+    out.world = world;
+    out.weight = weight;
+    return out;
+}
 
 fn node(i: vec3<i32>) -> vec4<f32> {
     let top = vec3<i32>(params.dims.xyz) - vec3<i32>(1);
@@ -227,15 +256,75 @@ fn preintegrated(s_front: f32, s_back: f32) -> vec4<f32> {
 }
 // ANCHOR_END: preintegrated
 
+// Whether a fragment is outside the crop box or the kept half-space (it adds nothing).
+fn clipped(world: vec3<f32>) -> bool {
+    if params.crop_lo.w > 0.5 && (any(world < params.crop_lo.xyz) || any(world > params.crop_hi.xyz)) {
+        return true;
+    }
+    return params.crop_hi.w > 0.5 && dot(params.clip_plane.xyz, world) > params.clip_plane.w;
+}
+
+// The non-premultiplied RGBA of the reconstructed `c` at voxel position p with gradient g
+// (read by a 2-D TF only): the LUT, the 2-D TF, or the pre-classified colour un-premultiplied.
+fn classified(c: vec4<f32>, p: vec3<f32>, g: vec4<f32>) -> vec4<f32> {
+    if params.options.y == 1u {
+        return vec4<f32>(select(vec3<f32>(0.0), c.rgb / c.a, c.a > 0.0), c.a);
+    }
+    if params.options.y == 3u {
+        return classify_2d(c.r, g);
+    }
+    return classify(c.r);
+}
+
+// ANCHOR: light_transmittance
+// T_L at a world point of the slice being drawn: 1 − A from the light buffer (what the slices
+// before it let through, bilinear between texels), times the light's path through the
+// sample's own half slab, (1 − α)^(ℓ_L/2Δ₀): the buffer ends half a slab before the slice.
+fn light_transmittance(world: vec3<f32>, alpha: f32) -> f32 {
+    let uv = vec2<f32>(dot(params.light_u.xyz, world) + params.light_u.w, dot(params.light_v.xyz, world) + params.light_v.w);
+    let size = vec2<i32>(textureDimensions(light_buffer));
+    let top = vec2<f32>(size - vec2<i32>(1));
+    let q = clamp(uv, vec2<f32>(0.0), top);
+    let i0 = min(floor(q), max(top - vec2<f32>(1.0), vec2<f32>(0.0)));
+    let f = q - i0;
+    let i = vec2<i32>(i0);
+    let one = vec2<i32>(select(vec2<f32>(1.0), vec2<f32>(0.0), top < vec2<f32>(0.5)));
+    let a00 = textureLoad(light_buffer, i, 0).a;
+    let a10 = textureLoad(light_buffer, i + vec2<i32>(one.x, 0), 0).a;
+    let a01 = textureLoad(light_buffer, i + vec2<i32>(0, one.y), 0).a;
+    let a11 = textureLoad(light_buffer, i + one, 0).a;
+    let a0 = a00 + f.x * (a10 - a00);
+    let a1 = a01 + f.x * (a11 - a01);
+    let a = a0 + f.y * (a1 - a0);
+    return (1.0 - a) * pow(1.0 - alpha, 0.5 * params.shading.z);
+}
+// ANCHOR_END: light_transmittance
+
+// `Sampler::shade` with the zero-gradient guard on: Phong along this fragment's ray, its
+// light-dependent terms scaled by T_L with shadows; the unshaded colour where the gradient has
+// no normal.
+fn shaded(rgba: vec4<f32>, g: vec4<f32>, world: vec3<f32>, dir: vec3<f32>) -> vec3<f32> {
+    let len = length(g.xyz);
+    if !(g.w > 0.0 && len < 3.0e38 && len > params.shading.y) {
+        return rgba.rgb;
+    }
+    let to_eye = -dir;
+    var to_light = to_eye;
+    if params.light.w > 0.5 {
+        to_light = params.light.xyz;
+    }
+    var t_light = 1.0;
+    if params.lighting.y == 1u {
+        t_light = light_transmittance(world, rgba.a);
+    }
+    let t = phong_terms(params.phong, params.shading.x, params.lighting.z == 1u, g.xyz / len, to_light, to_eye);
+    return phong_shade(rgba.rgb, t, t_light);
+}
+
 // ANCHOR: fragment
 @fragment
 fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
-    // Clipping: a fragment outside the crop box or the kept half-space adds nothing.
-    if params.crop_lo.w > 0.5
-        && (any(in.world < params.crop_lo.xyz) || any(in.world > params.crop_hi.xyz)) {
-        discard;
-    }
-    if params.crop_hi.w > 0.5 && dot(params.clip_plane.xyz, in.world) > params.clip_plane.w {
+    if clipped(in.world) {
         discard;
     }
     let p = in.world / params.spacing.xyz;
@@ -273,17 +362,34 @@ fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
     } else {
         c = reconstruct(p);
     }
-    var rgba: vec4<f32>;
-    if params.options.y == 1u {
-        // Pre-classified: interpolated (α·rgb, α); un-premultiply for the shared path below.
-        rgba = vec4<f32>(select(vec3<f32>(0.0), c.rgb / c.a, c.a > 0.0), c.a);
-    } else if params.options.y == 3u {
-        rgba = classify_2d(c.r, gradient(p));
-    } else {
-        rgba = classify(c.r);
+    // The gradient, once, for a 2-D TF's g and for shading.
+    var g = vec4<f32>(0.0);
+    if params.options.y == 3u || params.lighting.x == 1u {
+        g = gradient(p);
     }
+    let rgba = classified(c, p, g);
     // Opacity correction α_Δ = 1 − (1 − α)^(Δ/Δ₀); the output is premultiplied for blending.
     let alpha = 1.0 - pow(1.0 - rgba.a, seg_len / params.normal.w);
-    return vec4<f32>(rgba.rgb * alpha, alpha);
+    var rgb = rgba.rgb;
+    if params.lighting.x == 1u && alpha > 0.0 {
+        rgb = shaded(rgba, g, in.world, dir);
+    }
+    return vec4<f32>(rgb * alpha, alpha);
 }
 // ANCHOR_END: fragment
+
+// ANCHOR: light_pass
+// The light pass: the slice's opacity over the light's path through its slab, ℓ_L, composited
+// front to back from the light into the light buffer. Clipping does not apply: what the eye
+// does not see still casts its shadow, as in the reference's light volume.
+@fragment
+fn fs_light(in: VertexOut) -> @location(0) vec4<f32> {
+    let p = in.world / params.spacing.xyz;
+    var g = vec4<f32>(0.0);
+    if params.options.y == 3u {
+        g = gradient(p);
+    }
+    let rgba = classified(reconstruct(p), p, g);
+    return vec4<f32>(1.0 - pow(1.0 - rgba.a, params.shading.z));
+}
+// ANCHOR_END: light_pass

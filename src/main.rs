@@ -18,7 +18,7 @@ use dvrlab::preintegration::{self, Classifier};
 use dvrlab::reconstruction::{Filter, SINC_RADII};
 use dvrlab::render::{Buffer, Classification, RaySampling, render_sampled};
 use dvrlab::render::{RenderSettings, ScalarColour, Shading};
-use dvrlab::slicing::{SlicePlanes, Slicing};
+use dvrlab::slicing::Slicing;
 use dvrlab::tf2d::{GradientClassifier, Tf2d};
 use dvrlab::traversal::{Mode, Order};
 use dvrlab::volume::{Volume, VoxelType};
@@ -339,12 +339,14 @@ struct RenderArgs {
     /// Volumetric shadows (with --shading phong): diffuse and specular are scaled by the
     /// transmittance toward the light, exp(−∫k), from a light volume swept once per frame from
     /// the light (--light, or the headlight along the view direction); ambient is not
-    /// shadowed. The CPU backend draws them.
+    /// shadowed. On --backend gpu-3d, half-angle slicing draws them: slices halfway between
+    /// the view and the light, an eye buffer and a light buffer updated slice by slice.
     #[arg(long)]
     shadows: bool,
     /// Renderer: the CPU ray caster, GPU texture slicing with 2-D (axis-aligned stacks,
     /// bilinear) or 3-D (view-aligned, trilinear) textures, or GPU ray casting. The slicers
-    /// composite every slice (composite mode, no shading, no jitter, nearest or trilinear);
+    /// composite every slice (composite mode, no jitter, nearest or trilinear; gpu-3d also
+    /// shades post-classified slices, and draws --shadows by half-angle slicing);
     /// the GPU ray caster samples the CPU's segments (every mode, Phong, jitter, early
     /// termination, clipping and the cap; nearest or trilinear; post-, pre- and
     /// pre-integrated classification).
@@ -352,7 +354,8 @@ struct RenderArgs {
     backend: String,
     /// Slices across the volume's extent along the view direction, each the centre of an
     /// equal slab (gpu-2d and axis-planes: across the chosen stack from its first data slice
-    /// to its last, the two end slices counting half a slab) [default: spaced --step apart].
+    /// to its last, the two end slices counting half a slab; with --shadows, gpu-3d and
+    /// view-planes: along the half-way vector) [default: spaced --step apart along the view].
     #[arg(long)]
     slices: Option<u32>,
     /// CPU sampling: segments along each ray, or the planes a slicer draws (view-planes as
@@ -566,11 +569,13 @@ fn run_render(args: &RenderArgs) -> Result<()> {
     if args.slices == Some(0) {
         bail!("--slices must be at least 1");
     }
+    // With shadows, view-aligned slices are half-angle slices (lesson 11).
     let slices = slicing.map(|sl| {
-        args.slices.unwrap_or_else(|| {
-            SlicePlanes::count_for_step(sl, &camera, g.box_max(), settings.step_len(g.delta0()))
-        })
+        args.slices
+            .unwrap_or_else(|| dvrlab::render::slicer_plane_count(&settings, sl, &camera, &g))
     });
+    let planes_of =
+        |sl: Slicing, n: u32| dvrlab::render::slicer_planes(&settings, sl, &camera, &g, n);
     if args.backend == "gpu-raycast" {
         return raycast(args, &tf, tf2d.as_ref(), &field, &camera, &settings, rays);
     }
@@ -580,14 +585,14 @@ fn run_render(args: &RenderArgs) -> Result<()> {
                 "--sampling applies to --backend cpu (the GPU backends sample their own slices)"
             );
         }
-        if let Some(limit) = settings.slicer_limitation() {
+        if let Some(limit) = settings.slicer_limitation(slicing.expect("gpu backends slice")) {
             bail!("--backend {} {limit}", args.backend);
         }
         if preintegrated && args.backend == "gpu-2d" {
             bail!("--classification preintegrated runs on --backend gpu-3d or the CPU");
         }
         let (slicing, slices) = slicing.zip(slices).expect("gpu backends slice");
-        let planes = SlicePlanes::new(slicing, &camera, g.box_max(), g.dims(), slices);
+        let planes = planes_of(slicing, slices);
         let classifier = classifier(&tf, args, &settings, Some(planes.spacing / g.delta0()))?;
         let tf2d = tf2d
             .as_ref()
@@ -615,7 +620,7 @@ fn run_render(args: &RenderArgs) -> Result<()> {
                 args.sampling
             );
         }
-        settings.planes = Some(SlicePlanes::new(sl, &camera, g.box_max(), g.dims(), n));
+        settings.planes = Some(planes_of(sl, n));
     }
     let bar = if args.quiet {
         ProgressBar::hidden()

@@ -199,16 +199,18 @@ impl RenderSettings {
         self.step.max(MIN_STEP) * delta0
     }
 
-    /// Why the GPU texture slicer (lesson 7) cannot draw these settings, or `None` if it can:
-    /// it composites only, without shading, jitter or gradient opacity (the lecture's plain
-    /// slicer), through the nearest or trilinear filter.
-    pub fn slicer_limitation(&self) -> Option<&'static str> {
+    /// Why the GPU texture slicer (lesson 7) cannot draw these settings on `slicing`'s planes,
+    /// or `None` if it can: it composites only, without jitter or gradient opacity, through
+    /// the nearest or trilinear filter; the 3-D slicer also shades post-classified samples
+    /// (Phong with the guard on, central or forward differences through the render's filter)
+    /// and, with shadows, slices half-angle planes (lesson 11).
+    pub fn slicer_limitation(&self, slicing: crate::slicing::Slicing) -> Option<&'static str> {
+        use crate::gradient::Estimator;
         if self.mode != Mode::Composite
-            || self.shading.is_some()
             || self.jitter.is_some()
             || self.gradient_opacity.is_some()
         {
-            Some("renders composite mode only, without shading, jitter or gradient opacity")
+            Some("renders composite mode only, without jitter or gradient opacity")
         } else if self.buffer != Buffer::F32 || !self.opacity_correction {
             Some(
                 "composites with opacity correction into a float target (its 8-bit target is --gpu-target 8bit)",
@@ -217,6 +219,18 @@ impl RenderSettings {
             Some("reconstructs with the nearest or trilinear filter only")
         } else if self.clip.cap {
             Some("clips but draws no cap (the CPU draws capped slices)")
+        } else if self.shading.is_none() {
+            None
+        } else if slicing == crate::slicing::Slicing::AxisAligned {
+            Some("does not shade: --shading phong (and --shadows) slice 3-D textures (gpu-3d)")
+        } else if self.classification != Classification::Post {
+            Some("shades post-classified slices only (--classification post)")
+        } else if self.gradient.estimator == Estimator::Sobel {
+            Some("shades with central or forward differences, not --gradient sobel")
+        } else if self.gradient.filter != self.filter {
+            Some("shades with gradients reconstructed by the render's own filter only")
+        } else if !self.gradient_guard || self.highlight_guarded {
+            Some("shades with the zero-gradient guard on, unhighlighted")
         } else {
             None
         }
@@ -1286,10 +1300,58 @@ pub fn render_lit(
 /// ([`light_volume`]), or `None` without shadows.
 pub fn shadow_light(camera: &Camera, settings: &RenderSettings) -> Option<Vec3> {
     let shading = settings.shading.filter(|_| settings.shadows)?;
-    Some(match shading.light {
-        crate::illumination::Light::Directional(d) => d,
-        crate::illumination::Light::Headlight => -camera.forward,
-    })
+    Some(shading.shadow_light(camera))
+}
+
+/// The planes a slicer draws for a frame of `settings`: `count` of `slicing`'s for `camera`
+/// ([`SlicePlanes::new`]), or with shadows on view-aligned slicing half-angle planes
+/// ([`crate::shadows::half_angle_planes`]), which the GPU slicer draws in order from the
+/// light. The CPU sampling these planes ([`RenderSettings::planes`]) samples what the GPU
+/// does.
+pub fn slicer_planes(
+    settings: &RenderSettings,
+    slicing: crate::slicing::Slicing,
+    camera: &Camera,
+    grid: &crate::volume::Grid,
+    count: u32,
+) -> SlicePlanes {
+    let box_max = grid.box_max();
+    shadow_light(camera, settings)
+        .filter(|_| slicing == crate::slicing::Slicing::ViewAligned)
+        .and_then(|l| shadows::half_angle_planes(camera, l, box_max, count))
+        .map_or_else(
+            || SlicePlanes::new(slicing, camera, box_max, grid.dims(), count),
+            |(planes, _)| planes,
+        )
+}
+
+/// The number of [`slicer_planes`] that spaces them the step of `settings` apart along the
+/// view ([`SlicePlanes::count_for_step`], [`crate::shadows::half_angle_count`]).
+pub fn slicer_plane_count(
+    settings: &RenderSettings,
+    slicing: crate::slicing::Slicing,
+    camera: &Camera,
+    grid: &crate::volume::Grid,
+) -> u32 {
+    let (box_max, step_len) = (grid.box_max(), settings.step_len(grid.delta0()));
+    match shadow_light(camera, settings) {
+        Some(l) if slicing == crate::slicing::Slicing::ViewAligned => {
+            shadows::half_angle_count(camera, l, box_max, step_len)
+        }
+        _ => SlicePlanes::count_for_step(slicing, camera, box_max, step_len),
+    }
+}
+
+impl Shading {
+    /// The direction toward the light that shadows are cast from in a view by `camera`: a
+    /// directional light's own, the headlight's along the view direction (a light at infinity
+    /// behind the eye).
+    pub fn shadow_light(&self, camera: &Camera) -> Vec3 {
+        match self.light {
+            crate::illumination::Light::Directional(d) => d,
+            crate::illumination::Light::Headlight => -camera.forward,
+        }
+    }
 }
 
 /// The light volume of a frame with shadows ([`LightVolume::sweep`]): for a directional

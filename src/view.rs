@@ -12,7 +12,7 @@ use crate::render::{
     Buffer, Classification, Image, RaySampling, RenderSettings, RenderStats, ScalarColour,
     render_sampled,
 };
-use crate::slicing::{SlicePlanes, Slicing};
+use crate::slicing::Slicing;
 use crate::tf2d::{GradientClassifier, Tf2d};
 use crate::traversal::{Mode, Order};
 use crate::volume::ScalarField;
@@ -185,27 +185,35 @@ impl ViewState {
         if !cfg!(feature = "gpu") {
             return Some(Err("this build has no GPU support".into()));
         }
-        Some(match (self.sampling, self.settings.slicer_limitation()) {
-            (_, Some(limit)) => Err(format!("the GPU slicer {limit}")),
-            (Sampling::Segments, None) => {
-                Err("the GPU slicer draws planes: choose view- or axis-aligned planes".into())
-            }
-            (Sampling::Planes(Slicing::AxisAligned), None)
-                if self.settings.classification == Classification::PreIntegrated =>
-            {
-                Err("the GPU pre-integrates on view-aligned (3-D) slices only".into())
-            }
-            (Sampling::Planes(Slicing::AxisAligned), None) if self.active_tf2d().is_some() => {
-                Err("the GPU reads a 2-D TF on view-aligned (3-D) slices only".into())
-            }
-            (Sampling::Planes(_), None)
-                if self.active_tf2d().is_some()
-                    && self.settings.classification == Classification::Pre =>
-            {
-                Err("the GPU slicer reads a 2-D TF with post-classification only".into())
-            }
-            (Sampling::Planes(slicing), None) => Ok(slicing),
-        })
+        let slicing = match self.sampling {
+            Sampling::Planes(slicing) => slicing,
+            Sampling::Segments => Slicing::ViewAligned,
+        };
+        Some(
+            match (self.sampling, self.settings.slicer_limitation(slicing)) {
+                (_, Some(limit)) => Err(format!("the GPU slicer {limit}")),
+                (Sampling::Segments, None) => Err(
+                    "the GPU slicer draws planes: choose view- or axis-aligned planes".into(),
+                ),
+                (Sampling::Planes(Slicing::AxisAligned), None)
+                    if self.settings.classification == Classification::PreIntegrated =>
+                {
+                    Err("the GPU pre-integrates on view-aligned (3-D) slices only".into())
+                }
+                (Sampling::Planes(Slicing::AxisAligned), None)
+                    if self.active_tf2d().is_some() =>
+                {
+                    Err("the GPU reads a 2-D TF on view-aligned (3-D) slices only".into())
+                }
+                (Sampling::Planes(_), None)
+                    if self.active_tf2d().is_some()
+                        && self.settings.classification == Classification::Pre =>
+                {
+                    Err("the GPU slicer reads a 2-D TF with post-classification only".into())
+                }
+                (Sampling::Planes(slicing), None) => Ok(slicing),
+            },
+        )
     }
 
     /// What draws this state on the GPU: `None` on the CPU backend, the slicer's planes or the
@@ -589,13 +597,7 @@ impl ViewState {
             } else {
                 self.slices
             };
-            s.planes = Some(SlicePlanes::new(
-                slicing,
-                cam,
-                g.box_max(),
-                g.dims(),
-                slices,
-            ));
+            s.planes = Some(crate::render::slicer_planes(&s, slicing, cam, g, slices));
         }
         s
     }

@@ -432,6 +432,9 @@ fn cpu_and_gpu_clip_the_same_pixels() {
             background: Vec3::new(0.1, 0.1, 0.2),
             target: Target::Float,
             clip,
+            shading: None,
+            gradient: Default::default(),
+            shadows: false,
         };
         let cpu = |clip: Clip| {
             let s = RenderSettings {

@@ -169,8 +169,8 @@ fn the_cli_renders_and_refuses_with_one_line() {
 }
 
 /// `dvrlab render --shadows` darkens a Phong-shaded image under an oblique light and
-/// never brightens it, and is refused without shading, outside composite mode and on the GPU,
-/// with one line naming the flag.
+/// never brightens it, and is refused without shading, outside composite mode, on the GPU ray
+/// caster and the 2-D slicer, with one line naming the flag.
 #[test]
 fn the_cli_draws_shadows_and_refuses_them_with_one_line() {
     let dir = tempfile::tempdir().unwrap();
@@ -237,6 +237,14 @@ fn the_cli_draws_shadows_and_refuses_them_with_one_line() {
             "--shadows needs --shading phong in composite mode",
         ),
         (vec!["--shadows", "--backend", "gpu-raycast"], "--shadows"),
+        (
+            vec!["--shadows", "--backend", "gpu-2d"],
+            "--backend gpu-2d does not shade",
+        ),
+        (
+            vec!["--shadows", "--backend", "gpu-3d", "--gradient", "sobel"],
+            "--backend gpu-3d shades with central or forward differences",
+        ),
     ] {
         let mut args = base(&path("x.png"));
         if extra.len() == 1 {
@@ -250,4 +258,59 @@ fn the_cli_draws_shadows_and_refuses_them_with_one_line() {
         assert!(stderr.contains(needle), "{extra:?}: {stderr}");
         assert_eq!(stderr.trim_end().lines().count(), 1, "{extra:?}: {stderr}");
     }
+}
+
+/// `--backend gpu-3d --shadows` draws half-angle slices, and `--sampling view-planes` on the
+/// CPU samples the same planes: the two images agree to the half-angle test's bound on the
+/// same planes (tests/gpu.rs: mean ≤ 0.5/255, the two light-transport schemes), with one more
+/// 1/255 of rounding to 8 bits, and the CPU's early termination at 0.99, which the slicer
+/// does not do, within it. Needs an adapter (skips without one unless DVRLAB_REQUIRE_GPU=1).
+#[cfg(feature = "gpu")]
+#[test]
+fn the_cli_draws_half_angle_shadows_on_the_3d_slicer() {
+    #[path = "support/mod.rs"]
+    mod support;
+    if support::gpu().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let draw = |name: &str, extra: &[&str]| {
+        let out = dir.path().join(name);
+        let o = Command::new(env!("CARGO_BIN_EXE_dvrlab"))
+            .args([
+                "render",
+                "--volume",
+                "marschner-lobb:33",
+                "--size",
+                "64x64",
+                "--quiet",
+                "--shading",
+                "phong",
+                "--light",
+                "-1,0.4,-0.8",
+                "--shadows",
+                "--out",
+                out.to_str().unwrap(),
+            ])
+            .args(extra)
+            .output()
+            .expect("the binary runs");
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert!(o.status.success(), "{extra:?}: {stderr}");
+        image::open(&out).unwrap().to_rgb8()
+    };
+    let gpu = draw("gpu.png", &["--backend", "gpu-3d"]);
+    let cpu = draw("cpu.png", &["--sampling", "view-planes"]);
+    let diffs: Vec<f64> = gpu
+        .pixels()
+        .zip(cpu.pixels())
+        .flat_map(|(a, b)| (0..3).map(move |c| (a[c] as f64 - b[c] as f64).abs()))
+        .collect();
+    let mean = diffs.iter().sum::<f64>() / diffs.len() as f64;
+    println!("gpu-3d against view-planes: mean {mean:.3}/255");
+    assert!(mean <= 1.5, "mean {mean}/255");
+    assert!(
+        cpu.pixels().filter(|p| p.0.iter().any(|&c| c > 64)).count() > 500,
+        "a blank image proves nothing"
+    );
 }

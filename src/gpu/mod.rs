@@ -16,6 +16,7 @@ use glam::{Mat4, Vec3, Vec4};
 use std::sync::{Arc, Mutex};
 use thiserror::Error;
 
+pub mod half_angle;
 pub mod raycast;
 
 /// The largest single texture or buffer the slicer allocates (1 GiB), whatever the device
@@ -30,8 +31,14 @@ fn check_bytes(gpu: &Gpu, what: &'static str, bytes: u64) -> Result<(), GpuError
     Ok(())
 }
 
-/// The slicing shader, compiled into the crate.
-pub const SLICING_WGSL: &str = include_str!("../../shaders/slicing.wgsl");
+/// The slicing shader, compiled into the crate, with the Phong terms after it.
+pub const SLICING_WGSL: &str = concat!(
+    include_str!("../../shaders/slicing.wgsl"),
+    include_str!("../../shaders/phong.wgsl")
+);
+
+/// Phong's terms and `shadows::shade` in WGSL, appended to the slicer and the ray caster.
+pub const PHONG_WGSL: &str = include_str!("../../shaders/phong.wgsl");
 
 /// Why the GPU path could not render.
 #[derive(Debug, Error)]
@@ -265,11 +272,20 @@ pub struct SliceSettings {
     pub target: Target,
     /// The crop box and clipping plane (fragments outside are discarded; no cap).
     pub clip: crate::clipping::Clip,
+    /// Phong shading (3-D slicing, post-classification), or none.
+    pub shading: Option<crate::render::Shading>,
+    /// The gradient that shading reads (central or forward differences; its filter must be
+    /// `filter`).
+    pub gradient: GradientSettings,
+    /// Volumetric shadows (with shading) by half-angle slicing ([`half_angle`]): the planes
+    /// are then [`crate::shadows::half_angle_planes`], drawn in order from the light, and
+    /// `order` is theirs.
+    pub shadows: bool,
 }
 
 impl SliceSettings {
-    /// What the slicer draws of `settings` (filter, classification, order, background and
-    /// clipping) on `slices` planes of `slicing`, into the float target.
+    /// What the slicer draws of `settings` (filter, classification, order, background,
+    /// clipping, shading and shadows) on `slices` planes of `slicing`, into the float target.
     pub fn of(
         settings: &crate::render::RenderSettings,
         slicing: Slicing,
@@ -284,6 +300,9 @@ impl SliceSettings {
             background: settings.background,
             target: Target::Float,
             clip: settings.clip,
+            shading: settings.shading,
+            gradient: settings.gradient,
+            shadows: settings.shadows,
         }
     }
 }
@@ -386,9 +405,9 @@ pub fn blend_state(order: Order) -> wgpu::BlendState {
 }
 // ANCHOR_END: blend
 
-/// Size of the shader's `Params` uniform: a 4×4 matrix, four `vec4<f32>`, two `vec4<u32>` and
-/// one more `vec4<f32>`.
-const PARAMS_BYTES: u64 = 64 + 4 * 16 + 2 * 16 + 16 + 3 * 16;
+/// Size of the shader's `Params` uniform: a 4×4 matrix, four `vec4<f32>`, two `vec4<u32>`,
+/// four more `vec4<f32>`; then the light's 4×4 matrix, five `vec4<f32>` and a `vec4<u32>`.
+const PARAMS_BYTES: u64 = 64 + 4 * 16 + 2 * 16 + 16 + 3 * 16 + 64 + 5 * 16 + 16;
 
 /// What classifies the fragments: a LUT (post- or pre-classification) or a pre-integration
 /// table, uploaded into the same 2-D texture binding (n×1 or n×n).
@@ -434,6 +453,14 @@ pub struct SliceRenderer<'g> {
     stacks: [std::sync::OnceLock<wgpu::BindGroup>; 3],
     /// Indexed by `[Target as usize][Order as usize]`.
     pipelines: [[wgpu::RenderPipeline; 2]; 2],
+    /// Half-angle slicing's light pass, into a [`Gpu::target_format`] light buffer.
+    light_pipeline: wgpu::RenderPipeline,
+    /// The 1×1 stand-in bound where no light buffer is read.
+    no_light: wgpu::TextureView,
+    /// The same stand-in where no 2-D stack is read.
+    no_stack: wgpu::TextureView,
+    /// The field's zero-gradient guard ([`crate::gradient::zero_gradient`]), s per world unit.
+    zero_gradient: f32,
 }
 
 impl<'g> SliceRenderer<'g> {
@@ -657,6 +684,7 @@ impl<'g> SliceRenderer<'g> {
                     tex_entry(1, wgpu::TextureViewDimension::D3),
                     tex_entry(2, wgpu::TextureViewDimension::D2),
                     tex_entry(3, wgpu::TextureViewDimension::D2Array),
+                    tex_entry(4, wgpu::TextureViewDimension::D2),
                 ],
             });
         let volume_view = volume.create_view(&Default::default());
@@ -672,13 +700,12 @@ impl<'g> SliceRenderer<'g> {
             dimension: Some(wgpu::TextureViewDimension::D2Array),
             ..Default::default()
         });
+        let no_light = dummy.create_view(&Default::default());
         let bind_group = bind(
             gpu,
             &layout,
             &uniforms,
-            &volume_view,
-            &lut_view,
-            &dummy_view,
+            [&volume_view, &lut_view, &dummy_view, &no_light],
         );
         let pipeline_layout =
             gpu.device
@@ -687,14 +714,14 @@ impl<'g> SliceRenderer<'g> {
                     bind_group_layouts: &[Some(&layout)],
                     immediate_size: 0,
                 });
-        let make_pipeline = |order: Order, format: wgpu::TextureFormat| {
+        let make_pipeline = |order: Order, format: wgpu::TextureFormat, light_pass: bool| {
             gpu.device
                 .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                    label: Some("slicing"),
+                    label: Some(if light_pass { "light pass" } else { "slicing" }),
                     layout: Some(&pipeline_layout),
                     vertex: wgpu::VertexState {
                         module: &module,
-                        entry_point: Some("vs_main"),
+                        entry_point: Some(if light_pass { "vs_light" } else { "vs_main" }),
                         compilation_options: Default::default(),
                         buffers: &[Some(wgpu::VertexBufferLayout {
                             array_stride: 16,
@@ -710,7 +737,7 @@ impl<'g> SliceRenderer<'g> {
                     multisample: Default::default(),
                     fragment: Some(wgpu::FragmentState {
                         module: &module,
-                        entry_point: Some("fs_main"),
+                        entry_point: Some(if light_pass { "fs_light" } else { "fs_main" }),
                         compilation_options: Default::default(),
                         targets: &[Some(wgpu::ColorTargetState {
                             format,
@@ -723,8 +750,9 @@ impl<'g> SliceRenderer<'g> {
                 })
         };
         let pipelines = [gpu.target_format, wgpu::TextureFormat::Rgba8Unorm].map(|format| {
-            [Order::FrontToBack, Order::BackToFront].map(|o| make_pipeline(o, format))
+            [Order::FrontToBack, Order::BackToFront].map(|o| make_pipeline(o, format, false))
         });
+        let light_pipeline = make_pipeline(Order::FrontToBack, gpu.target_format, true);
         Ok(SliceRenderer {
             gpu,
             grid,
@@ -741,6 +769,10 @@ impl<'g> SliceRenderer<'g> {
             format,
             stacks: Default::default(),
             pipelines,
+            light_pipeline,
+            no_light,
+            no_stack: dummy_view,
+            zero_gradient: crate::gradient::zero_gradient(field),
         })
     }
 
@@ -810,108 +842,61 @@ impl<'g> SliceRenderer<'g> {
                 "pre-integrated classification on the 2-D slicer (use 3-D slicing)".into(),
             ));
         }
+        if let Some(why) = self.lighting_limitation(settings) {
+            return Err(GpuError::Unsupported(why.into()));
+        }
         let box_max = grid.box_max();
-        let planes = SlicePlanes::new(settings.slicing, camera, box_max, dims, settings.slices);
-        let lut_len = self.lut_len;
-        // Uniforms, laid out as `Params` in the shader.
-        let sp = grid.spacing();
-        let perspective = camera.projection == Projection::Perspective;
-        let mut floats: Vec<f32> = clip_from_world(camera, box_max).to_cols_array().to_vec();
-        floats.extend([
-            camera.eye.x,
-            camera.eye.y,
-            camera.eye.z,
-            if perspective { 1.0 } else { 0.0 },
-        ]);
-        floats.extend([
-            camera.forward.x,
-            camera.forward.y,
-            camera.forward.z,
-            planes.spacing,
-        ]);
-        floats.extend([
-            planes.normal.x,
-            planes.normal.y,
-            planes.normal.z,
-            grid.delta0(),
-        ]);
-        floats.extend([
-            sp.x,
-            sp.y,
-            sp.z,
-            if planes.snap_axis.is_some() { 1.0 } else { 0.0 },
-        ]);
-        let mut bytes: Vec<u8> = bytemuck::cast_slice(&floats).to_vec();
-        let uints = [
-            dims[0] as u32,
-            dims[1] as u32,
-            dims[2] as u32,
-            lut_len,
-            (settings.filter == Filter::Trilinear) as u32,
-            match (self.classification, self.tf2d) {
-                (_, Some(_)) => 3,
-                (Classification::Post, None) => 0,
-                (Classification::Pre, None) => 1,
-                (Classification::PreIntegrated, None) => 2,
-            },
-            planes.snap_axis.unwrap_or(0) as u32,
-            self.tf2d.map_or(0, |t| t.n_g),
-        ];
-        bytes.extend_from_slice(bytemuck::cast_slice(&uints));
-        let (scale, h, forward) = self.tf2d.map_or((0.0, 1.0, 0.0), |t| {
-            (t.scale, t.h, f32::from(u8::from(t.forward)))
+        // With shadows, half-angle planes in order from the light; else the slicing's own.
+        let to_light = settings
+            .shading
+            .filter(|_| settings.shadows)
+            .map(|shading| shading.shadow_light(camera));
+        let (planes, order) = match to_light {
+            Some(l) => crate::shadows::half_angle_planes(camera, l, box_max, settings.slices)
+                .ok_or_else(|| {
+                GpuError::Unsupported("shadows from a zero light direction".into())
+            })?,
+            None => (
+                SlicePlanes::new(settings.slicing, camera, box_max, dims, settings.slices),
+                settings.order,
+            ),
+        };
+        let eps = Vec3::splat(crate::slicing::FACE_MARGIN * grid.delta0());
+        let light = to_light.map(|l| {
+            let side = half_angle::MAX_LIGHT_SIDE.min(max2d);
+            let frame = half_angle::LightFrame::new(
+                l.normalize(),
+                -eps,
+                box_max + eps,
+                grid.delta0(),
+                side,
+            );
+            (l.normalize(), frame)
         });
-        bytes.extend_from_slice(bytemuck::cast_slice(&[
-            self.table_length,
-            scale,
-            h,
-            forward,
-        ]));
-        // Clipping: fragments outside the crop box or the kept half-space are discarded.
-        // The crop box grown by the face margin, as the proxy polygons are (and as the CPU's
-        // plane sampling grows it): a slice exactly on a crop face is kept.
-        let margin = Vec3::splat(crate::slicing::FACE_MARGIN * grid.delta0());
-        let (crop_lo, crop_hi) = settings.clip.crop.map_or((Vec3::ZERO, Vec3::ZERO), |c| {
-            let (lo, hi) = c.world(grid);
-            (lo - margin, hi + margin)
-        });
-        let plane = settings.clip.plane;
-        let n = plane.map_or(Vec3::ZERO, |p| p.normal);
-        bytes.extend_from_slice(bytemuck::cast_slice(&[
-            crop_lo.x,
-            crop_lo.y,
-            crop_lo.z,
-            if settings.clip.crop.is_some() {
-                1.0
-            } else {
-                0.0
-            },
-            crop_hi.x,
-            crop_hi.y,
-            crop_hi.z,
-            if plane.is_some() { 1.0 } else { 0.0 },
-            n.x,
-            n.y,
-            n.z,
-            plane.map_or(0.0, |p| p.d),
-        ]));
+        let bytes = self.params(camera, settings, &planes, light.as_ref());
         gpu.queue.write_buffer(&self.uniforms, 0, &bytes);
 
-        // Proxy geometry: each plane's polygon as a triangle fan, in blending order.
+        // Proxy geometry: each plane's polygon as a triangle fan, in drawing order, and each
+        // plane's range of vertices.
         let mut vertices: Vec<f32> = Vec::new();
-        let order: Vec<u32> = match settings.order {
+        let mut ranges = Vec::new();
+        let drawn: Vec<u32> = match order {
             Order::FrontToBack => (0..planes.count).collect(),
             Order::BackToFront => (0..planes.count).rev().collect(),
         };
-        for k in order {
+        for k in drawn {
             // Grown by FACE_MARGIN so that pixel centres exactly on a face are covered.
-            let eps = glam::Vec3::splat(crate::slicing::FACE_MARGIN * grid.delta0());
             let poly = planes.polygon_in(k, -eps, box_max + eps);
+            let first = (vertices.len() / 4) as u32;
             // Each vertex: the world point, and the plane's weight (its share of the spacing).
             for i in 1..poly.len().saturating_sub(1) {
                 for p in [poly[0], poly[i], poly[i + 1]] {
                     vertices.extend(p.extend(planes.weight(k)).to_array());
                 }
+            }
+            let last = (vertices.len() / 4) as u32;
+            if last > first {
+                ranges.push(first..last);
             }
         }
         let vertex_count = (vertices.len() / 4) as u32;
@@ -960,33 +945,69 @@ impl<'g> SliceRenderer<'g> {
             mapped_at_creation: false,
         });
         let mut encoder = gpu.device.create_command_encoder(&Default::default());
-        {
-            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("slices"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &target_view,
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
-                        store: wgpu::StoreOp::Store,
+        let eye_pipeline = &self.pipelines[settings.target as usize][order as usize];
+        match light {
+            None => {
+                let mut pass = begin_pass(&mut encoder, &target_view, true);
+                pass.set_pipeline(eye_pipeline);
+                let group = match planes.snap_axis {
+                    Some(axis) => self.stack(axis),
+                    None => &self.bind_group,
+                };
+                pass.set_bind_group(0, group, &[]);
+                pass.set_vertex_buffer(0, vertex_buffer.slice(..));
+                pass.draw(0..vertex_count, 0..1);
+            }
+            Some((_, frame)) => {
+                // Half-angle slicing: each plane into the eye buffer, lit by the light buffer,
+                // then into the light buffer, seen from the light.
+                let (lw, lh) = frame.size;
+                let light_texel = match gpu.target_format {
+                    wgpu::TextureFormat::Rgba32Float => 16,
+                    _ => 8,
+                };
+                check_bytes(gpu, "the light buffer", lw as u64 * lh as u64 * light_texel)?;
+                let light_buffer = texture(
+                    gpu,
+                    wgpu::Extent3d {
+                        width: lw,
+                        height: lh,
+                        depth_or_array_layers: 1,
                     },
-                })],
-                depth_stencil_attachment: None,
-                timestamp_writes: None,
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
-            pass.set_pipeline(
-                &self.pipelines[settings.target as usize][settings.order as usize],
-            );
-            let group = match planes.snap_axis {
-                Some(axis) => self.stack(axis),
-                None => &self.bind_group,
-            };
-            pass.set_bind_group(0, group, &[]);
-            pass.set_vertex_buffer(0, vertex_buffer.slice(..));
-            pass.draw(0..vertex_count, 0..1);
+                    wgpu::TextureDimension::D2,
+                    gpu.target_format,
+                    wgpu::TextureUsages::RENDER_ATTACHMENT
+                        | wgpu::TextureUsages::TEXTURE_BINDING,
+                );
+                let light_view = light_buffer.create_view(&Default::default());
+                let lit = bind(
+                    gpu,
+                    &self.layout,
+                    &self.uniforms,
+                    [
+                        &self.volume_view,
+                        &self.lut_view,
+                        &self.no_stack,
+                        &light_view,
+                    ],
+                );
+                drop(begin_pass(&mut encoder, &target_view, true));
+                drop(begin_pass(&mut encoder, &light_view, true));
+                for range in ranges {
+                    {
+                        let mut pass = begin_pass(&mut encoder, &target_view, false);
+                        pass.set_pipeline(eye_pipeline);
+                        pass.set_bind_group(0, &lit, &[]);
+                        pass.set_vertex_buffer(0, vertex_buffer.slice(..));
+                        pass.draw(range.clone(), 0..1);
+                    }
+                    let mut pass = begin_pass(&mut encoder, &light_view, false);
+                    pass.set_pipeline(&self.light_pipeline);
+                    pass.set_bind_group(0, &self.bind_group, &[]);
+                    pass.set_vertex_buffer(0, vertex_buffer.slice(..));
+                    pass.draw(range, 0..1);
+                }
+            }
         }
         encoder.copy_texture_to_buffer(
             wgpu::TexelCopyTextureInfo {
@@ -1039,6 +1060,166 @@ impl<'g> SliceRenderer<'g> {
     }
 }
 
+impl SliceRenderer<'_> {
+    /// Why this renderer cannot shade `settings`, or `None` (also where nothing is shaded).
+    fn lighting_limitation(&self, settings: &SliceSettings) -> Option<&'static str> {
+        use crate::gradient::Estimator;
+        settings.shading?;
+        let g = settings.gradient;
+        if settings.slicing == Slicing::AxisAligned {
+            Some("shading on the 2-D slicer (use 3-D slicing)")
+        } else if self.classification != Classification::Post {
+            Some("shading pre-classified or pre-integrated slices (post-classification only)")
+        } else if g.estimator == Estimator::Sobel {
+            Some("Sobel gradients for shading (central and forward differences only)")
+        } else if g.filter != settings.filter {
+            Some("a shading gradient whose filter is not the render's")
+        } else if self
+            .tf2d
+            .is_some_and(|t| t.h != g.h || t.forward != (g.estimator == Estimator::Forward))
+        {
+            Some("a 2-D TF whose gradient is not the one shading reads")
+        } else {
+            None
+        }
+    }
+
+    /// The uniforms of a frame, laid out as `Params` in the shader; `light` is half-angle
+    /// slicing's light (unit, toward it) and light buffer.
+    fn params(
+        &self,
+        camera: &Camera,
+        settings: &SliceSettings,
+        planes: &SlicePlanes,
+        light: Option<&(Vec3, half_angle::LightFrame)>,
+    ) -> Vec<u8> {
+        let grid = &self.grid;
+        let dims = grid.dims();
+        let box_max = grid.box_max();
+        let sp = grid.spacing();
+        let perspective = camera.projection == Projection::Perspective;
+        let mut floats: Vec<f32> = clip_from_world(camera, box_max).to_cols_array().to_vec();
+        floats.extend(
+            camera
+                .eye
+                .extend(if perspective { 1.0 } else { 0.0 })
+                .to_array(),
+        );
+        floats.extend(camera.forward.extend(planes.spacing).to_array());
+        floats.extend(planes.normal.extend(grid.delta0()).to_array());
+        floats.extend(
+            sp.extend(if planes.snap_axis.is_some() { 1.0 } else { 0.0 })
+                .to_array(),
+        );
+        let mut bytes: Vec<u8> = bytemuck::cast_slice(&floats).to_vec();
+        let uints = [
+            dims[0] as u32,
+            dims[1] as u32,
+            dims[2] as u32,
+            self.lut_len,
+            (settings.filter == Filter::Trilinear) as u32,
+            match (self.classification, self.tf2d) {
+                (_, Some(_)) => 3,
+                (Classification::Post, None) => 0,
+                (Classification::Pre, None) => 1,
+                (Classification::PreIntegrated, None) => 2,
+            },
+            planes.snap_axis.unwrap_or(0) as u32,
+            self.tf2d.map_or(0, |t| t.n_g),
+        ];
+        bytes.extend_from_slice(bytemuck::cast_slice(&uints));
+        // The gradient's step and scheme: shading's, which a 2-D TF's must then equal.
+        let forward = |e| f32::from(u8::from(e == crate::gradient::Estimator::Forward));
+        let (scale, h, fwd) = match (settings.shading, self.tf2d) {
+            (Some(_), t) => (
+                t.map_or(0.0, |t| t.scale),
+                settings.gradient.h,
+                forward(settings.gradient.estimator),
+            ),
+            (None, Some(t)) => (t.scale, t.h, f32::from(u8::from(t.forward))),
+            (None, None) => (0.0, 1.0, 0.0),
+        };
+        bytes.extend_from_slice(bytemuck::cast_slice(&[self.table_length, scale, h, fwd]));
+        // Clipping: fragments outside the crop box or the kept half-space are discarded.
+        // The crop box grown by the face margin, as the proxy polygons are (and as the CPU's
+        // plane sampling grows it): a slice exactly on a crop face is kept.
+        let margin = Vec3::splat(crate::slicing::FACE_MARGIN * grid.delta0());
+        let (crop_lo, crop_hi) = settings.clip.crop.map_or((Vec3::ZERO, Vec3::ZERO), |c| {
+            let (lo, hi) = c.world(grid);
+            (lo - margin, hi + margin)
+        });
+        let plane = settings.clip.plane;
+        let n = plane.map_or(Vec3::ZERO, |p| p.normal);
+        let flag = |on: bool| if on { 1.0 } else { 0.0 };
+        let mut floats = vec![];
+        floats.extend(
+            crop_lo
+                .extend(flag(settings.clip.crop.is_some()))
+                .to_array(),
+        );
+        floats.extend(crop_hi.extend(flag(plane.is_some())).to_array());
+        floats.extend(n.extend(plane.map_or(0.0, |p| p.d)).to_array());
+        // Lighting: the light buffer's transforms, the light, Phong's coefficients, the guard
+        // and the light's path through a slab.
+        let frame = light.map(|(_, f)| *f);
+        floats.extend(
+            frame
+                .map_or(Mat4::IDENTITY, |f| f.clip_from_world)
+                .to_cols_array(),
+        );
+        floats.extend(frame.map_or(Vec4::ZERO, |f| f.u).to_array());
+        floats.extend(frame.map_or(Vec4::ZERO, |f| f.v).to_array());
+        let phong = settings.shading.map(|s| s.phong).unwrap_or_default();
+        floats.extend(match settings.shading.map(|s| s.light) {
+            Some(crate::illumination::Light::Directional(d)) => d.extend(1.0).to_array(),
+            _ => [0.0; 4],
+        });
+        floats.extend([phong.i_a, phong.i_p, phong.k_d, phong.k_s]);
+        let path = light.map_or(0.0, |(l, _)| {
+            planes.spacing / planes.normal.dot(*l).abs().max(1e-6) / grid.delta0()
+        });
+        floats.extend([phong.n, self.zero_gradient, path, 0.0]);
+        bytes.extend_from_slice(bytemuck::cast_slice(&floats));
+        let lighting = [
+            settings.shading.is_some() as u32,
+            light.is_some() as u32,
+            phong.two_sided as u32,
+            0,
+        ];
+        bytes.extend_from_slice(bytemuck::cast_slice(&lighting));
+        debug_assert_eq!(bytes.len() as u64, PARAMS_BYTES);
+        bytes
+    }
+}
+
+/// A render pass into `view` that clears it to (0, 0, 0, 0) or keeps what it holds.
+fn begin_pass<'e>(
+    encoder: &'e mut wgpu::CommandEncoder,
+    view: &wgpu::TextureView,
+    clear: bool,
+) -> wgpu::RenderPass<'e> {
+    encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+        label: Some("slices"),
+        color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+            view,
+            depth_slice: None,
+            resolve_target: None,
+            ops: wgpu::Operations {
+                load: if clear {
+                    wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT)
+                } else {
+                    wgpu::LoadOp::Load
+                },
+                store: wgpu::StoreOp::Store,
+            },
+        })],
+        depth_stencil_attachment: None,
+        timestamp_writes: None,
+        occlusion_query_set: None,
+        multiview_mask: None,
+    })
+}
+
 /// Maps `slice` for reading once the queue's work is done, waits for it, and returns its
 /// bytes; a failed map is [`GpuError::Readback`].
 fn map_read<'a>(
@@ -1060,13 +1241,13 @@ fn map_read<'a>(
         .map_err(|e| GpuError::Readback(e.to_string()))
 }
 
+/// The bind group of `uniforms` and the views of the volume, the LUT, the 2-D stack and the
+/// light buffer (bindings 1 to 4).
 fn bind(
     gpu: &Gpu,
     layout: &wgpu::BindGroupLayout,
     uniforms: &wgpu::Buffer,
-    volume: &wgpu::TextureView,
-    lut: &wgpu::TextureView,
-    stack: &wgpu::TextureView,
+    [volume, lut, stack, light]: [&wgpu::TextureView; 4],
 ) -> wgpu::BindGroup {
     let view = |binding, v| wgpu::BindGroupEntry {
         binding,
@@ -1083,6 +1264,7 @@ fn bind(
             view(1, volume),
             view(2, lut),
             view(3, stack),
+            view(4, light),
         ],
     })
 }
@@ -1139,9 +1321,7 @@ impl SliceRenderer<'_> {
                 self.gpu,
                 &self.layout,
                 &self.uniforms,
-                &self.volume_view,
-                &self.lut_view,
-                &view,
+                [&self.volume_view, &self.lut_view, &view, &self.no_light],
             )
         })
     }

@@ -23,8 +23,12 @@ use crate::volume::{Grid, ScalarField};
 use glam::Vec3;
 use std::sync::Mutex;
 
-/// The ray-casting shader, compiled into the crate.
-pub const RAYCAST_WGSL: &str = include_str!("../../shaders/raycast.wgsl");
+/// The ray-casting shader, compiled into the crate, with the Phong terms it shares with the
+/// slicer ([`super::PHONG_WGSL`]) after it.
+pub const RAYCAST_WGSL: &str = concat!(
+    include_str!("../../shaders/raycast.wgsl"),
+    include_str!("../../shaders/phong.wgsl")
+);
 
 /// What a replacement march loop is given ([`RayCaster::with_march`]).
 pub const MARCH_INTERFACE_WGSL: &str = include_str!("../../shaders/march_interface.wgsl");

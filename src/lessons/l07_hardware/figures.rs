@@ -39,6 +39,9 @@ fn slice_render(
             background: glam::Vec3::ZERO,
             target: crate::gpu::Target::Float,
             clip: crate::clipping::Clip::default(),
+            shading: None,
+            gradient: Default::default(),
+            shadows: false,
         };
         if let Ok((img, _)) =
             crate::gpu::render_slices(gpu, field, &tf.lut(1024), cam, &settings)

@@ -114,20 +114,7 @@ impl SlicePlanes {
         count: u32,
     ) -> SlicePlanes {
         match slicing {
-            Slicing::ViewAligned => {
-                let count = count.max(1);
-                let n = camera.forward;
-                let (lo, hi) = extent_along(n, box_max);
-                let spacing = ((hi - lo) / count as f32).max(f32::MIN_POSITIVE);
-                SlicePlanes {
-                    normal: n,
-                    first: lo + 0.5 * spacing,
-                    spacing,
-                    count,
-                    snap_axis: None,
-                    node_spacing: 0.0,
-                }
-            }
+            Slicing::ViewAligned => SlicePlanes::across(camera.forward, box_max, count),
             Slicing::AxisAligned => {
                 let count = count.max(2);
                 let axis = camera.forward.abs().max_position();
@@ -156,6 +143,30 @@ impl SlicePlanes {
         }
     }
 
+    /// `count` planes (at least 1) perpendicular to the unit `normal` across the box's extent
+    /// along it, at the centres of `count` equal slabs, listed along `normal`: view-aligned
+    /// slicing's planes for `normal` = the view direction, half-angle slicing's
+    /// ([`crate::shadows::half_angle_planes`]) for the half-way vector.
+    pub fn across(normal: Vec3, box_max: Vec3, count: u32) -> SlicePlanes {
+        let count = count.max(1);
+        let (lo, hi) = extent_along(normal, box_max);
+        let spacing = ((hi - lo) / count as f32).max(f32::MIN_POSITIVE);
+        SlicePlanes {
+            normal,
+            first: lo + 0.5 * spacing,
+            spacing,
+            count,
+            snap_axis: None,
+            node_spacing: 0.0,
+        }
+    }
+
+    /// The box's extent along the unit `normal`: the depth [`SlicePlanes::across`] divides.
+    pub fn depth_along(normal: Vec3, box_max: Vec3) -> f32 {
+        let (lo, hi) = extent_along(normal, box_max);
+        hi - lo
+    }
+
     /// The number of planes that spaces them `step_len` apart across the box for this view.
     pub fn count_for_step(
         slicing: Slicing,
@@ -164,10 +175,7 @@ impl SlicePlanes {
         step_len: f32,
     ) -> u32 {
         let extent = match slicing {
-            Slicing::ViewAligned => {
-                let (lo, hi) = extent_along(camera.forward, box_max);
-                hi - lo
-            }
+            Slicing::ViewAligned => SlicePlanes::depth_along(camera.forward, box_max),
             Slicing::AxisAligned => box_max[camera.forward.abs().max_position()],
         };
         match slicing {

@@ -447,5 +447,51 @@ mod shadows {
                 last = worst;
             }
         }
+
+        /// Half-angle slicing's planes serve the eye and the light at once: their normal is
+        /// unit, faces away from the eye, and lies within 45° of the view and of the light's
+        /// travel P (or its reverse); drawn in order from the light, they run away from the
+        /// light (along +n for front to back, −n for back to front), and the eye composites
+        /// them front to back exactly when the light is behind the viewer (V·P ≥ 0). Their
+        /// count spaces them so that the view direction crosses them a step apart, to f32
+        /// rounding of the box's depth over one plane (1e-3 relative).
+        #[test]
+        fn half_angle_planes_face_the_eye_and_the_light(
+            azimuth in 0.0f32..360.0,
+            elevation in -89.0f32..89.0,
+            light_azimuth in 0.0f32..360.0,
+            light_elevation in -90.0f32..90.0,
+            step in 0.2f32..2.0,
+        ) {
+            use crate::shadows::{half_angle, half_angle_count};
+            use crate::traversal::Order;
+            let grid = crate::volume::Grid::new([9, 7, 5], Vec3::ONE).unwrap();
+            let camera = Camera::fit(
+                View::Orbit { azimuth, elevation },
+                Projection::Orthographic,
+                grid.box_max(),
+                grid.spacing(),
+                8,
+                8,
+            );
+            let forward = camera.forward;
+            let (a, e) = (light_azimuth.to_radians(), light_elevation.to_radians());
+            let to_light = Vec3::new(e.cos() * a.cos(), e.cos() * a.sin(), e.sin());
+            let (n, order) = half_angle(forward, to_light).expect("unit directions");
+            let p = -to_light;
+            let cos45 = std::f32::consts::FRAC_1_SQRT_2 - 1e-4;
+            prop_assert!((n.length() - 1.0).abs() < 1e-5);
+            prop_assert!(n.dot(forward) >= cos45, "{n} against V {forward}");
+            prop_assert!(n.dot(p).abs() >= cos45, "{n} against P {p}");
+            let along = if order == Order::FrontToBack { 1.0 } else { -1.0 };
+            prop_assert!(along * n.dot(p) > 0.0, "{order:?} drawn toward the light");
+            prop_assert_eq!(order == Order::FrontToBack, forward.dot(p) >= 0.0);
+            let count = half_angle_count(&camera, to_light, grid.box_max(), step);
+            let (planes, _) =
+                crate::shadows::half_angle_planes(&camera, to_light, grid.box_max(), count).unwrap();
+            let crossing = planes.spacing / planes.normal.dot(camera.forward);
+            prop_assert!(crossing <= step * (1.0 + 1e-3), "{crossing} apart for a step of {step}");
+            prop_assert!(count == 1 || crossing >= step * (count - 1) as f32 / count as f32 * (1.0 - 1e-3));
+        }
     }
 }

@@ -12,8 +12,11 @@
 //! only on the light, the TF and the volume), and reads it trilinearly at the samples. The
 //! exact shadow ray ([`exact_transmittance`]) is the oracle the sweep is tested against.
 
+use crate::camera::Camera;
 use crate::illumination::Phong;
 use crate::reconstruction::Filter;
+use crate::slicing::SlicePlanes;
+use crate::traversal::Order;
 use crate::volume::{Grid, ScalarField};
 use glam::Vec3;
 use rayon::prelude::*;
@@ -189,6 +192,51 @@ impl LightVolume {
     pub fn transmittance(&self, p: Vec3) -> f32 {
         Filter::Trilinear.sample(&self.t, p)
     }
+}
+
+// ANCHOR: half_angle
+/// Half-angle slicing's plane normal and the eye's blending order (Kniss et al. 2003) for a
+/// view along `forward` and a light toward `to_light`. The planes are perpendicular to the
+/// half-way vector between the light's direction of travel P = −`to_light` and the view
+/// direction V when the light is behind the viewer (V·P ≥ 0), else between P and the
+/// reversed view −V: one stack, at most 45° from both the eye's rays and the light's, serves
+/// the eye and the light at once. The planes are always drawn in order from the light, so
+/// that each reads the light that the ones before it let through; for the eye that is front
+/// to back in the first case and back to front in the second. The normal is unit and faces
+/// away from the eye (n·V > 0), as [`SlicePlanes`] lists planes front to back; `None` for a
+/// zero or non-finite direction.
+pub fn half_angle(forward: Vec3, to_light: Vec3) -> Option<(Vec3, Order)> {
+    let v = forward.try_normalize()?;
+    let p = -to_light.try_normalize()?;
+    Some(if v.dot(p) >= 0.0 {
+        ((v + p).normalize(), Order::FrontToBack)
+    } else {
+        (-(p - v).normalize(), Order::BackToFront)
+    })
+}
+// ANCHOR_END: half_angle
+
+/// Half-angle slicing's `count` planes for `camera` and a light toward `to_light` across the
+/// box [0, `box_max`] ([`half_angle`], [`SlicePlanes::across`]), with the order the eye
+/// composites them in; `None` where [`half_angle`] has none.
+pub fn half_angle_planes(
+    camera: &Camera,
+    to_light: Vec3,
+    box_max: Vec3,
+    count: u32,
+) -> Option<(SlicePlanes, Order)> {
+    let (normal, order) = half_angle(camera.forward, to_light)?;
+    Some((SlicePlanes::across(normal, box_max, count), order))
+}
+
+/// The number of half-angle planes whose crossings along the view direction are `step_len`
+/// apart: the planes tilt from the view by up to 45°, so they are spaced `step_len`·(n·V),
+/// lest the eye's sampling thin out by up to √2. 1 where [`half_angle`] has no planes.
+pub fn half_angle_count(camera: &Camera, to_light: Vec3, box_max: Vec3, step_len: f32) -> u32 {
+    half_angle(camera.forward, to_light).map_or(1, |(normal, _)| {
+        let spacing = step_len * normal.dot(camera.forward);
+        ((SlicePlanes::depth_along(normal, box_max) / spacing).ceil() as u32).max(1)
+    })
 }
 
 /// The exact shadow ray, the sweep's oracle: T_L = exp(−∫ k dt) from world point `p` along
