@@ -4,7 +4,8 @@
 //!
 //! Prints the engine CT's g₉₉.₅ (what g = 1 is), the share of its nodes that the figure's 2-D
 //! TF classifies against the share the `ct` preset does, how long the light volume of the
-//! shadow figure takes to sweep and how much light it lets through, and writes the figures.
+//! shadow figure takes to sweep and how much light it lets through, how far half-angle
+//! slicing on the GPU lies from the reference's shadows, and writes the figures.
 //! `cargo run --release --example lesson11_tf2d [DIR]`
 
 use dvrlab::classification::preset;
@@ -67,9 +68,79 @@ fn main() -> anyhow::Result<()> {
     println!(
         "light volume (ct preset, light {OBLIQUE_LIGHT}): swept in {ms:.0} ms, mean T_L {mean:.3}"
     );
+    #[cfg(feature = "gpu")]
+    half_angle()?;
     let dir = output_dir(this);
     for path in write_figures(this, &dir)?.all()? {
         println!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+/// Half-angle slicing against the CPU's shadows on Marschner–Lobb, under the figure's light
+/// (behind the viewer) and its reverse (facing the viewer): the CPU on the same planes, and the
+/// reference on its own segments.
+#[cfg(feature = "gpu")]
+fn half_angle() -> anyhow::Result<()> {
+    use dvrlab::gpu::{Gpu, SliceSettings, render_slices};
+    use dvrlab::illumination::{Light, Phong};
+    use dvrlab::render::{RenderSettings, Shading, render, slicer_plane_count, slicer_planes};
+    use dvrlab::slicing::Slicing;
+    let gpu = match Gpu::new() {
+        Ok(gpu) => gpu,
+        Err(e) => {
+            println!("half-angle slicing skipped: {e}");
+            return Ok(());
+        }
+    };
+    let field = dvrlab::synthetic::marschner_lobb_field(41);
+    let grid = *field.grid();
+    let camera = dvrlab::camera::Camera::default_view(&grid, 256, 256);
+    let lut = preset(dvrlab::classification::DEFAULT_PRESET)
+        .expect("the default preset")
+        .lut(1024);
+    println!(
+        "\nhalf-angle slicing on {} (Marschner–Lobb 41³, 256², step ½):",
+        gpu.info
+    );
+    println!(
+        "{:>16}  {:>7}  {:>14}  {:>22}  {:>22}",
+        "light", "planes", "eye buffer", "|GPU − CPU planes|", "|GPU − reference|"
+    );
+    for to_light in [OBLIQUE_LIGHT, -OBLIQUE_LIGHT] {
+        let reference = RenderSettings {
+            shading: Some(Shading {
+                phong: Phong::default(),
+                light: Light::Directional(to_light),
+            }),
+            shadows: true,
+            step: 0.5,
+            early_termination: 1.0,
+            ..Default::default()
+        };
+        let n = slicer_plane_count(&reference, Slicing::ViewAligned, &camera, &grid);
+        let planes = slicer_planes(&reference, Slicing::ViewAligned, &camera, &grid, n);
+        let order = dvrlab::shadows::half_angle(camera.forward, to_light)
+            .expect("a light direction")
+            .1;
+        let slices = SliceSettings::of(&reference, Slicing::ViewAligned, n);
+        let gpu_image = render_slices(&gpu, &field, &lut, &camera, &slices)?.0;
+        let draw = |s: &RenderSettings| render(&field, &lut, &camera, s, &|_| {}).0;
+        let on_planes = draw(&RenderSettings {
+            planes: Some(planes),
+            ..reference
+        });
+        let stats = |cpu: &dvrlab::render::Image| {
+            let d = gpu_image.difference_stats(cpu).expect("one size");
+            format!("mean {:.2}, p99 {:.1} /255", d.mean, d.p99)
+        };
+        println!(
+            "{:>16}  {n:>7}  {:>14}  {:>22}  {:>22}",
+            format!("{to_light}"),
+            format!("{order:?}"),
+            stats(&on_planes),
+            stats(&draw(&reference)),
+        );
     }
     Ok(())
 }

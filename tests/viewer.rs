@@ -488,8 +488,10 @@ fn assert_gpu_frame_matches(gpu: &image::RgbImage, cpu: &image::RgbImage) {
 
 /// The GPU backend in the viewer: a view-aligned state drawn by the slicer matches the CPU's
 /// plane sampling of the same planes (mean ≤ 0.25/255 and p99 ≤ 1.5/255: tests/gpu.rs's
-/// bounds, the same float paths); a state the slicer cannot draw (shading) falls back to the
-/// CPU and says why. Skipped without an adapter unless DVRLAB_REQUIRE_GPU=1.
+/// bounds, the same float paths), unshaded and with Phong; with shadows, the half-angle
+/// slices match the CPU on the same planes; a state the slicer cannot draw (gradient
+/// opacity) falls back to the CPU and says why. Skipped without an adapter unless
+/// DVRLAB_REQUIRE_GPU=1.
 #[test]
 fn gpu_backend_in_the_viewer() {
     use dvrlab::viewer::{Backend, Sampling};
@@ -516,12 +518,45 @@ fn gpu_backend_in_the_viewer() {
         command.contains("--backend gpu-3d --slices 64"),
         "{command}"
     );
+    // Phong: the 3-D slicer shades as the CPU does on the same planes.
     v.state.settings.shading = Some(dvrlab::render::Shading {
         phong: dvrlab::illumination::Phong::default(),
-        light: dvrlab::illumination::Light::Headlight,
+        light: dvrlab::illumination::Light::Directional(
+            dvrlab::lessons::l11_tf2d_shadows::figures::OBLIQUE_LIGHT,
+        ),
     });
-    v.update_frames();
-    let renderer = &v.frame.as_ref().unwrap().renderer;
+    let both = |v: &mut Viewer| {
+        v.state.backend = Backend::Cpu;
+        let (cpu, _) = frame_of(v);
+        v.state.backend = Backend::Gpu;
+        let (gpu, renderer) = frame_of(v);
+        (cpu, gpu, renderer)
+    };
+    let (cpu, gpu, renderer) = both(&mut v);
+    assert!(renderer.starts_with("GPU: 64 slices"), "{renderer}");
+    assert_gpu_frame_matches(&gpu, &cpu);
+    // Shadows: half-angle slices, which the CPU samples with its light volume. 8-bit frames
+    // against tests/gpu.rs's bounds on the same planes (mean 0.5/255, p99 6/255, the two
+    // light schemes), each raised by a level of rounding.
+    v.state.settings.shadows = true;
+    let (cpu, gpu, renderer) = both(&mut v);
+    assert!(
+        renderer.starts_with("GPU: 64 half-angle slices"),
+        "{renderer}"
+    );
+    let mut d: Vec<u8> = gpu
+        .pixels()
+        .zip(cpu.pixels())
+        .flat_map(|(p, q)| (0..3).map(move |c| p[c].abs_diff(q[c])))
+        .collect();
+    let mean = d.iter().map(|&x| x as f64).sum::<f64>() / d.len() as f64;
+    d.sort_unstable();
+    let p99 = d[d.len() * 99 / 100];
+    assert!(mean <= 1.5 && p99 <= 7, "mean {mean}, p99 {p99}");
+    assert!(cpu.pixels().any(|p| p[0] > 32), "a black frame");
+    // What the slicer does not draw falls back to the CPU and says why.
+    v.state.settings.gradient_opacity = Some(0.5);
+    let (_, renderer) = frame_of(&mut v);
     assert!(
         renderer.starts_with("CPU (the GPU slicer renders composite"),
         "{renderer}"

@@ -294,7 +294,15 @@ impl GpuSlot {
         {
             Ok((image, count)) => Ok((
                 pass.rays.resolve(&image, camera.width, camera.height),
-                format!("GPU: {count} slices on {}", gpu.info),
+                format!(
+                    "GPU: {count} {}slices on {}",
+                    if settings.shadows && settings.shading.is_some() {
+                        "half-angle "
+                    } else {
+                        ""
+                    },
+                    gpu.info
+                ),
             )),
             Err(e) => Err(self.failed(gpu, e)),
         }
