@@ -121,9 +121,9 @@ var<private> guard_hit: bool;
 // The pre-integration table (side n = frame.z, for segments threshold.z·Δ₀ long): row j =
 // s_back, column i = s_front, (C, α); one unused entry where there is none.
 @group(0) @binding(6) var<storage, read> table: array<vec4<f32>>;
-// The 2-D TF's table (blocks.w entries along s by frame.w along g, s fastest), straight RGBA;
-// one unused entry where there is none.
-@group(0) @binding(7) var<storage, read> tf2d: array<vec4<f32>>;
+// The 2-D TF's table as a 2-D texture, texel (i, j) the entry at s = i/(n_s − 1) (blocks.w
+// along s) and g = j/(n_g − 1) (frame.w along g), straight RGBA; 1×1 where there is none.
+@group(0) @binding(7) var tf2d: texture_2d<f32>;
 
 // `clamp_index` on each axis: x ≤ 0 → 0, else ⌊x⌋ capped at n − 1.
 fn clamp_index(x: vec3<f32>, n: vec3<u32>) -> vec3<u32> {
@@ -354,8 +354,8 @@ fn classify_2d(s: f32, g: vec4<f32>) -> vec4<f32> {
     let j = min(u32(y), n_g - 2u);
     let tx = x - f32(i);
     let ty = y - f32(j);
-    let row0 = tf2d[j * n_s + i] * (1.0 - tx) + tf2d[j * n_s + i + 1u] * tx;
-    let row1 = tf2d[(j + 1u) * n_s + i] * (1.0 - tx) + tf2d[(j + 1u) * n_s + i + 1u] * tx;
+    let row0 = textureLoad(tf2d, vec2<u32>(i, j), 0) * (1.0 - tx) + textureLoad(tf2d, vec2<u32>(i + 1u, j), 0) * tx;
+    let row1 = textureLoad(tf2d, vec2<u32>(i, j + 1u), 0) * (1.0 - tx) + textureLoad(tf2d, vec2<u32>(i + 1u, j + 1u), 0) * tx;
     return row0 * (1.0 - ty) + row1 * ty;
 }
 

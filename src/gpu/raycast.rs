@@ -115,9 +115,9 @@ pub struct RayCaster<'g> {
     table: wgpu::Buffer,
     table_side: u32,
     table_length: f32,
-    /// The 2-D TF's table (one zero entry before one is given), its entries along s and g,
-    /// and g₉₉.₅ (0 for none: every g is 0); `tf2d_on` while it classifies.
-    tf2d: wgpu::Buffer,
+    /// The 2-D TF's table as a texture (one zero texel before one is given), its entries
+    /// along s and g, and g₉₉.₅ (0 for none: every g is 0); `tf2d_on` while it classifies.
+    tf2d: wgpu::TextureView,
     tf2d_size: (u32, u32),
     tf2d_scale: f32,
     tf2d_on: bool,
@@ -341,7 +341,14 @@ impl<'g> RayCaster<'g> {
                     ),
                     entry(5, buffer(read_only)),
                     entry(6, buffer(read_only)),
-                    entry(7, buffer(read_only)),
+                    entry(
+                        7,
+                        wgpu::BindingType::Texture {
+                            sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                            view_dimension: wgpu::TextureViewDimension::D2,
+                            multisampled: false,
+                        },
+                    ),
                 ],
             });
         let pipeline_layout =
@@ -369,7 +376,7 @@ impl<'g> RayCaster<'g> {
             table: storage(gpu, "table", bytemuck::cast_slice(&[0.0f32; 4])),
             table_side: 0,
             table_length: 0.0,
-            tf2d: storage(gpu, "tf2d", bytemuck::cast_slice(&[0.0f32; 4])),
+            tf2d: tf2d_texture(gpu, (1, 1), &[0.0; 4]),
             tf2d_size: (0, 0),
             tf2d_scale: 0.0,
             tf2d_on: false,
@@ -427,6 +434,14 @@ impl<'g> RayCaster<'g> {
             "the 2-D TF's table",
             table.entries().len() as u64 * 16,
         )?;
+        let limit = self.gpu.device.limits().max_texture_dimension_2d;
+        if n_s.max(n_g) > limit as usize {
+            return Err(GpuError::TooWide {
+                what: "the 2-D TF's table",
+                size: n_s.max(n_g) as u32,
+                limit,
+            });
+        }
         let largest = table.largest_alpha();
         let entries: Vec<f32> = table.entries().iter().flat_map(|v| v.to_array()).collect();
         let (buffer, clearance) = self.gpu.checked(|| {
@@ -437,7 +452,7 @@ impl<'g> RayCaster<'g> {
                 self.block_counts,
             );
             Ok((
-                storage(self.gpu, "tf2d", bytemuck::cast_slice(&entries)),
+                tf2d_texture(self.gpu, (n_s as u32, n_g as u32), &entries),
                 clearance,
             ))
         })?;
@@ -582,7 +597,7 @@ impl<'g> RayCaster<'g> {
                 },
                 wgpu::BindGroupEntry {
                     binding: 7,
-                    resource: self.tf2d.as_entire_binding(),
+                    resource: wgpu::BindingResource::TextureView(&self.tf2d),
                 },
             ],
         });
@@ -709,6 +724,24 @@ impl<'g> RayCaster<'g> {
 }
 
 /// A read-only storage buffer holding `bytes`.
+/// A 2-D TF's `size.0`×`size.1` table of RGBA `entries` (s fastest) as an Rgba32Float
+/// texture, read by `textureLoad` (the shader weighs the taps, as the CPU does).
+fn tf2d_texture(gpu: &Gpu, size: (u32, u32), entries: &[f32]) -> wgpu::TextureView {
+    let texture = super::texture(
+        gpu,
+        wgpu::Extent3d {
+            width: size.0,
+            height: size.1,
+            depth_or_array_layers: 1,
+        },
+        wgpu::TextureDimension::D2,
+        wgpu::TextureFormat::Rgba32Float,
+        wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+    );
+    super::upload(gpu, &texture, bytemuck::cast_slice(entries), 16);
+    texture.create_view(&Default::default())
+}
+
 fn storage(gpu: &Gpu, label: &str, bytes: &[u8]) -> wgpu::Buffer {
     let buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
         label: Some(label),
