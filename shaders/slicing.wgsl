@@ -73,22 +73,14 @@ struct VertexOut {
 // ANCHOR: vertex
 @vertex
 fn vs_main(@location(0) world: vec3<f32>, @location(1) weight: f32) -> VertexOut {
-    var out: VertexOut;
-    out.clip = params.clip_from_world * vec4<f32>(world, 1.0);
-    out.world = world;
-    out.weight = weight;
-    return out;
+    return VertexOut(params.clip_from_world * vec4<f32>(world, 1.0), world, weight);
 }
 // ANCHOR_END: vertex
 
 // The light pass draws the same polygons as seen from the light.
 @vertex
 fn vs_light(@location(0) world: vec3<f32>, @location(1) weight: f32) -> VertexOut {
-    var out: VertexOut;
-    out.clip = params.light_clip_from_world * vec4<f32>(world, 1.0);
-    out.world = world;
-    out.weight = weight;
-    return out;
+    return VertexOut(params.light_clip_from_world * vec4<f32>(world, 1.0), world, weight);
 }
 
 fn node(i: vec3<i32>) -> vec4<f32> {

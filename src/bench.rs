@@ -30,6 +30,70 @@ pub struct BenchRow {
     pub threads: usize,
 }
 
+/// What a benchmark ran on: every figure it prints is that machine's.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Machine {
+    /// The CPU's model name (Linux's /proc/cpuinfo), or "unknown CPU".
+    pub cpu: String,
+    /// The SIMD the fast path runs with, and what the CPU offers beyond it.
+    pub simd: String,
+    /// Render threads.
+    pub threads: usize,
+}
+
+impl Machine {
+    /// This machine, with the render pool's thread count.
+    pub fn this() -> Machine {
+        let cpu = std::fs::read_to_string("/proc/cpuinfo")
+            .ok()
+            .and_then(|text| {
+                text.lines()
+                    .find(|l| l.starts_with("model name"))
+                    .and_then(|l| l.split_once(':'))
+                    .map(|(_, name)| name.trim().to_string())
+            })
+            .unwrap_or_else(|| "unknown CPU".into());
+        Machine {
+            cpu,
+            simd: simd_level(),
+            threads: rayon::current_num_threads(),
+        }
+    }
+}
+
+impl std::fmt::Display for Machine {
+    /// "CPU, SIMD, N threads".
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}, {}, {} threads", self.cpu, self.simd, self.threads)
+    }
+}
+
+/// The fast path's SIMD: SSE2's four lanes along one ray on x86-64 (the baseline, so never
+/// missing), scalar elsewhere; on x86-64 the wider sets the CPU has and the fast path does
+/// not use yet.
+fn simd_level() -> String {
+    #[cfg(target_arch = "x86_64")]
+    {
+        let wider: Vec<&str> = [
+            ("avx2", std::arch::is_x86_feature_detected!("avx2")),
+            ("fma", std::arch::is_x86_feature_detected!("fma")),
+            ("avx512f", std::arch::is_x86_feature_detected!("avx512f")),
+        ]
+        .into_iter()
+        .filter_map(|(name, has)| has.then_some(name))
+        .collect();
+        if wider.is_empty() {
+            "SSE2, 4 lanes along one ray".into()
+        } else {
+            format!("SSE2, 4 lanes along one ray (unused: {})", wider.join(", "))
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        "scalar (no SIMD on this architecture)".into()
+    }
+}
+
 /// The median of `values` (sorted in place); 0 for none.
 pub fn median(values: &mut [f64]) -> f64 {
     if values.is_empty() {

@@ -132,6 +132,10 @@ enum Command {
         #[cfg(feature = "viewer")]
         #[arg(long)]
         viewer: bool,
+        /// Print only what the benchmark runs on (the CPU's model, the SIMD the fast path
+        /// runs with, the render threads) and time nothing.
+        #[arg(long)]
+        machine: bool,
     },
 }
 
@@ -1464,13 +1468,18 @@ fn run(cli: Cli) -> Result<()> {
             demos,
             #[cfg(feature = "viewer")]
             viewer,
+            machine,
         }) => {
+            if machine {
+                println!("{}", dvrlab::bench::Machine::this());
+                return Ok(());
+            }
             if !(2..=512).contains(&n) || !(1..=16384).contains(&size) || frames == 0 {
                 bail!("bench needs 2 ≤ n ≤ 512, 1 ≤ size ≤ 16384 and frames ≥ 1");
             }
             println!(
-                "{frames} timed frames after 1 warm-up, {} threads",
-                rayon::current_num_threads()
+                "{frames} timed frames after 1 warm-up on {}",
+                dvrlab::bench::Machine::this()
             );
             println!(
                 "{:<60} {:>10} {:>12} {:>12}",

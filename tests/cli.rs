@@ -1283,3 +1283,30 @@ fn clipping_and_window_flags() {
         fails_with(&all, 1, needle);
     }
 }
+
+/// `dvrlab bench --machine` says what a benchmark runs on: the CPU's model, the fast path's
+/// SIMD and the render threads, which `--threads` sets; it times nothing.
+#[test]
+fn bench_names_the_machine() {
+    let out = dvrlab(&["--threads", "3", "bench", "--machine"]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(stdout.lines().count(), 1, "{stdout}");
+    assert!(stdout.trim_end().ends_with(", 3 threads"), "{stdout}");
+    let simd = if cfg!(target_arch = "x86_64") {
+        "SSE2, 4 lanes along one ray"
+    } else {
+        "scalar"
+    };
+    assert!(stdout.contains(simd), "{stdout}");
+    if let Ok(info) = std::fs::read_to_string("/proc/cpuinfo")
+        && let Some(model) = info.lines().find(|l| l.starts_with("model name"))
+    {
+        let model = model.split_once(':').unwrap().1.trim();
+        assert!(stdout.starts_with(model), "{stdout} names not {model}");
+    }
+}

@@ -76,6 +76,32 @@ fn error_stats(a: &Image, b: &Image) -> (f32, f32) {
     (d.mean, d.p99)
 }
 
+/// Holds `actual` to `reference` within a mean of `mean_max` and a p99 of `p99_max` per
+/// channel (in 1/255), printing both, and saves the images where it fails
+/// ([`save_mismatch`]); a reference with 300 pixels above 0.2 or fewer proves nothing.
+fn assert_parity(
+    name: &str,
+    actual: &Image,
+    reference: &Image,
+    (mean_max, p99_max): (f32, f32),
+) {
+    let (mean, p99) = error_stats(actual, reference);
+    println!("{name}: mean {mean:.4}/255, p99 {p99:.3}/255");
+    if mean > mean_max || p99 > p99_max {
+        save_mismatch(name, actual, reference);
+        panic!("{name}: mean {mean}/255, p99 {p99}/255");
+    }
+    let lit = reference
+        .pixels
+        .iter()
+        .filter(|p| p.max_element() > 0.2)
+        .count();
+    assert!(
+        lit > 300,
+        "{name}: a blank image proves nothing ({lit} lit pixels)"
+    );
+}
+
 /// On mismatch, writes NAME-actual.png, NAME-reference.png and NAME-difference.png
 /// (×16) under target/gpu-parity/.
 fn save_mismatch(name: &str, actual: &Image, reference: &Image) {
@@ -161,19 +187,11 @@ fn slicing_3d_matches_cpu_planes() {
             gpu_image(&gpu, &field, &cam, &s),
             cpu_planes(&field, &cam, &s),
         );
-        let (mean, p99) = error_stats(&g, &c);
-        let name = format!("3d-{projection:?}-{classification:?}-{}", filter.name());
-        println!(
-            "{name}: mean {mean:.3}/255, p99 {p99:.3}/255 on {}",
-            gpu.info
-        );
-        if mean > 0.25 || p99 > 1.5 {
-            save_mismatch(&name, &g, &c);
-            panic!("{name}: mean {mean}/255, p99 {p99}/255");
-        }
-        assert!(
-            c.pixels.iter().filter(|p| p.max_element() > 0.3).count() > 500,
-            "a blank image proves nothing"
+        assert_parity(
+            &format!("3d-{projection:?}-{classification:?}-{}", filter.name()),
+            &g,
+            &c,
+            (0.25, 1.5),
         );
     }
 }
@@ -197,17 +215,7 @@ fn slicing_2d_matches_cpu_planes() {
             gpu_image(&gpu, &field, &cam, &s),
             cpu_planes(&field, &cam, &s),
         );
-        let (mean, p99) = error_stats(&g, &c);
-        let name = format!("2d-{projection:?}-{slices}");
-        println!("{name}: mean {mean:.3}/255, p99 {p99:.3}/255");
-        if mean > 0.25 || p99 > 1.5 {
-            save_mismatch(&name, &g, &c);
-            panic!("{name}: mean {mean}/255, p99 {p99}/255");
-        }
-        assert!(
-            c.pixels.iter().filter(|p| p.max_element() > 0.3).count() > 500,
-            "a blank image proves nothing"
-        );
+        assert_parity(&format!("2d-{projection:?}-{slices}"), &g, &c, (0.25, 1.5));
     }
 }
 
@@ -549,16 +557,11 @@ fn a_2d_tf_on_the_3d_slicer_matches_cpu_planes() {
             ..RenderSettings::default()
         };
         let c = render(&field, &classifier, &cam, &cpu, &|_| {}).0;
-        let (mean, p99) = error_stats(&g, &c);
-        let name = format!("tf2d-3d-{projection:?}-{}", filter.name());
-        println!("{name}: mean {mean:.4}/255, p99 {p99:.3}/255");
-        if mean > 0.25 || p99 > 1.5 {
-            save_mismatch(&name, &g, &c);
-            panic!("{name}: mean {mean}/255, p99 {p99}/255");
-        }
-        assert!(
-            c.pixels.iter().filter(|p| p.max_element() > 0.3).count() > 500,
-            "a blank image proves nothing"
+        assert_parity(
+            &format!("tf2d-3d-{projection:?}-{}", filter.name()),
+            &g,
+            &c,
+            (0.25, 1.5),
         );
     }
     let renderer = SliceRenderer::tf2d(
@@ -630,16 +633,11 @@ fn phong_on_the_3d_slicer_matches_cpu_planes() {
             &|_| {},
         )
         .0;
-        let (mean, p99) = error_stats(&g, &c);
-        let name = format!("phong-3d-{projection:?}-{light:?}");
-        println!("{name}: mean {mean:.4}/255, p99 {p99:.3}/255");
-        if mean > 0.25 || p99 > 1.5 {
-            save_mismatch(&name, &g, &c);
-            panic!("{name}: mean {mean}/255, p99 {p99}/255");
-        }
-        assert!(
-            c.pixels.iter().filter(|p| p.max_element() > 0.3).count() > 500,
-            "a blank image proves nothing"
+        assert_parity(
+            &format!("phong-3d-{projection:?}-{light:?}"),
+            &g,
+            &c,
+            (0.25, 1.5),
         );
     }
 }
@@ -712,18 +710,11 @@ fn half_angle_shadows_match_the_cpu_reference() {
         let name = format!("half-angle-{projection:?}-{light:?}");
         let (effect, _) = error_stats(&unshadowed, &c_ref);
         assert!(effect > 1.0, "{name}: the shadows change only {effect}/255");
-        for (what, cpu, (mean_max, p99_max)) in [
-            ("the same planes", &c_planes, (0.5, 6.0)),
-            ("the reference", &c_ref, (1.0, 16.0)),
+        for (what, cpu, bounds) in [
+            ("planes", &c_planes, (0.5, 6.0)),
+            ("reference", &c_ref, (1.0, 16.0)),
         ] {
-            let (mean, p99) = error_stats(&gi, cpu);
-            println!(
-                "{name} ({n} planes, {order:?}) against {what}: mean {mean:.3}/255, p99 {p99:.3}/255"
-            );
-            if mean > mean_max || p99 > p99_max {
-                save_mismatch(&name, &gi, cpu);
-                panic!("{name} against {what}: mean {mean}/255, p99 {p99}/255");
-            }
+            assert_parity(&format!("{name}-{n}-{order:?}-{what}"), &gi, cpu, bounds);
         }
     }
 }

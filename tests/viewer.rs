@@ -464,8 +464,6 @@ fn moving_shows_coarse_frames_then_the_full_one() {
     assert!(d <= 1.0 / 255.0, "{d}");
 }
 
-/// A GPU frame against the CPU's, 8-bit per channel: mean ≤ 0.25 and p99 ≤ 1 levels (the
-/// parity tests' bounds, the same float paths), and not black.
 /// The frame of the viewer's current state, drawn now, and the line naming its renderer.
 fn frame_of(v: &mut Viewer) -> (image::RgbImage, String) {
     v.update_frames();
@@ -473,7 +471,19 @@ fn frame_of(v: &mut Viewer) -> (image::RgbImage, String) {
     (f.image.to_rgb8(), f.renderer.clone())
 }
 
+/// A GPU frame against the CPU's, 8-bit per channel: mean ≤ 0.25 and p99 ≤ 1 levels (the
+/// parity tests' bounds, the same float paths), and not black.
 fn assert_gpu_frame_matches(gpu: &image::RgbImage, cpu: &image::RgbImage) {
+    assert_gpu_frame_within(gpu, cpu, (0.25, 1));
+}
+
+/// A GPU frame against the CPU's, 8-bit per channel, within a mean of `mean_max` and a p99 of
+/// `p99_max` levels, and not black.
+fn assert_gpu_frame_within(
+    gpu: &image::RgbImage,
+    cpu: &image::RgbImage,
+    (mean_max, p99_max): (f64, u8),
+) {
     let mut d: Vec<u8> = gpu
         .pixels()
         .zip(cpu.pixels())
@@ -482,7 +492,7 @@ fn assert_gpu_frame_matches(gpu: &image::RgbImage, cpu: &image::RgbImage) {
     let mean = d.iter().map(|&x| x as f64).sum::<f64>() / d.len() as f64;
     d.sort_unstable();
     let p99 = d[d.len() * 99 / 100];
-    assert!(mean <= 0.25 && p99 <= 1, "mean {mean}, p99 {p99}");
+    assert!(mean <= mean_max && p99 <= p99_max, "mean {mean}, p99 {p99}");
     assert!(cpu.pixels().any(|p| p[0] > 32), "a black frame");
 }
 
@@ -544,16 +554,7 @@ fn gpu_backend_in_the_viewer() {
         renderer.starts_with("GPU: 64 half-angle slices"),
         "{renderer}"
     );
-    let mut d: Vec<u8> = gpu
-        .pixels()
-        .zip(cpu.pixels())
-        .flat_map(|(p, q)| (0..3).map(move |c| p[c].abs_diff(q[c])))
-        .collect();
-    let mean = d.iter().map(|&x| x as f64).sum::<f64>() / d.len() as f64;
-    d.sort_unstable();
-    let p99 = d[d.len() * 99 / 100];
-    assert!(mean <= 1.5 && p99 <= 7, "mean {mean}, p99 {p99}");
-    assert!(cpu.pixels().any(|p| p[0] > 32), "a black frame");
+    assert_gpu_frame_within(&gpu, &cpu, (1.5, 7));
     // What the slicer does not draw falls back to the CPU and says why.
     v.state.settings.gradient_opacity = Some(0.5);
     let (_, renderer) = frame_of(&mut v);

@@ -777,7 +777,8 @@ impl<'g> SliceRenderer<'g> {
     }
 
     /// Draws the slices of `settings` for `camera` and reads the image back (background
-    /// added). The slices are [`SlicePlanes::new`]'s for the camera, so
+    /// added). The slices are [`SlicePlanes::new`]'s for the camera, or with shadows
+    /// half-angle slicing's ([`crate::render::slicer_planes`] gives either), so
     /// [`crate::render::render`] with the same planes samples exactly the same points.
     /// Returns the image and the slice count.
     pub fn render(

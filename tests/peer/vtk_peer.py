@@ -26,6 +26,8 @@ p.add_argument("--threads", type=int, default=2)
 p.add_argument("--size", type=int, default=512)
 p.add_argument("--out", required=True)
 p.add_argument("--mapper", choices=["fixed-point", "gpu"], default="fixed-point")
+p.add_argument("--phong", default="0.3,0.7,0.28,20",
+               help="ambient, diffuse, specular, specular power (VTK's terms)")
 a = p.parse_args()
 dims = [int(v) for v in a.dims.split(",")]
 spacing = [float(v) for v in a.spacing.split(",")]
@@ -56,12 +58,14 @@ prop.SetScalarOpacity(opacity)
 prop.SetInterpolationTypeToLinear()
 prop.SetScalarOpacityUnitDistance(min(spacing))
 if a.mode == "phong":
-    # dvrlab's defaults: I_a 0.3 with k_d 1, I_p 0.7, k_s 0.4, n 20, a headlight.
+    # run.sh gives both tools the same terms: VTK's ambient is dvrlab's I_a·k_d, its diffuse
+    # I_p·k_d, its specular I_p·k_s (I_p = 1 − I_a); a headlight on both sides.
+    ambient, diffuse, specular, power = (float(v) for v in a.phong.split(","))
     prop.ShadeOn()
-    prop.SetAmbient(0.3)
-    prop.SetDiffuse(0.7)
-    prop.SetSpecular(0.28)
-    prop.SetSpecularPower(20)
+    prop.SetAmbient(ambient)
+    prop.SetDiffuse(diffuse)
+    prop.SetSpecular(specular)
+    prop.SetSpecularPower(power)
 
 if a.mapper == "gpu":
     mapper = vtk.vtkGPUVolumeRayCastMapper()

@@ -164,8 +164,9 @@ pub fn tf(data: &[u8]) {
 /// steps, views (the eye inside the box too), image sizes and clips (a crop box, a plane,
 /// the cap; from the header bytes' spare high bits). The image must be finite and in
 /// [0, 1]; where the fast path applies it must match the reference within its documented
-/// bound (4/255 for composite: the corrected table's interpolation; 1e-6 for MIP: positions
-/// rounded in voxel rather than world coordinates).
+/// bound (for composite the corrected table's interpolation: 4/255, or its 1/255 per Δ₀
+/// over the box's diagonal where that is more; 1e-6 for MIP: positions rounded in voxel
+/// rather than world coordinates).
 pub fn render(data: &[u8]) {
     let Some((h, body)) = data.split_first_chunk::<14>() else {
         return;
@@ -278,7 +279,16 @@ pub fn render(data: &[u8]) {
         let blocks = dvrlab::fast::Blocks::new(&field);
         let (fast, _) = dvrlab::fast::render(&field, &lut, &blocks, &camera, &settings)
             .expect("the fast path draws what `supports` accepts");
-        let tol = if mode == Mode::Mip { 1e-6 } else { 4.0 / 255.0 };
+        // The corrected table's contract is TABLE_TOLERANCE per Δ₀ of ray, and a ray through
+        // a homogeneous medium at the table's worst s adds it up over its whole length (found
+        // by this fuzzer: 5.9/255 over a ray 64 Δ₀ long on spacings 1:4:16).
+        let diagonal = field.grid().box_max().length() / field.grid().delta0();
+        let table = dvrlab::fast::TABLE_TOLERANCE * diagonal;
+        let tol = if mode == Mode::Mip {
+            1e-6
+        } else {
+            (4.0 / 255.0f32).max(table)
+        };
         let d = fast.max_difference(&reference).expect("one size");
         if d > tol && settings.shading.is_some() {
             guard_flip(
