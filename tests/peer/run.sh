@@ -17,6 +17,8 @@ cd "$(dirname "$0")/../.."
 frames="${FRAMES:-5}"
 threads="${THREADS:-2}"
 runs="${RUNS:-3}"
+# Mesa wants a private runtime folder (else it warns on every start).
+export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$(mktemp -d)}"
 # One set of Phong terms: dvrlab's I_a 0.3, I_p 0.7, k_d 1, k_s 0.4, n 20 are VTK's ambient
 # 0.3, diffuse 0.7, specular 0.28, power 20.
 dvrlab_phong=(--shading phong --ambient 0.3 --diffuse 1 --specular 0.4 --shininess 20)
@@ -41,8 +43,8 @@ median() {
 row() {
   local vol="$1" name="$2" mode="$3" side="$4" flags=() backend=() mapper=fixed-point
   case "$mode" in
-    composite) ;;
-    phong) flags=("${dvrlab_phong[@]}") ;;
+    composite) flags=(--early-termination "$termination") ;;
+    phong) flags=(--early-termination "$termination" "${dvrlab_phong[@]}") ;;
     mip) flags=(--mode mip) ;;
   esac
   if [ "$side" = gpu ]; then
@@ -53,7 +55,6 @@ row() {
   for _ in $(seq "$runs"); do
     ours="$(RAYON_NUM_THREADS="$threads" LP_NUM_THREADS="$threads" "$dvrlab" render --volume "$vol" \
       --tf ramp --azimuth 45 --elevation 35.26439 --size 512x512 --step 0.5 --frames "$frames" \
-      --early-termination "$termination" \
       --quiet --out "$out/$name-$mode-$side-dvrlab.png" "${flags[@]}" "${backend[@]}")"
     theirs="$(LP_NUM_THREADS="$threads" "$venv/bin/python" tests/peer/vtk_peer.py \
       --raw "$out/$name.raw" --dims "$dims" --spacing "$spacing" --mode "$mode" \
