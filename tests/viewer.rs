@@ -447,7 +447,10 @@ fn loads_run_off_the_ui_thread() {
 #[test]
 fn moving_shows_coarse_frames_then_the_full_one() {
     let mut v = Viewer::new("marschner-lobb:21", true, None).unwrap();
-    let m = v.measure_motion(60.0, 0.5);
+    // The first full frame before the camera moves (as the benchmark does), and motion long
+    // enough for coarse frames to arrive while the other tests load both cores.
+    v.measure_motion(60.0, 0.0);
+    let m = v.measure_motion(60.0, 2.0);
     assert!(m.frames_per_s > 0.0, "{m:?}");
     assert!(
         m.full_after_ms < 10_000.0,
