@@ -31,14 +31,12 @@ fn check_bytes(gpu: &Gpu, what: &'static str, bytes: u64) -> Result<(), GpuError
     Ok(())
 }
 
-/// The slicing shader, compiled into the crate, with the Phong terms after it.
+/// The slicing shader, compiled into the crate, with the Phong terms it shares with the ray
+/// caster (`shaders/phong.wgsl`) after it.
 pub const SLICING_WGSL: &str = concat!(
     include_str!("../../shaders/slicing.wgsl"),
     include_str!("../../shaders/phong.wgsl")
 );
-
-/// Phong's terms and `shadows::shade` in WGSL, appended to the slicer and the ray caster.
-pub const PHONG_WGSL: &str = include_str!("../../shaders/phong.wgsl");
 
 /// Why the GPU path could not render.
 #[derive(Debug, Error)]

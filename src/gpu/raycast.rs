@@ -24,7 +24,7 @@ use glam::Vec3;
 use std::sync::Mutex;
 
 /// The ray-casting shader, compiled into the crate, with the Phong terms it shares with the
-/// slicer ([`super::PHONG_WGSL`]) after it.
+/// slicer (`shaders/phong.wgsl`) after it.
 pub const RAYCAST_WGSL: &str = concat!(
     include_str!("../../shaders/raycast.wgsl"),
     include_str!("../../shaders/phong.wgsl")
